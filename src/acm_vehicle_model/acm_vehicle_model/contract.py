@@ -1,0 +1,72 @@
+"""The graph's interface, defined once: topic names, message types, frames and QoS.
+
+Plain values only (no rclpy import); ``acm_vehicle_model.ros_io`` turns them into rclpy objects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# Frames (REP 103 / REP 105).
+ODOM_FRAME = "odom"  # earth-fixed, z up, origin at the start position
+BASE_FRAME = "base_link"  # body frame at the centre of gravity
+
+
+def wheel_frame(corner: str) -> str:
+    """Wheel frame: origin at the contact point, x along the wheel heading in the road plane,
+    z vertical; it is rotated by the steering angle δ about z relative to base_link."""
+    return f"{corner}_wheel"
+
+
+def steer_joint(corner: str) -> str:
+    return f"{corner}_steer_joint"
+
+
+FRONT_STEER_JOINT = "front_steer"
+REAR_STEER_JOINT = "rear_steer"
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str  # ROS interface name
+    unit: str
+    frame: str
+    publisher: str
+
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "s", "-", "chassis")
+ODOM = Topic("/vehicle/odom", "nav_msgs/msg/Odometry", "m, rad, m/s, rad/s",
+             f"{ODOM_FRAME} -> {BASE_FRAME} (twist in {BASE_FRAME})", "chassis")
+IMU = Topic("/vehicle/imu", "sensor_msgs/msg/Imu", "rad/s, m/s^2", BASE_FRAME, "chassis")
+BODY_SLIP = Topic("/vehicle/body_slip", "geometry_msgs/msg/Vector3Stamped",
+                  "rad (vector.x = β)", BASE_FRAME, "chassis")
+FRONT_STEER_CMD = Topic("/driver/front_steer_cmd", "sensor_msgs/msg/JointState",
+                        "rad (position[0] = δf)", "-", "driver")
+REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointState",
+                       "rad (position[0] = δr)", "-", "yaw controller")
+
+
+def corner_steer_state(corner: str) -> Topic:
+    return Topic(f"/corner/{corner}/steer_state", "sensor_msgs/msg/JointState",
+                 "rad, rad/s", steer_joint(corner), f"corner_{corner}")
+
+
+def corner_tire_wrench(corner: str) -> Topic:
+    return Topic(f"/corner/{corner}/tire_wrench", "geometry_msgs/msg/WrenchStamped",
+                 "N (force.y = lateral, force.z = normal)", wheel_frame(corner),
+                 f"corner_{corner}")
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    reliable: bool
+    transient_local: bool
+    depth: int
+
+
+# Lockstep traffic must not be lost: reliable; transient-local so that a subscriber that
+# matches late (discovery race at start-up) still receives what was sent before it matched.
+LOCKSTEP_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
+# /clock as rclpy's time source expects it (best-effort subscribers are compatible).
+CLOCK_QOS = QosSpec(reliable=True, transient_local=False, depth=10)

@@ -1,0 +1,48 @@
+# Volvo V70-like by-wire vehicle built from four Autonomous Corner Modules (ACM).
+# Reference: Westbom & Frejinger (2002), "Yaw control using rear wheel steering", ch. 5–6.
+# SI units, ISO 8855 / REP 103 axes (x forward, y left, z up). Every value: value, unit, source.
+schema_version: 1
+description: Volvo V70 (2000-2007) estate, front-heavy, on Magic-Formula tires, constant speed.
+
+body:
+  mass: {value: 1450.0, unit: kg, source: "V70 2.4 curb mass 1460 kg (Volvo data), rounded; gives static corner loads of 3.9 kN front / 3.2 kN rear, inside the 2-4 kN band of thesis Fig. 6.6"}
+  inertia_xx: {value: 550.0, unit: kg*m^2, source: "assumption: roll inertia of a mid-size estate, ~0.38 m radius of gyration"}
+  inertia_yy: {value: 2400.0, unit: kg*m^2, source: "assumption: pitch inertia ~ m*(0.45*L)^2"}
+  inertia_zz: {value: 2700.0, unit: kg*m^2, source: "assumption: yaw inertia ~ m*a*b (dynamic index 1)"}
+  cg_height: {value: 0.55, unit: m, source: "assumption: typical estate CG height"}
+  cg_to_front_axle: {value: 1.243, unit: m, source: "V70 wheelbase 2.763 m (Volvo data) with 55 % of the weight on the front axle (assumption)"}
+  cg_to_rear_axle: {value: 1.520, unit: m, source: "wheelbase 2.763 m minus cg_to_front_axle"}
+  half_track_front: {value: 0.780, unit: m, source: "V70 front track 1.56 m (Volvo data)"}
+  half_track_rear: {value: 0.775, unit: m, source: "V70 rear track 1.55 m (Volvo data)"}
+
+suspension_front:
+  stiffness: {value: 30000.0, unit: N/m, source: "assumption: wheel rate incl. anti-roll bar share, ~1.4 Hz ride frequency at 400 kg per corner"}
+  damping: {value: 2500.0, unit: N*s/m, source: "assumption: ~0.35 of critical damping"}
+suspension_rear:
+  stiffness: {value: 28000.0, unit: N/m, source: "assumption: as front, slightly softer"}
+  damping: {value: 2300.0, unit: N*s/m, source: "assumption: ~0.35 of critical damping"}
+
+tire:
+  shape_factor: {value: 1.3, unit: "1", source: "Pacejka's typical lateral shape factor C_y"}
+  curvature_factor: {value: -1.0, unit: "1", source: "assumption: typical lateral E_y of a passenger-car tire (MF, no shifts, no camber: thesis sec. 5.4)"}
+  cornering_stiffness_factor: {value: 17.0, unit: 1/rad, source: "assumption: p_Ky1, cornering stiffness ~17 x nominal load, i.e. ~62 kN/rad at 3.9 kN, typical of a 205/55 R16"}
+  cornering_stiffness_load_factor: {value: 1.6373, unit: "1", source: "CALIBRATED (p_Ky2): the only free value, chosen so the steady-state yaw-rate gain from front steer at 25 m/s equals the thesis's Kr = 7.9963 1/s; the degressive load dependence of the cornering stiffness makes the front-heavy car understeer; see `acm-sim calibrate`"}
+  nominal_load: {value: 4000.0, unit: N, source: "MF nominal load F_z0 (assumption)"}
+
+actuator_front:
+  max_angle: {value: 0.6109, unit: rad, source: "35 deg road-wheel lock (assumption)"}
+  max_rate: {value: 0.6981, unit: rad/s, source: "40 deg/s road-wheel rate (assumption for an electromechanical ACM steering actuator)"}
+  time_constant: {value: 0.02, unit: s, source: "assumption: first-order lag standing in for the thesis's PI-controlled actuator (sec. 6.2)"}
+actuator_rear:
+  max_angle: {value: 0.0873, unit: rad, source: "5 deg rear steering range (assumption; thesis needs at most 0.3 deg)"}
+  max_rate: {value: 0.3491, unit: rad/s, source: "20 deg/s (assumption)"}
+  time_constant: {value: 0.02, unit: s, source: "assumption: as front"}
+
+environment:
+  friction_coefficient: {value: 0.7, unit: "1", source: "thesis sec. 7.4: mu = 0.7 dry asphalt (0.07 = ice)"}
+  gravity: {value: 9.81, unit: m/s^2, source: "standard gravity, rounded"}
+
+simulation:
+  speed: {value: 25.0, unit: m/s, source: "thesis sec. 6.1: 90 km/h"}
+  exchange_rate: {value: 200.0, unit: Hz, source: "lockstep exchange rate of the node graph (issue: default 200 Hz)"}
+  physics_substeps: {value: 1, unit: "1", source: "RK4 substeps of the chassis per exchange step"}

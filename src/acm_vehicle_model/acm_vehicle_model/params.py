@@ -1,0 +1,285 @@
+"""The vehicle parameter file: one YAML schema with units, ranges and validation.
+
+Every value in the file is written as ``{value: <number>, unit: <unit>, source: <text>}``.
+The loader refuses unknown keys, missing keys, wrong types, wrong units and values outside
+the allowed range, always naming the field (``body.mass``) and the allowed range, so that a
+node or the CLI can print the message and exit instead of a traceback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+GRAVITY_DEFAULT = 9.81
+
+DEFAULT_VEHICLE_FILE = Path(__file__).resolve().parent / "data" / "vehicle.yaml"
+
+
+class ParameterError(ValueError):
+    """A parameter file or override is invalid; the message names the field."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    unit: str
+    lo: float
+    hi: float
+    lo_inclusive: bool = False
+    integer: bool = False
+
+    def describe(self) -> str:
+        left = "[" if self.lo_inclusive else "("
+        return f"{left}{self.lo:g}, {self.hi:g}] {self.unit}"
+
+
+# The schema: section -> key -> Spec. The order is the order of the dataclass fields below.
+SCHEMA: dict[str, dict[str, Spec]] = {
+    "body": {
+        "mass": Spec("kg", 100.0, 20000.0),
+        "inertia_xx": Spec("kg*m^2", 10.0, 1e5),
+        "inertia_yy": Spec("kg*m^2", 10.0, 1e5),
+        "inertia_zz": Spec("kg*m^2", 10.0, 1e5),
+        "cg_height": Spec("m", 0.05, 3.0),
+        "cg_to_front_axle": Spec("m", 0.1, 5.0),
+        "cg_to_rear_axle": Spec("m", 0.1, 5.0),
+        "half_track_front": Spec("m", 0.2, 2.0),
+        "half_track_rear": Spec("m", 0.2, 2.0),
+    },
+    "suspension_front": {
+        "stiffness": Spec("N/m", 1e3, 1e7),
+        "damping": Spec("N*s/m", 0.0, 1e6, lo_inclusive=True),
+    },
+    "suspension_rear": {
+        "stiffness": Spec("N/m", 1e3, 1e7),
+        "damping": Spec("N*s/m", 0.0, 1e6, lo_inclusive=True),
+    },
+    "tire": {
+        "shape_factor": Spec("1", 0.5, 2.0),
+        "curvature_factor": Spec("1", -10.0, 1.0, lo_inclusive=True),
+        "cornering_stiffness_factor": Spec("1/rad", 1.0, 100.0),
+        "cornering_stiffness_load_factor": Spec("1", 0.1, 20.0),
+        "nominal_load": Spec("N", 100.0, 1e5),
+    },
+    "actuator_front": {
+        "max_angle": Spec("rad", 0.0, 1.2),
+        "max_rate": Spec("rad/s", 0.0, 20.0),
+        "time_constant": Spec("s", 0.0, 2.0, lo_inclusive=True),
+    },
+    "actuator_rear": {
+        "max_angle": Spec("rad", 0.0, 1.2),
+        "max_rate": Spec("rad/s", 0.0, 20.0),
+        "time_constant": Spec("s", 0.0, 2.0, lo_inclusive=True),
+    },
+    "environment": {
+        "friction_coefficient": Spec("1", 0.0, 2.0),
+        "gravity": Spec("m/s^2", 0.1, 100.0),
+    },
+    "simulation": {
+        "speed": Spec("m/s", 0.5, 100.0),
+        "exchange_rate": Spec("Hz", 1.0, 10000.0),
+        "physics_substeps": Spec("1", 1.0, 1000.0, lo_inclusive=True, integer=True),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Body:
+    mass: float
+    inertia_xx: float
+    inertia_yy: float
+    inertia_zz: float
+    cg_height: float
+    cg_to_front_axle: float
+    cg_to_rear_axle: float
+    half_track_front: float
+    half_track_rear: float
+
+    @property
+    def wheelbase(self) -> float:
+        return self.cg_to_front_axle + self.cg_to_rear_axle
+
+
+@dataclass(frozen=True)
+class Suspension:
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class Tire:
+    shape_factor: float
+    curvature_factor: float
+    cornering_stiffness_factor: float
+    cornering_stiffness_load_factor: float
+    nominal_load: float
+
+
+@dataclass(frozen=True)
+class Actuator:
+    max_angle: float
+    max_rate: float
+    time_constant: float
+
+
+@dataclass(frozen=True)
+class Environment:
+    friction_coefficient: float
+    gravity: float
+
+
+@dataclass(frozen=True)
+class Simulation:
+    speed: float
+    exchange_rate: float
+    physics_substeps: int
+
+    @property
+    def dt_ns(self) -> int:
+        """Exchange period in integer nanoseconds: sim time is k * dt_ns, never a float sum."""
+        return round(1e9 / self.exchange_rate)
+
+    @property
+    def dt(self) -> float:
+        return self.dt_ns * 1e-9
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    body: Body
+    suspension_front: Suspension
+    suspension_rear: Suspension
+    tire: Tire
+    actuator_front: Actuator
+    actuator_rear: Actuator
+    environment: Environment
+    simulation: Simulation
+
+    def with_overrides(
+        self,
+        *,
+        mu: float | None = None,
+        speed: float | None = None,
+        exchange_rate: float | None = None,
+    ) -> VehicleParams:
+        """Return a copy with run-time overrides, validated against the same schema."""
+        env, sim = self.environment, self.simulation
+        if mu is not None:
+            env = dataclasses.replace(
+                env, friction_coefficient=_check("environment.friction_coefficient", mu)
+            )
+        if speed is not None:
+            sim = dataclasses.replace(sim, speed=_check("simulation.speed", speed))
+        if exchange_rate is not None:
+            sim = dataclasses.replace(
+                sim, exchange_rate=_check("simulation.exchange_rate", exchange_rate)
+            )
+        return dataclasses.replace(self, environment=env, simulation=sim)
+
+
+_SECTION_TYPES: dict[str, type[Any]] = {
+    "body": Body,
+    "suspension_front": Suspension,
+    "suspension_rear": Suspension,
+    "tire": Tire,
+    "actuator_front": Actuator,
+    "actuator_rear": Actuator,
+    "environment": Environment,
+    "simulation": Simulation,
+}
+
+
+def _spec(path: str) -> Spec:
+    section, key = path.split(".")
+    return SCHEMA[section][key]
+
+
+def _check(path: str, value: object) -> float:
+    spec = _spec(path)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{path}: expected a number in {spec.describe()}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ParameterError(f"{path}: must be finite, allowed {spec.describe()}, got {value!r}")
+    if spec.integer and number != int(number):
+        raise ParameterError(f"{path}: must be an integer in {spec.describe()}, got {value!r}")
+    below = number < spec.lo if spec.lo_inclusive else number <= spec.lo
+    if below or number > spec.hi:
+        raise ParameterError(f"{path}: {value!r} is outside the allowed range {spec.describe()}")
+    return number
+
+
+def parse(document: object, origin: str = "<vehicle parameters>") -> VehicleParams:
+    """Validate a parsed YAML document and build the typed parameters."""
+    if not isinstance(document, Mapping):
+        raise ParameterError(f"{origin}: expected a mapping of sections {sorted(SCHEMA)}")
+    unknown = sorted(set(document) - set(SCHEMA) - {"schema_version", "description"})
+    if unknown:
+        raise ParameterError(f"{unknown[0]}: unknown section; allowed: {', '.join(SCHEMA)}")
+    if document.get("schema_version", 1) != 1:
+        raise ParameterError(f"schema_version: only version 1 is supported, got "
+                             f"{document.get('schema_version')!r}")
+    sections: dict[str, Any] = {}
+    for section, keys in SCHEMA.items():
+        raw = document.get(section)
+        if not isinstance(raw, Mapping):
+            raise ParameterError(f"{section}: missing section (keys: {', '.join(keys)})")
+        extra = sorted(set(raw) - set(keys))
+        if extra:
+            raise ParameterError(
+                f"{section}.{extra[0]}: unknown key; allowed: {', '.join(keys)}"
+            )
+        values: dict[str, float | int] = {}
+        for key, spec in keys.items():
+            path = f"{section}.{key}"
+            entry = raw.get(key)
+            if entry is None:
+                raise ParameterError(f"{path}: missing (expected {spec.describe()})")
+            if not isinstance(entry, Mapping) or "value" not in entry:
+                raise ParameterError(
+                    f"{path}: expected {{value: ..., unit: {spec.unit}, source: ...}}, "
+                    f"got {entry!r}"
+                )
+            extra_fields = sorted(set(entry) - {"value", "unit", "source"})
+            if extra_fields:
+                raise ParameterError(f"{path}.{extra_fields[0]}: unknown field; "
+                                     "allowed: value, unit, source")
+            unit = entry.get("unit")
+            if unit != spec.unit:
+                raise ParameterError(f"{path}: unit must be {spec.unit!r}, got {unit!r}")
+            number = _check(path, entry["value"])
+            values[key] = int(number) if spec.integer else number
+        sections[section] = _SECTION_TYPES[section](**values)
+    params = VehicleParams(**sections)
+    _check_consistency(params)
+    return params
+
+
+def _check_consistency(params: VehicleParams) -> None:
+    """Cross-field checks the per-field ranges cannot express."""
+    sim = params.simulation
+    if abs(1e9 / sim.exchange_rate - sim.dt_ns) > 1e-3:
+        raise ParameterError(
+            f"simulation.exchange_rate: {sim.exchange_rate:g} Hz does not give a whole number "
+            "of nanoseconds per step; choose a rate that divides 1e9 (e.g. 100, 200, 500, 1000)"
+        )
+
+
+def load(path: str | Path | None = None) -> VehicleParams:
+    """Load and validate a vehicle parameter file (default: the packaged V70-like car)."""
+    file = Path(path) if path is not None else DEFAULT_VEHICLE_FILE
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{file}: cannot read vehicle parameter file ({exc.strerror})") from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{file}: not valid YAML ({exc})") from None
+    return parse(document, origin=str(file))

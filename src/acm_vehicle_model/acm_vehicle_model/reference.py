@@ -1,0 +1,62 @@
+"""Fully coupled continuous-time reference of the same model (no exchange, no delay).
+
+The chassis, the four corners' forces and the actuator lags are one ODE, integrated with
+scipy's ``solve_ivp`` at tight tolerances; used to measure the error the lockstep exchange
+(zero-order hold of forces and commands, one-step actuation delay) adds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .chassis import N_STATES, ChassisModel, WheelLoad, initial_state, to_wire
+from .corners import CORNERS, corner_forces
+from .params import VehicleParams
+
+SteerInput = Callable[[float], float]
+
+
+def _zero(_t: float) -> float:
+    return 0.0
+
+
+def simulate_reference(
+    params: VehicleParams,
+    front_steer: SteerInput,
+    duration: float,
+    rear_steer: SteerInput = _zero,
+    *,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    max_step: float = 0.01,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(t, x) with x of shape (len(t), 12 + 4): chassis states, then wheel angles FL..RR."""
+    model = ChassisModel(params)
+    actuators = [params.actuator_front if c.is_front else params.actuator_rear for c in CORNERS]
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        x = tuple(float(v) for v in y[:N_STATES])
+        wire = to_wire(0, x)
+        loads = []
+        ddelta = []
+        for i, (geom, act) in enumerate(zip(model.geometry, actuators, strict=True)):
+            delta = float(y[N_STATES + i])
+            forces = corner_forces(params, geom, wire, delta)
+            loads.append(WheelLoad(delta, forces.normal_force, forces.lateral_force))
+            command = front_steer(t) if geom.corner.is_front else rear_steer(t)
+            command = max(-act.max_angle, min(act.max_angle, command))
+            rate = (command - delta) / act.time_constant if act.time_constant > 0.0 else 0.0
+            ddelta.append(max(-act.max_rate, min(act.max_rate, rate)))
+        return np.array([*model.derivative(x, loads), *ddelta])
+
+    y0 = np.array([*initial_state(params), 0.0, 0.0, 0.0, 0.0])
+    dt = params.simulation.dt
+    t_eval = np.arange(round(duration / dt) + 1) * dt
+    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), y0, method="DOP853", t_eval=t_eval,
+                    rtol=rtol, atol=atol, max_step=max_step)
+    if not sol.success:
+        raise RuntimeError(f"reference integration failed: {sol.message}")
+    return sol.t, sol.y.T

@@ -1,0 +1,16 @@
+"""Suspension normal force per corner (thesis section 5.5).
+
+The thesis writes F_N = −k·z − d·ż with z measured from the unloaded spring. We measure the
+corner height H from its static equilibrium instead and add the static load explicitly, which
+is the same force: F_N = F_N0 − k·H − d·Ḣ. A corner that lifts off (F_N < 0) carries no load.
+"""
+
+from __future__ import annotations
+
+from .params import Suspension
+
+
+def normal_force(susp: Suspension, static_load: float, height: float, height_rate: float) -> float:
+    """Normal force [N] from corner height [m] and vertical velocity [m/s] (positive up)."""
+    force = static_load - susp.stiffness * height - susp.damping * height_rate
+    return force if force > 0.0 else 0.0

@@ -1,0 +1,58 @@
+"""Magic-Formula lateral tire force (thesis section 5.4, eq. 5.1; no shifts, no camber).
+
+    Fy = D sin(C atan(Bα − E(Bα − atan(Bα))))
+
+Sign convention: the thesis's slip angle α = δ − atan(v_y/v_x), so Fy > 0 (to the left of the
+wheel) for α > 0. ISO 8855 defines the slip angle with the opposite sign; we keep the thesis's.
+
+How μ enters: only through the peak D = μ·Fz. The cornering stiffness
+K = B·C·D = p_Ky1 · Fz0 · sin(2 atan(Fz / (p_Ky2 · Fz0))) (Pacejka's load-degressive form)
+does not depend on μ, so B = K / (C·D) grows as μ falls. Small-slip forces are therefore the
+same on dry road and on ice (the thesis's observation, section 7.4.1) while the force saturates
+at μ·Fz: at μ = 0.07 the peak is reached at about 0.8° of slip instead of about 8°.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .params import Tire
+
+
+def cornering_stiffness(tire: Tire, normal_force: float) -> float:
+    """Cornering stiffness K = dFy/dα at α = 0 [N/rad]; degressive in load (understeer source)."""
+    if normal_force <= 0.0:
+        return 0.0
+    fz0 = tire.nominal_load
+    return (
+        tire.cornering_stiffness_factor
+        * fz0
+        * math.sin(2.0 * math.atan(normal_force / (tire.cornering_stiffness_load_factor * fz0)))
+    )
+
+
+def lateral_force(tire: Tire, slip_angle: float, normal_force: float, mu: float) -> float:
+    """Lateral force [N] for slip angle [rad], normal force [N] and friction coefficient [-]."""
+    if normal_force <= 0.0:
+        return 0.0  # wheel lifted: no contact, no force
+    peak = mu * normal_force
+    c = tire.shape_factor
+    b = cornering_stiffness(tire, normal_force) / (c * peak)
+    e = tire.curvature_factor
+    ba = b * slip_angle
+    return peak * math.sin(c * math.atan(ba - e * (ba - math.atan(ba))))
+
+
+def peak_slip_angle(tire: Tire, normal_force: float, mu: float) -> float:
+    """Slip angle [rad] at which |Fy| reaches μ·Fz (for E = 0 exactly; close otherwise)."""
+    c = tire.shape_factor
+    b = cornering_stiffness(tire, normal_force) / (c * mu * normal_force)
+    x = math.tan(math.pi / (2.0 * c))
+    # Solve Bα − E(Bα − atan Bα) = x for Bα by Newton (monotone for E ≤ 1).
+    e = tire.curvature_factor
+    u = x
+    for _ in range(50):
+        f = u - e * (u - math.atan(u)) - x
+        df = 1.0 - e * (1.0 - 1.0 / (1.0 + u * u))
+        u -= f / df
+    return u / b

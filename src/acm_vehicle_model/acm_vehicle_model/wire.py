@@ -1,0 +1,41 @@
+"""What travels on the wire between the nodes, as plain values (no rclpy).
+
+The nodes copy these fields one-to-one into standard messages (all float64), so the in-process
+simulation, which passes these objects directly, computes bit-identical numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .geometry import Quat, Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class ChassisState:
+    """Body pose in the earth frame and twist in the body frame: nav_msgs/Odometry content."""
+
+    step: int
+    position: Vec3  # X, Y, Z of the centre of gravity [m], earth frame ("odom")
+    orientation: Quat  # body-to-earth rotation (x, y, z, w)
+    linear_velocity: Vec3  # vx, vy, vz [m/s], body frame ("base_link")
+    angular_velocity: Vec3  # p, q, r [rad/s], body frame
+
+
+@dataclass(frozen=True, slots=True)
+class CornerReport:
+    """One corner module's answer for one step: JointState + WrenchStamped content."""
+
+    step: int
+    steer_angle: float  # δ_i, road wheel about body z, positive = wheel points left [rad]
+    steer_rate: float  # [rad/s], over the last step
+    normal_force: float  # F_N, vertical, positive up [N]
+    lateral_force: float  # F_y in the wheel frame, positive to the left of the wheel [N]
+
+
+@dataclass(frozen=True, slots=True)
+class SteerCommand:
+    """A steering command for one axle (road-wheel angle [rad]) valid from ``step``."""
+
+    step: int
+    angle: float

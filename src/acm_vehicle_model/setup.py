@@ -1,0 +1,31 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'acm_vehicle_model'
+
+data_files = [
+    ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+    ('share/' + package_name, ['package.xml']),
+]
+config_files = sorted(glob('config/*.yaml'))
+if config_files:
+    data_files.append(('share/' + package_name + '/config', config_files))
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    # YAML shipped inside the package (e.g. acm_vehicle_model/data/vehicle.yaml)
+    package_data={package_name: ['data/*.yaml']},
+    data_files=data_files,
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='ACM project',
+    maintainer_email='acm@example.invalid',
+    description='Pure-Python vehicle model core and vehicle parameters for the ACM simulator.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [],
+    },
+)

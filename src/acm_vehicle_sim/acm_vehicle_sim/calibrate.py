@@ -1,0 +1,37 @@
+"""Calibration of the one free tire value against the thesis's reference yaw-rate gain.
+
+The steady-state yaw-rate gain from front steer at 25 m/s is set by the understeer of the car,
+which here comes only from the load-degressive cornering stiffness (same tire on all corners,
+front axle more loaded): the load factor p_Ky2 is solved so that the step steer of the full
+nonlinear model, run in-process, gives Kr = 7.9963 1/s (thesis eq. 7.2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from scipy.optimize import brentq
+
+from acm_vehicle_model.params import VehicleParams
+from driver_scenarios.manoeuvres import StepSteer
+
+from .inprocess import RunConfig, simulate
+
+THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
+
+
+def steady_state_yaw_gain(params: VehicleParams) -> float:
+    result = simulate(RunConfig(params, StepSteer(), StepSteer().duration))
+    gain = result.summarize()["steady_state_yaw_gain"]
+    assert isinstance(gain, float)
+    return gain
+
+
+def calibrate_load_factor(params: VehicleParams, target: float = THESIS_KR) -> float:
+    """The cornering_stiffness_load_factor that gives ``target`` at the configured speed."""
+
+    def error(load_factor: float) -> float:
+        tire = dataclasses.replace(params.tire, cornering_stiffness_load_factor=load_factor)
+        return steady_state_yaw_gain(dataclasses.replace(params, tire=tire)) - target
+
+    return float(brentq(error, 0.8, 5.0, xtol=1e-6))

@@ -1,0 +1,174 @@
+"""Chassis node: the clock master of the lockstep exchange.
+
+Publishes /clock, odometry, the gyro (sensor_msgs/Imu) and body slip β for step k, waits for
+all four corner modules' answers of step k (bounded wall time, then an error naming the
+corner), integrates to step k+1 and repeats. At the end it writes the recorded time series
+and the digest to ``result_file`` and exits.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+
+from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.wire import CornerReport
+
+from .chassis_sim import ChassisSim
+from .results import RunResult
+
+
+class ChassisNode(Node):
+    def __init__(self) -> None:
+        super().__init__("chassis")
+        params = ros_io.declare_vehicle_params(self)
+        duration = float(self.declare_parameter("duration", 10.0).value)
+        if not math.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+        self.result_file = str(self.declare_parameter("result_file", "").value)
+        self.scenario = str(self.declare_parameter("scenario", "").value)
+        self.step_timeout = float(self.declare_parameter("step_timeout", 10.0).value)
+        self.startup_timeout = float(self.declare_parameter("startup_timeout", 60.0).value)
+        self.expected_nodes = [
+            n for n in self.declare_parameter("expected_nodes", [""]).value if n]
+        noise = float(self.declare_parameter("gyro_noise_std", 0.0).value)
+        seed = int(self.declare_parameter("noise_seed", 0).value)
+        self.params = params
+        self.sim = ChassisSim(params, gyro_noise_std=noise, noise_seed=seed)
+        self.steps = round(duration / params.simulation.dt)
+        self.dt_ns = params.simulation.dt_ns
+
+        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK.name,
+                                               ros_io.qos(contract.CLOCK_QOS))
+        self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
+        self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
+        self.beta_pub = self.create_publisher(Vector3Stamped, contract.BODY_SLIP.name, lockstep)
+        self.joints: dict[int, dict[int, JointState]] = {}
+        self.wrenches: dict[int, dict[int, WrenchStamped]] = {}
+        self.corner_subs = []
+        for c in CORNERS:
+            self.corner_subs.append(self.create_subscription(
+                JointState, contract.corner_steer_state(c.label).name,
+                lambda msg, i=int(c): self.on_corner(self.joints, i, msg), lockstep))
+            self.corner_subs.append(self.create_subscription(
+                WrenchStamped, contract.corner_tire_wrench(c.label).name,
+                lambda msg, i=int(c): self.on_corner(self.wrenches, i, msg), lockstep))
+
+        self._odom = Odometry()
+        self._imu = Imu()
+        self._imu.header.frame_id = contract.BASE_FRAME
+        self._imu.orientation_covariance[0] = -1.0  # orientation not provided by the gyro
+        self.started = False
+        self.finished = False
+        self.exit_code = 0
+        self.t_start = time.monotonic()
+        self.t_wait = time.monotonic()
+        self.t_run = 0.0
+        self.last_progress = 0.0
+        self.create_timer(0.05, self.watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # --- start-up: wait (bounded) until the graph is there -------------------------------
+    def graph_ready(self) -> list[str]:
+        missing = []
+        names = {n for n, _ in self.get_node_names_and_namespaces()}
+        missing += [f"node {n!r}" for n in self.expected_nodes if n not in names]
+        for c in CORNERS:
+            for topic in (contract.corner_steer_state(c.label), contract.corner_tire_wrench(c.label)):
+                if self.count_publishers(topic.name) < 1:
+                    missing.append(f"publisher of {topic.name}")
+        if self.odom_pub.get_subscription_count() < len(CORNERS):
+            missing.append(f"{len(CORNERS)} subscribers of {contract.ODOM.name}")
+        return missing
+
+    def watchdog(self) -> None:
+        now = time.monotonic()
+        if not self.started:
+            missing = self.graph_ready()
+            if not missing:
+                self.started = True
+                self.t_run = now
+                self.publish_step()
+            elif now - self.t_start > self.startup_timeout:
+                self.fail(f"graph not ready after {self.startup_timeout:g} s: missing "
+                          + ", ".join(missing))
+            return
+        if self.finished:
+            return
+        if now - self.t_wait > self.step_timeout:
+            k = self.sim.step
+            silent = [f"corner_{c.label}" for c in CORNERS
+                      if int(c) not in self.joints.get(k, {}) or int(c) not in self.wrenches.get(k, {})]
+            self.fail(f"corner module(s) {', '.join(silent)} did not answer step {k} "
+                      f"(t = {k * self.dt_ns * 1e-9:.3f} s) within {self.step_timeout:g} s")
+        elif now - self.last_progress >= 1.0:
+            self.last_progress = now
+            sim_t = self.sim.time_ns * 1e-9
+            print(f"progress sim_t={sim_t:.3f} wall_t={now - self.t_run:.3f} "
+                  f"end_t={self.steps * self.dt_ns * 1e-9:.3f}", flush=True)
+
+    def fail(self, message: str) -> None:
+        self.get_logger().error(message)
+        print(f"error: {message}", file=sys.stderr, flush=True)
+        self.exit_code = 3
+        self.finished = True
+
+    # --- the lockstep ----------------------------------------------------------------------
+    def publish_step(self) -> None:
+        sim = self.sim
+        ns = sim.time_ns
+        t = ros_io.stamp(ns)
+        self.t_wait = time.monotonic()
+        self.clock_pub.publish(ClockMsg(clock=t))
+        self.odom_pub.publish(ros_io.fill_odometry(self._odom, sim.wire_state(), ns))
+        imu = sim.imu()
+        msg = self._imu
+        msg.header.stamp = t
+        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = imu.angular_velocity
+        (msg.linear_acceleration.x, msg.linear_acceleration.y,
+         msg.linear_acceleration.z) = imu.linear_acceleration
+        self.imu_pub.publish(msg)
+        self.beta_pub.publish(ros_io.body_slip_msg(sim.beta(), ns))
+
+    def on_corner(self, store: dict[int, dict[int, object]], index: int, msg: object) -> None:
+        step = ros_io.step_of(msg.header.stamp, self.dt_ns)  # type: ignore[attr-defined]
+        store.setdefault(step, {})[index] = msg
+        k = self.sim.step
+        joints, wrenches = self.joints.get(k, {}), self.wrenches.get(k, {})
+        if self.finished or len(joints) < len(CORNERS) or len(wrenches) < len(CORNERS):
+            return
+        reports: list[CornerReport] = [
+            ros_io.corner_report(joints[int(c)], wrenches[int(c)], self.dt_ns) for c in CORNERS]
+        del self.joints[k], self.wrenches[k]
+        self.sim.record(reports)
+        if k >= self.steps:
+            self.finish()
+            return
+        self.sim.advance(reports)
+        self.publish_step()
+
+    def finish(self) -> None:
+        wall = time.monotonic() - self.t_run
+        if self.result_file:
+            RunResult(
+                series=self.sim.series(), digest=self.sim.digest, wall_time_s=wall,
+                scenario=self.scenario, mode="graph",
+                mu=self.params.environment.friction_coefficient,
+                speed=self.params.simulation.speed,
+                rate_hz=self.params.simulation.exchange_rate,
+            ).save(self.result_file)
+        print(f"done steps={self.steps} wall_t={wall:.3f} digest={self.sim.digest}", flush=True)
+        self.finished = True
+
+
+def main(args: list[str] | None = None) -> None:
+    raise SystemExit(ros_io.run_node(ChassisNode, args))

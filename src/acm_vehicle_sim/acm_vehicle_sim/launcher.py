@@ -1,0 +1,218 @@
+"""Start the node graph as one OS process per node, resolved like ``ros2 run`` does.
+
+Each node gets the safe DDS defaults (shared memory only, localhost discovery) and a
+ROS_DOMAIN_ID that no other run on this machine holds (an advisory file lock per domain id),
+unless the caller overrides them. Logs of every node go to the run directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+SAFE_DDS_ENV = {
+    "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+}
+DOMAIN_LOCK_DIR = Path(os.environ.get("ACM_SIM_LOCK_DIR", "/tmp/acm-sim-domains"))
+DOMAIN_IDS = range(1, 101)  # valid for Fast DDS with the default port mapping
+
+
+class LaunchError(RuntimeError):
+    """A node could not be resolved, started, or it died; the message names it."""
+
+
+def resolve_executable(package: str, executable: str) -> Path:
+    """``<prefix>/lib/<package>/<executable>`` from the ament index, as ``ros2 run`` does."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        raise LaunchError(f"package {package!r} not found in the ament index "
+                          f"(AMENT_PREFIX_PATH); did you source env.sh?") from None
+    path = Path(prefix) / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise LaunchError(f"executable {executable!r} not found in {path.parent}")
+    return path
+
+
+@contextlib.contextmanager
+def domain_id(explicit: int | None = None) -> Iterator[int]:
+    """Hold a ROS domain id for the run: the explicit one, or a free one from the lock dir."""
+    if explicit is not None:
+        yield explicit
+        return
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    candidates = list(DOMAIN_IDS)
+    random.shuffle(candidates)
+    for candidate in candidates:
+        fd = os.open(DOMAIN_LOCK_DIR / f"{candidate}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        try:
+            yield candidate
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+        return
+    raise LaunchError(f"no free ROS domain id in {DOMAIN_IDS} (all locked in {DOMAIN_LOCK_DIR})")
+
+
+def ros_environment(domain: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    env = dict(os.environ if base is None else base)
+    for key, value in SAFE_DDS_ENV.items():
+        env.setdefault(key, value)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    package: str
+    executable: str
+    parameters: dict[str, object] = field(default_factory=dict)
+
+    def argv(self) -> list[str]:
+        args = [str(resolve_executable(self.package, self.executable)),
+                "--ros-args", "-r", f"__node:={self.name}"]
+        for key, value in self.parameters.items():
+            args += ["-p", f"{key}:={_param_literal(value)}"]
+        return args
+
+
+def _param_literal(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list | tuple):
+        return "[" + ",".join(_param_literal(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f"'{value}'" if value == "" or re.fullmatch(r"[-+0-9.eE]+", value) else value
+    return repr(value)
+
+
+@dataclass
+class Process:
+    spec: NodeSpec
+    popen: subprocess.Popen[bytes]
+    log_path: Path
+    log: IO[bytes]
+
+    def tail(self, lines: int = 30) -> str:
+        self.log.flush()
+        text = self.log_path.read_text(encoding="utf-8", errors="replace").splitlines()
+        return "\n".join(text[-lines:])
+
+
+class Graph:
+    """A set of running node processes with one shared log directory."""
+
+    def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
+        self.run_dir = run_dir
+        self.env = env
+        self.processes: list[Process] = []
+
+    def start(self, spec: NodeSpec) -> Process:
+        log_path = self.run_dir / f"{spec.name}.log"
+        log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        try:
+            popen = subprocess.Popen(spec.argv(), stdout=log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=self.env,
+                                     start_new_session=True)
+        except OSError as exc:
+            log.close()
+            raise LaunchError(f"cannot start node {spec.name!r}: {exc}") from None
+        process = Process(spec, popen, log_path, log)
+        self.processes.append(process)
+        return process
+
+    def find(self, name: str) -> Process:
+        for process in self.processes:
+            if process.spec.name == name:
+                return process
+        raise KeyError(name)
+
+    def dead(self) -> list[Process]:
+        return [p for p in self.processes if p.popen.poll() is not None]
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """SIGINT every node, then SIGTERM, then SIGKILL: nothing is left running."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            alive = [p for p in self.processes if p.popen.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.popen.pid, sig)
+            deadline = time.monotonic() + wait
+            for p in alive:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.popen.wait(max(0.0, deadline - time.monotonic()))
+        for p in self.processes:
+            p.log.close()
+
+
+def progress_line(log_path: Path) -> str | None:
+    """The last ``progress`` line the chassis printed, if any."""
+    try:
+        with open(log_path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 4096))
+            lines = f.read().decode(errors="replace").splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        if line.startswith("progress "):
+            return line
+    return None
+
+
+def parse_progress(line: str) -> dict[str, float]:
+    return {k: float(v) for k, v in (item.split("=") for item in line.split()[1:])}
+
+
+def report_progress(line: str | None, stream: IO[str] = sys.stderr) -> None:
+    if line is None or not stream.isatty():
+        return
+    p = parse_progress(line)
+    rtf = p["sim_t"] / p["wall_t"] if p["wall_t"] > 0 else 0.0
+    stream.write(f"\r  sim t = {p['sim_t']:6.2f} / {p['end_t']:.2f} s   real-time factor "
+                 f"{rtf:5.2f}x ")
+    stream.flush()
+
+
+def wait_for(graph: Graph, main: Process, others: Sequence[Process], timeout: float) -> None:
+    """Wait until ``main`` exits; fail with the dead node's log if any node dies before it."""
+    deadline = time.monotonic() + timeout
+    chassis_log = main.log_path
+    while main.popen.poll() is None:
+        for p in others:
+            if p.popen.poll() is not None:
+                raise LaunchError(f"node {p.spec.name!r} exited with code {p.popen.returncode} "
+                                  f"before the run ended; its log:\n{p.tail()}")
+        if time.monotonic() > deadline:
+            raise LaunchError(f"run did not finish within {timeout:g} s wall time; "
+                              f"{main.spec.name} log:\n{main.tail()}")
+        report_progress(progress_line(chassis_log))
+        time.sleep(0.1)
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    if main.popen.returncode != 0:
+        raise LaunchError(f"node {main.spec.name!r} failed with code {main.popen.returncode}; "
+                          f"its log:\n{main.tail()}")

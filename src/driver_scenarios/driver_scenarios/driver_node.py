@@ -1,0 +1,42 @@
+"""Driver node: plays a manoeuvre from the library as the front-steer command.
+
+Each /clock tick of the lockstep (step k) is answered with δf(t_k) on the front-steer topic,
+stamped t_k; the front corner modules apply it from step k+1 on.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.wire import SteerCommand
+
+from . import manoeuvres
+
+
+class DriverNode(Node):
+    def __init__(self) -> None:
+        super().__init__("driver")
+        params = ros_io.declare_vehicle_params(self)
+        self.manoeuvre = manoeuvres.get(str(self.declare_parameter("scenario", "lane_change").value))
+        self.dt_ns = params.simulation.dt_ns
+        self.last_step = -1
+        self.pub = self.create_publisher(
+            JointState, contract.FRONT_STEER_CMD.name, ros_io.qos(contract.LOCKSTEP_QOS))
+        self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
+                                 ros_io.qos(contract.CLOCK_QOS))
+
+    def on_clock(self, msg: Clock) -> None:
+        step = ros_io.step_of(msg.clock, self.dt_ns)
+        if step <= self.last_step:
+            return
+        self.last_step = step
+        angle = self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
+        self.pub.publish(ros_io.command_msg(
+            contract.FRONT_STEER_JOINT, SteerCommand(step, angle), self.dt_ns))
+
+
+def main(args: list[str] | None = None) -> None:
+    raise SystemExit(ros_io.run_node(DriverNode, args))

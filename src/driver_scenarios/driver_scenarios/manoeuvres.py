@@ -1,0 +1,80 @@
+"""Manoeuvre library: the driver's road-wheel front steering angle δf(t) (pure core).
+
+Angles are road-wheel angles [rad] (no steering-wheel ratio), positive = steer left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+
+class Manoeuvre(Protocol):
+    name: str
+    duration: float  # default length of the run [s]
+
+    def front_steer(self, t: float) -> float: ...
+
+
+@dataclass(frozen=True)
+class Straight:
+    name: str = "straight"
+    duration: float = 10.0
+
+    def front_steer(self, t: float) -> float:
+        return 0.0
+
+
+@dataclass(frozen=True)
+class LaneChange:
+    """One full sine period of front steer (thesis Fig. 6.1): ±0.2° at 90 km/h.
+
+    With the thesis's Kr ≈ 8 1/s this gives a yaw-rate peak of about 1.6 °/s and moves the car
+    about 3.5 m sideways; the lane change is over 1.0 + 5.5 s into the run, about 160 m.
+    """
+
+    amplitude: float = math.radians(0.2)
+    start: float = 1.0
+    period: float = 5.5
+    name: str = "lane_change"
+    duration: float = 10.0
+
+    def front_steer(self, t: float) -> float:
+        tau = t - self.start
+        if tau <= 0.0 or tau >= self.period:
+            return 0.0
+        return self.amplitude * math.sin(2.0 * math.pi * tau / self.period)
+
+
+@dataclass(frozen=True)
+class StepSteer:
+    """Ramp to a constant front steer and hold it: the steady-state yaw-rate gain test."""
+
+    amplitude: float = math.radians(0.2)
+    start: float = 1.0
+    ramp: float = 0.2
+    name: str = "step_steer"
+    duration: float = 10.0
+
+    def front_steer(self, t: float) -> float:
+        tau = t - self.start
+        if tau <= 0.0:
+            return 0.0
+        if tau >= self.ramp:
+            return self.amplitude
+        return self.amplitude * tau / self.ramp
+
+
+SCENARIOS: dict[str, Manoeuvre] = {
+    m.name: m for m in (LaneChange(), StepSteer(), Straight())
+}
+
+
+def get(name: str) -> Manoeuvre:
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(
+            f"scenario: unknown {name!r}; choose one of {', '.join(SCENARIOS)}"
+        ) from None

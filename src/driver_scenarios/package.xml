@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>driver_scenarios</name>
+  <version>0.1.0</version>
+  <description>Scripted driver input scenarios published as ROS 2 messages.</description>
+  <maintainer email="acm@example.invalid">ACM project</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>acm_vehicle_model</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

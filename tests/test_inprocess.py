@@ -1,0 +1,67 @@
+"""In-process runs of the composed cores against the thesis's figures and a coupled reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from acm_vehicle_model import params as P
+from acm_vehicle_model.reference import simulate_reference
+from acm_vehicle_sim.calibrate import THESIS_KR
+from acm_vehicle_sim.inprocess import RunConfig, simulate
+from driver_scenarios.manoeuvres import LaneChange, StepSteer, get
+
+PARAMS = P.load()
+
+
+def run(scenario: str, mu: float = 0.7) -> dict:
+    m = get(scenario)
+    return simulate(RunConfig(PARAMS.with_overrides(mu=mu), m, m.duration)).summarize()
+
+
+def test_step_steer_gain_equals_thesis_kr() -> None:
+    s = run("step_steer")
+    assert s["steady_state_yaw_gain"] == pytest.approx(THESIS_KR, rel=0.05)
+    assert s["steady_state_yaw_gain"] == pytest.approx(THESIS_KR, rel=1e-3)  # as calibrated
+
+
+def test_lane_change_matches_thesis_figures() -> None:
+    dry = run("lane_change", 0.7)
+    assert dry["front_steer_peak_deg"] == pytest.approx(0.2, abs=0.01)
+    assert 1.4 <= dry["yaw_rate_peak_deg_s"] <= 2.0
+    assert 3.0 <= dry["lateral_offset_m"] <= 4.0
+    ice = run("lane_change", 0.07)
+    assert ice["yaw_rate_peak_deg_s"] < dry["yaw_rate_peak_deg_s"]
+    assert ice["beta_peak_deg"] > dry["beta_peak_deg"]
+
+
+def test_same_run_same_digest_and_noise_is_seeded() -> None:
+    m = LaneChange()
+    a = simulate(RunConfig(PARAMS, m, 2.0)).digest
+    assert a == simulate(RunConfig(PARAMS, m, 2.0)).digest
+    assert a != simulate(RunConfig(PARAMS.with_overrides(mu=0.07), m, 2.0)).digest
+
+
+@pytest.mark.parametrize("mu", [0.7, 0.07])
+def test_lockstep_matches_fully_coupled_reference(mu: float) -> None:
+    """Exchange at 200 Hz (ZOH forces, one-step actuation delay) vs solve_ivp rtol 1e-10."""
+    params = PARAMS.with_overrides(mu=mu)
+    m = LaneChange()
+    t, x = simulate_reference(params, m.front_steer, m.duration, rtol=1e-10)
+    result = simulate(RunConfig(params, m, m.duration))
+    assert np.allclose(result.column("t"), t, rtol=0, atol=1e-12)
+    ref_peak = float(np.max(np.abs(x[:, 11])))
+    peak = float(np.max(np.abs(result.column("r"))))
+    assert abs(peak - ref_peak) < 0.01 * ref_peak
+    assert abs(result.column("Y")[-1] - x[-1, 1]) < 0.02
+
+
+def test_step_steer_reference_gain() -> None:
+    m = StepSteer()
+    t, x = simulate_reference(PARAMS, m.front_steer, m.duration)
+    final = t >= t[-1] - 1.0
+    gain = np.mean(x[final, 11]) / np.mean(0.5 * (x[final, 12] + x[final, 13]))
+    assert gain == pytest.approx(THESIS_KR, rel=0.01)
+    assert math.isfinite(gain)
