@@ -3,7 +3,7 @@
 #   - activates .venv (ROS 2 Jazzy from PyPI wheels, colcon, tools)
 #   - sources colcon's install/setup.sh (AMENT_PREFIX_PATH, PYTHONPATH of src/* packages)
 #   - puts bin/ (acm-sim shim) on PATH
-#   - exports safe DDS defaults unless already set (ROS_DOMAIN_ID is left to the launcher)
+#   - exports FASTDDS_BUILTIN_TRANSPORTS=SHM unless set (ROS_DOMAIN_ID is left to the launcher)
 # bash and zsh find this file wherever it is sourced from; plain sh cannot, so under sh
 # source it from the repo root or set ACM_ROOT first.
 
@@ -60,9 +60,10 @@ case ":$PATH:" in
     *) PATH=$ACM_ROOT/bin:$PATH; export PATH ;;
 esac
 
+# Shared memory only: with the default (SUBNET) discovery range this opens no socket at all.
+# Not LOCALHOST: rmw_fastrtps then adds a UDP transport (see acm_vehicle_sim/launcher.py).
 : "${FASTDDS_BUILTIN_TRANSPORTS:=SHM}"
-: "${ROS_AUTOMATIC_DISCOVERY_RANGE:=LOCALHOST}"
-export FASTDDS_BUILTIN_TRANSPORTS ROS_AUTOMATIC_DISCOVERY_RANGE
+export FASTDDS_BUILTIN_TRANSPORTS
 
 case $_acm_opts in *u*) set -u ;; esac
 unset _acm_opts

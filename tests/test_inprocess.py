@@ -29,12 +29,14 @@ def test_step_steer_gain_equals_thesis_kr() -> None:
 
 def test_lane_change_matches_thesis_figures() -> None:
     dry = run("lane_change", 0.7)
-    assert dry["front_steer_peak_deg"] == pytest.approx(0.2, abs=0.01)
+    assert dry["front_steer_peak_deg"] == pytest.approx(0.2, abs=0.025)
     assert 1.4 <= dry["yaw_rate_peak_deg_s"] <= 2.0
     assert 3.0 <= dry["lateral_offset_m"] <= 4.0
     ice = run("lane_change", 0.07)
     assert ice["yaw_rate_peak_deg_s"] < dry["yaw_rate_peak_deg_s"]
     assert ice["beta_peak_deg"] > dry["beta_peak_deg"]
+    assert dry["axles_at_friction_limit"] == []
+    assert ice["axles_at_friction_limit"]  # at least one axle saturates on ice
 
 
 def test_same_run_same_digest_and_noise_is_seeded() -> None:

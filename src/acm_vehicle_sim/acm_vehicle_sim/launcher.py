@@ -1,8 +1,15 @@
 """Start the node graph as one OS process per node, resolved like ``ros2 run`` does.
 
-Each node gets the safe DDS defaults (shared memory only, localhost discovery) and a
-ROS_DOMAIN_ID that no other run on this machine holds (an advisory file lock per domain id),
-unless the caller overrides them. Logs of every node go to the run directory.
+Each node gets the safe DDS defaults and a ROS_DOMAIN_ID that no other run on this machine
+holds (an advisory file lock per domain id), unless the caller overrides them. Logs of every
+node go to the run directory.
+
+Why SUBNET and not LOCALHOST: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, rmw_fastrtps_cpp
+(Jazzy) replaces the built-in transports by SHM *plus a UDPv4 transport* (bound to 0.0.0.0)
+for its 127.0.0.1 static peer, whatever FASTDDS_BUILTIN_TRANSPORTS says: every process then
+opens five UDP sockets (measured; see tests/test_graph.py). With the range left at SUBNET,
+Fast DDS keeps its built-in transports, which FASTDDS_BUILTIN_TRANSPORTS=SHM restricts to
+shared memory: discovery and data never touch a socket, so nothing can leave the machine.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from typing import IO
 
 SAFE_DDS_ENV = {
     "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
-    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",  # see the module docstring
 }
 DOMAIN_LOCK_DIR = Path(os.environ.get("ACM_SIM_LOCK_DIR", "/tmp/acm-sim-domains"))
 DOMAIN_IDS = range(1, 101)  # valid for Fast DDS with the default port mapping
@@ -74,9 +81,13 @@ def domain_id(explicit: int | None = None) -> Iterator[int]:
 
 
 def ros_environment(domain: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of every node: the caller's, with the safe DDS settings unless the
+    caller set them explicitly (ACM_SIM_DDS_OVERRIDE=1 keeps the caller's values)."""
     env = dict(os.environ if base is None else base)
+    keep = env.get("ACM_SIM_DDS_OVERRIDE") == "1"
     for key, value in SAFE_DDS_ENV.items():
-        env.setdefault(key, value)
+        if not keep or key not in env:
+            env[key] = value
     env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env

@@ -23,6 +23,9 @@ COLUMNS: tuple[str, ...] = (
     *(f"{c.label}_{f}" for c in CORNERS for f in CORNER_FIELDS),
 )
 COL = {name: i for i, name in enumerate(COLUMNS)}
+# An axle is "at its friction limit" when its lateral force is within 5 % of μ·ΣF_N: the
+# Magic-Formula curve is flat there, more slip adds almost no force.
+FRICTION_LIMIT = 0.95
 
 
 @dataclass
@@ -62,6 +65,7 @@ class RunResult:
             "lateral_offset_m": float(self.column("Y")[-1]),
             "steady_state_yaw_gain": gain if math.isfinite(gain) else None,
             "friction_use_peak": {k: float(v) for k, v in friction.items()},
+            "axles_at_friction_limit": [k for k, v in friction.items() if v >= FRICTION_LIMIT],
             "sim_time_s": float(t[-1]),
             "wall_time_s": self.wall_time_s,
             "steps": int(len(t) - 1),

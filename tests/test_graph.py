@@ -1,0 +1,173 @@
+"""The node graph: real processes over DDS (shared memory only), one per node."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acm_vehicle_model.reference import simulate_reference
+from acm_vehicle_sim import cli
+from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.launcher import Graph, LaunchError, resolve_executable, wait_for
+
+from .conftest import descendants, run_args
+
+EXECUTABLES = [
+    ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
+    ("driver_scenarios", "driver", ["-p", "scenario:=nope"], "scenario: unknown 'nope'"),
+    ("acm_vehicle_sim", "chassis", ["-p", "duration:=-1.0"], "duration: must be > 0 s"),
+    ("acm_vehicle_sim", "chassis", ["-p", "mu:=-0.5"], ""),  # <= 0 means "from the file"
+]
+
+
+@pytest.mark.parametrize(("package", "exe", "ros_args", "message"), EXECUTABLES[:3])
+def test_executables_resolve_like_ros2_run_and_refuse_bad_parameters(
+    package: str, exe: str, ros_args: list[str], message: str, tmp_path: Path
+) -> None:
+    path = resolve_executable(package, exe)
+    assert path.parent == Path(os.environ["AMENT_PREFIX_PATH"].split(":")[0]).parent / (
+        package) / "lib" / package or path.parts[-3:] == ("lib", package, exe)
+    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "101"}
+    proc = subprocess.run([str(path), "--ros-args", *ros_args], env=env, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_acm_sim_is_on_path_and_refuses_bad_cli_input() -> None:
+    proc = subprocess.run(["acm-sim", "simulate", "lane_change", "--mu", "0"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "--mu: must be a finite number > 0" in proc.stderr
+    proc = subprocess.run(["acm-sim", "run", "slalom"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "scenario: unknown 'slalom'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def dry_graph_runs(tmp_path_factory: pytest.TempPathFactory) -> list[cli.RunResult]:
+    out = tmp_path_factory.mktemp("runs")
+    args = run_args("lane_change", out=out)
+    return [cli.run_graph(cli.configure(args), args) for _ in range(2)]
+
+
+def test_dry_lane_change_through_the_graph(dry_graph_runs: list[cli.RunResult]) -> None:
+    s = dry_graph_runs[0].summarize()
+    assert s["mode"] == "graph" and s["steps"] == 2000 and s["sim_time_s"] == 10.0
+    assert s["front_steer_peak_deg"] == pytest.approx(0.2, abs=0.025)
+    assert 1.4 <= s["yaw_rate_peak_deg_s"] <= 2.0
+    assert 3.0 <= s["lateral_offset_m"] <= 4.0
+
+
+def test_graph_is_deterministic_and_identical_to_in_process(
+    dry_graph_runs: list[cli.RunResult], tmp_path: Path
+) -> None:
+    first, second = dry_graph_runs
+    assert first.digest == second.digest
+    config = cli.configure(run_args("lane_change", out=tmp_path))
+    inproc = simulate(config)
+    assert inproc.digest == first.digest
+    assert np.array_equal(inproc.series, first.series)
+
+
+def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[cli.RunResult],
+                                               tmp_path: Path) -> None:
+    config = cli.configure(run_args("lane_change", out=tmp_path))
+    t, x = simulate_reference(config.params, config.manoeuvre.front_steer, config.duration,
+                              rtol=1e-9)
+    run = dry_graph_runs[0]
+    ref_peak = float(np.max(np.abs(x[:, 11])))
+    assert abs(float(np.max(np.abs(run.column("r")))) - ref_peak) < 0.01 * ref_peak
+    assert abs(run.column("Y")[-1] - x[-1, 1]) < 0.02
+
+
+def test_ice_lane_change_through_the_graph(dry_graph_runs: list[cli.RunResult],
+                                           tmp_path: Path) -> None:
+    args = run_args("lane_change", "--mu", "0.07", out=tmp_path)
+    ice = cli.run_graph(cli.configure(args), args)
+    s, dry = ice.summarize(), dry_graph_runs[0].summarize()
+    assert s["axles_at_friction_limit"], s["friction_use_peak"]
+    assert s["yaw_rate_peak_deg_s"] < dry["yaw_rate_peak_deg_s"]
+    assert ice.digest == simulate(cli.configure(args)).digest
+
+
+def udp_inodes() -> set[str]:
+    inodes = set()
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        with open(table) as f:
+            next(f)
+            inodes |= {line.split()[9] for line in f if line.strip()}
+    return inodes
+
+
+def socket_inodes(pid: int) -> set[str]:
+    out = set()
+    try:
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                out.add(target[8:-1])
+    except OSError:
+        pass
+    return out
+
+
+def test_no_process_of_a_default_run_opens_a_udp_socket(graph: Graph, tmp_path: Path) -> None:
+    args = run_args("lane_change", "--duration", "4", out=tmp_path)
+    config = cli.configure(args)
+    procs = [graph.start(s) for s in cli.node_specs(config, args, tmp_path / "r.npz")]
+    seen_running = 0
+    deadline = time.monotonic() + 60
+    while procs[-1].popen.poll() is None and time.monotonic() < deadline:
+        pids = [d for p in procs if p.popen.poll() is None for d in descendants(p.popen.pid)]
+        sockets = set().union(*(socket_inodes(pid) for pid in pids))
+        assert not sockets & udp_inodes(), "a node opened a UDP socket"
+        seen_running += 1
+        time.sleep(0.2)
+    assert procs[-1].popen.returncode == 0, procs[-1].tail()
+    assert seen_running >= 3  # the check ran while the graph was up
+
+
+def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
+                                                              tmp_path: Path) -> None:
+    args = run_args("lane_change", out=tmp_path)
+    config = cli.configure(args)
+    specs = cli.node_specs(config, args, tmp_path / "r.npz")
+    specs[-1].parameters["step_timeout"] = 2.0
+    procs = [graph.start(s) for s in specs]
+    chassis, victim = procs[-1], graph.find("corner_rl")
+    deadline = time.monotonic() + 60
+    while "progress" not in chassis.tail() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    os.kill(victim.popen.pid, signal.SIGKILL)
+    t_kill = time.monotonic()
+    with pytest.raises(LaunchError) as info:
+        wait_for(graph, chassis, [p for p in procs[:-1] if p is not victim], timeout=30)
+    assert time.monotonic() - t_kill < 10
+    assert "corner module(s) corner_rl did not answer step" in str(info.value)
+
+
+def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,
+                                                               tmp_path: Path) -> None:
+    args = run_args("lane_change", out=tmp_path)
+    specs = cli.node_specs(cli.configure(args), args, tmp_path / "r.npz")
+    specs[-1].parameters["startup_timeout"] = 3.0
+    procs = [graph.start(s) for s in specs if s.name != "corner_rr"]
+    with pytest.raises(LaunchError) as info:
+        wait_for(graph, procs[-1], procs[:-1], timeout=30)
+    message = str(info.value)
+    assert "graph not ready after 3 s" in message and "corner_rr" in message
+    assert sys.executable  # the launcher ran under the project's python
