@@ -37,16 +37,23 @@ $(VENV_STAMP): $(REQ_FILE) requirements.txt
 build: $(VENV_STAMP)
 	$(COLCON) build $(COLCON_BUILD_FLAGS)
 
-test: setup
+test: setup lint
 	$(PY_ENV) python -m pytest tests -q
 
 demo: setup
 	$(PY_ENV) acm-sim demo
 
+# The pure cores (no rclpy import): mypy --strict. The ROS shells are exercised by the graph tests.
+CORE_MODULES := $(filter-out %/ros_io.py,$(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py)) \
+	src/acm_corner_modules/acm_corner_modules/corner_module.py \
+	src/driver_scenarios/driver_scenarios/manoeuvres.py \
+	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py results.py inprocess.py \
+	calibrate.py launcher.py)
+
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)
 	rc=0; $(VENV)/bin/ruff check . || rc=1; \
-	$(VENV)/bin/mypy --strict src/acm_vehicle_model/acm_vehicle_model || rc=1; exit $$rc
+	$(VENV)/bin/mypy --strict $(CORE_MODULES) || rc=1; exit $$rc
 
 clean:
 	rm -rf build install log out .mypy_cache .ruff_cache .pytest_cache

@@ -83,7 +83,7 @@ def test_graph_is_deterministic_and_identical_to_in_process(
 def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[cli.RunResult],
                                                tmp_path: Path) -> None:
     config = cli.configure(run_args("lane_change", out=tmp_path))
-    t, x = simulate_reference(config.params, config.manoeuvre.front_steer, config.duration,
+    _, x = simulate_reference(config.params, config.manoeuvre.front_steer, config.duration,
                               rtol=1e-9)
     run = dry_graph_runs[0]
     ref_peak = float(np.max(np.abs(x[:, 11])))

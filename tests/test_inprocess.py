@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from acm_vehicle_model import params as P
+from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim.calibrate import THESIS_KR
 from acm_vehicle_sim.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange, StepSteer, get
 
-PARAMS = P.load()
+PARAMS = vp.load()
 
 
 def run(scenario: str, mu: float = 0.7) -> dict:

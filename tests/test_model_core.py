@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from acm_vehicle_model import params as P
+from acm_vehicle_model import params as vp
 from acm_vehicle_model import tire
 from acm_vehicle_model.actuator import ActuatorStep
 from acm_vehicle_model.chassis import ChassisModel, WheelLoad, initial_state, to_wire
@@ -14,7 +14,7 @@ from acm_vehicle_model.corners import CORNERS, Corner, corner_forces, corner_geo
 from acm_vehicle_model.geometry import euler_to_quaternion, quaternion_to_euler
 from acm_vehicle_model.params import Actuator
 
-PARAMS = P.load()
+PARAMS = vp.load()
 
 
 def test_magic_formula_peak_is_mu_fz_and_small_slip_does_not_depend_on_mu() -> None:

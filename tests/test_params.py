@@ -8,15 +8,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from acm_vehicle_model import params as P
+from acm_vehicle_model import params as vp
 
 
 def document() -> dict:
-    return yaml.safe_load(P.DEFAULT_VEHICLE_FILE.read_text())
+    return yaml.safe_load(vp.DEFAULT_VEHICLE_FILE.read_text())
 
 
 def test_packaged_vehicle_is_valid_and_in_the_thesis_load_band() -> None:
-    p = P.load()
+    p = vp.load()
     body = p.body
     weight = body.mass * p.environment.gravity
     front = 0.5 * weight * body.cg_to_rear_axle / body.wheelbase
@@ -37,7 +37,8 @@ def edit(path: str, value: object) -> dict:
     ("path", "value", "fragment"),
     [
         ("body.mass", -1450.0, "body.mass: -1450.0 is outside the allowed range (100, 20000] kg"),
-        ("environment.friction_coefficient", 0.0, "environment.friction_coefficient: 0.0 is outside"),
+        ("environment.friction_coefficient", 0.0,
+         "environment.friction_coefficient: 0.0 is outside"),
         ("body.cg_height", "tall", "body.cg_height: expected a number"),
         ("simulation.physics_substeps", 1.5, "simulation.physics_substeps: must be an integer"),
         ("tire.shape_factor", float("nan"), "tire.shape_factor: must be finite"),
@@ -45,43 +46,43 @@ def edit(path: str, value: object) -> dict:
     ],
 )
 def test_bad_values_name_the_field_and_range(path: str, value: object, fragment: str) -> None:
-    with pytest.raises(P.ParameterError) as info:
-        P.parse(edit(path, value))
+    with pytest.raises(vp.ParameterError) as info:
+        vp.parse(edit(path, value))
     assert fragment in str(info.value)
 
 
 def test_unknown_key_missing_key_and_wrong_unit_are_refused() -> None:
     doc = document()
     doc["body"]["wheel_count"] = {"value": 4, "unit": "1"}
-    with pytest.raises(P.ParameterError, match=r"body.wheel_count: unknown key"):
-        P.parse(doc)
+    with pytest.raises(vp.ParameterError, match=r"body.wheel_count: unknown key"):
+        vp.parse(doc)
     doc = document()
     del doc["tire"]["nominal_load"]
-    with pytest.raises(P.ParameterError, match=r"tire.nominal_load: missing"):
-        P.parse(doc)
+    with pytest.raises(vp.ParameterError, match=r"tire.nominal_load: missing"):
+        vp.parse(doc)
     doc = document()
     doc["body"]["mass"]["unit"] = "lb"
-    with pytest.raises(P.ParameterError, match=r"body.mass: unit must be 'kg'"):
-        P.parse(doc)
+    with pytest.raises(vp.ParameterError, match=r"body.mass: unit must be 'kg'"):
+        vp.parse(doc)
     doc = document()
     doc["aero"] = {}
-    with pytest.raises(P.ParameterError, match=r"aero: unknown section"):
-        P.parse(doc)
+    with pytest.raises(vp.ParameterError, match=r"aero: unknown section"):
+        vp.parse(doc)
 
 
 def test_missing_file_and_bad_yaml(tmp_path: Path) -> None:
-    with pytest.raises(P.ParameterError, match="cannot read vehicle parameter file"):
-        P.load(tmp_path / "nope.yaml")
+    with pytest.raises(vp.ParameterError, match="cannot read vehicle parameter file"):
+        vp.load(tmp_path / "nope.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("body: [unclosed\n")
-    with pytest.raises(P.ParameterError, match="not valid YAML"):
-        P.load(bad)
+    with pytest.raises(vp.ParameterError, match="not valid YAML"):
+        vp.load(bad)
 
 
 def test_overrides_are_validated() -> None:
-    p = P.load()
+    p = vp.load()
     assert p.with_overrides(mu=0.07).environment.friction_coefficient == 0.07
-    with pytest.raises(P.ParameterError, match="environment.friction_coefficient"):
+    with pytest.raises(vp.ParameterError, match=r"environment\.friction_coefficient"):
         p.with_overrides(mu=-0.1)
-    with pytest.raises(P.ParameterError, match="simulation.speed"):
+    with pytest.raises(vp.ParameterError, match=r"simulation\.speed"):
         p.with_overrides(speed=0.0)

@@ -90,7 +90,8 @@ class CornerNode(Node):
         self.wrench_pub.publish(wrench)
 
     def check_timeout(self) -> None:
-        if self.pending is not None and time.monotonic() - self.pending_since > self.command_timeout:
+        waited = time.monotonic() - self.pending_since
+        if self.pending is not None and waited > self.command_timeout:
             self.try_answer(timed_out=True)
 
 

@@ -277,7 +277,9 @@ def load(path: str | Path | None = None) -> VehicleParams:
     try:
         text = file.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ParameterError(f"{file}: cannot read vehicle parameter file ({exc.strerror})") from None
+        raise ParameterError(
+            f"{file}: cannot read vehicle parameter file ({exc.strerror})"
+        ) from None
     try:
         document = yaml.safe_load(text)
     except yaml.YAMLError as exc:

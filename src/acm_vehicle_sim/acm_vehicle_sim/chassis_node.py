@@ -83,7 +83,8 @@ class ChassisNode(Node):
         names = {n for n, _ in self.get_node_names_and_namespaces()}
         missing += [f"node {n!r}" for n in self.expected_nodes if n not in names]
         for c in CORNERS:
-            for topic in (contract.corner_steer_state(c.label), contract.corner_tire_wrench(c.label)):
+            label = c.label
+            for topic in (contract.corner_steer_state(label), contract.corner_tire_wrench(label)):
                 if self.count_publishers(topic.name) < 1:
                     missing.append(f"publisher of {topic.name}")
         if self.odom_pub.get_subscription_count() < len(CORNERS):
@@ -106,8 +107,9 @@ class ChassisNode(Node):
             return
         if now - self.t_wait > self.step_timeout:
             k = self.sim.step
+            joints, wrenches = self.joints.get(k, {}), self.wrenches.get(k, {})
             silent = [f"corner_{c.label}" for c in CORNERS
-                      if int(c) not in self.joints.get(k, {}) or int(c) not in self.wrenches.get(k, {})]
+                      if int(c) not in joints or int(c) not in wrenches]
             self.fail(f"corner module(s) {', '.join(silent)} did not answer step {k} "
                       f"(t = {k * self.dt_ns * 1e-9:.3f} s) within {self.step_timeout:g} s")
         elif now - self.last_progress >= 1.0:
@@ -133,7 +135,8 @@ class ChassisNode(Node):
         imu = sim.imu()
         msg = self._imu
         msg.header.stamp = t
-        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = imu.angular_velocity
+        gyro = msg.angular_velocity
+        gyro.x, gyro.y, gyro.z = imu.angular_velocity
         (msg.linear_acceleration.x, msg.linear_acceleration.y,
          msg.linear_acceleration.z) = imu.linear_acceleration
         self.imu_pub.publish(msg)

@@ -113,9 +113,9 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
 
 def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    run_dir = (args.out / "runs" /
-               f"{stamp}-{config.manoeuvre.name}-mu{config.params.environment.friction_coefficient:g}"
-               f"-{time.monotonic_ns() % 1_000_000:06d}")
+    mu = config.params.environment.friction_coefficient
+    unique = time.monotonic_ns() % 1_000_000
+    run_dir = args.out / "runs" / f"{stamp}-{config.manoeuvre.name}-mu{mu:g}-{unique:06d}"
     run_dir.mkdir(parents=True, exist_ok=True)
     result_file = run_dir / "result.npz"
     specs = node_specs(config, args, result_file.resolve())
@@ -153,7 +153,8 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         ("yaw-rate peak", f"{summary['yaw_rate_peak_deg_s']:.4f} deg/s"),
         ("body slip peak", f"{summary['beta_peak_deg']:.4f} deg"),
         ("lateral offset (final Y)", f"{summary['lateral_offset_m']:.4f} m"),
-        ("friction use peak F/R", "{front:.3f} / {rear:.3f}".format(**summary["friction_use_peak"])),
+        ("friction use peak F/R",
+         "{front:.3f} / {rear:.3f}".format(**summary["friction_use_peak"])),
     ]
     if summary["steady_state_yaw_gain"] is not None:
         rows.append(("steady-state yaw gain", f"{summary['steady_state_yaw_gain']:.4f} 1/s"))
@@ -172,12 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "calibrate":
-            from .calibrate import THESIS_KR, calibrate_load_factor, steady_state_yaw_gain
-            params = load()
-            print(f"steady-state yaw gain now: {steady_state_yaw_gain(params):.5f} 1/s "
-                  f"(target Kr = {THESIS_KR})")
-            print(f"tire.cornering_stiffness_load_factor for Kr: {calibrate_load_factor(params):.4f}")
-            return 0
+            return calibrate()
         if args.command == "demo":
             return demo(args)
         config = configure(args)
@@ -190,6 +186,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("acm-sim: interrupted; all nodes stopped", file=sys.stderr)
         return 130
+
+
+def calibrate() -> int:
+    from .calibrate import THESIS_KR, calibrate_load_factor, steady_state_yaw_gain
+
+    params = load()
+    print(f"steady-state yaw gain now: {steady_state_yaw_gain(params):.5f} 1/s "
+          f"(target Kr = {THESIS_KR})")
+    factor = calibrate_load_factor(params)
+    print(f"tire.cornering_stiffness_load_factor for Kr: {factor:.4f}")
+    return 0
 
 
 def demo(args: argparse.Namespace) -> int:

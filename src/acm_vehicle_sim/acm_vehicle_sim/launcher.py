@@ -141,7 +141,7 @@ class Graph:
 
     def start(self, spec: NodeSpec) -> Process:
         log_path = self.run_dir / f"{spec.name}.log"
-        log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        log = open(log_path, "wb")  # closed in stop()
         try:
             popen = subprocess.Popen(spec.argv(), stdout=log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=self.env,

@@ -20,7 +20,8 @@ class DriverNode(Node):
     def __init__(self) -> None:
         super().__init__("driver")
         params = ros_io.declare_vehicle_params(self)
-        self.manoeuvre = manoeuvres.get(str(self.declare_parameter("scenario", "lane_change").value))
+        scenario = str(self.declare_parameter("scenario", "lane_change").value)
+        self.manoeuvre = manoeuvres.get(scenario)
         self.dt_ns = params.simulation.dt_ns
         self.last_step = -1
         self.pub = self.create_publisher(

@@ -11,8 +11,13 @@ from typing import Protocol
 
 
 class Manoeuvre(Protocol):
-    name: str
-    duration: float  # default length of the run [s]
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def duration(self) -> float:
+        """Default length of the run [s]."""
+        ...
 
     def front_steer(self, t: float) -> float: ...
 
