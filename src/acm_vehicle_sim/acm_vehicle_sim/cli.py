@@ -155,6 +155,7 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         ("lateral offset (final Y)", f"{summary['lateral_offset_m']:.4f} m"),
         ("friction use peak F/R",
          "{front:.3f} / {rear:.3f}".format(**summary["friction_use_peak"])),
+        ("axles at friction limit", ", ".join(summary["axles_at_friction_limit"]) or "none"),
     ]
     if summary["steady_state_yaw_gain"] is not None:
         rows.append(("steady-state yaw gain", f"{summary['steady_state_yaw_gain']:.4f} 1/s"))
