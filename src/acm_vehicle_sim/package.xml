@@ -10,6 +10,7 @@
   <exec_depend>acm_vehicle_model</exec_depend>
   <exec_depend>acm_corner_modules</exec_depend>
   <exec_depend>driver_scenarios</exec_depend>
+  <exec_depend>yaw_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -24,6 +24,8 @@ setup(
     description='Yaw-rate controller (lifecycle node) for the ACM vehicle.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'yaw_controller = yaw_controller.controller_node:main',
+        ],
     },
 )

@@ -5,7 +5,8 @@ joint state (sensor_msgs/JointState) and tire forces (geometry_msgs/WrenchStampe
 frame). The state of step k is answered once the command of step k-1 has arrived (front: from
 the driver, always; rear: from the yaw controller when ``wait_for_rear_command`` is set), or
 after ``command_timeout`` wall seconds: then the front holds its last command and the rear
-goes to neutral, and the miss is counted and logged.
+goes to neutral, and the miss is counted and logged. After such a miss the module stops
+waiting (the car drives on) until a command arrives again.
 """
 
 from __future__ import annotations
@@ -30,12 +31,13 @@ class CornerNode(Node):
         label = str(self.declare_parameter("corner", "").value)
         self.corner = Corner.parse(label)
         params = ros_io.declare_vehicle_params(self)
-        self.command_timeout = float(self.declare_parameter("command_timeout", 2.0).value)
+        self.command_timeout = float(self.declare_parameter("command_timeout", 1.0).value)
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(params, self.corner)
         self.missed_commands = 0
+        self.command_lost = False
 
         c = self.corner.label
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
@@ -55,6 +57,10 @@ class CornerNode(Node):
     def on_command(self, msg: JointState) -> None:
         command = ros_io.steer_command(msg, self.dt_ns)
         self.commands[command.step] = command
+        if self.command_lost:
+            self.command_lost = False
+            self.get_logger().info(f"steering commands from the {self.command_source} again "
+                                   f"(step {command.step})")
         self.try_answer()
 
     def on_odom(self, msg: Odometry) -> None:
@@ -70,17 +76,19 @@ class CornerNode(Node):
             command = self.commands.pop(state.step - 1, None)
             if command is not None:
                 self.module.set_command(command.angle)
-            elif self.waits_for_command and not timed_out:
+            elif self.waits_for_command and not self.command_lost and not timed_out:
                 return  # wait for the command of the previous step
             elif self.waits_for_command:
                 self.missed_commands += 1
                 if not self.corner.is_front:
                     self.module.set_command(0.0)  # rear: neutral without a controller
-                self.get_logger().error(
-                    f"no steering command for step {state.step - 1} from the "
-                    f"{self.command_source} within {self.command_timeout:g} s "
-                    f"({'holding last command' if self.corner.is_front else 'rear to neutral'}; "
-                    f"{self.missed_commands} missed)")
+                if not self.command_lost:
+                    self.command_lost = True
+                    policy = "holding last command" if self.corner.is_front else "rear to neutral"
+                    self.get_logger().error(
+                        f"no steering command for step {state.step - 1} from the "
+                        f"{self.command_source} within {self.command_timeout:g} s ({policy}; "
+                        f"not waiting until commands return)")
             for old in [s for s in self.commands if s < state.step - 1]:
                 del self.commands[old]
         self.pending = None

@@ -47,6 +47,21 @@ REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointS
                        "rad (position[0] = δr)", "-", "yaw controller")
 
 
+ACTIVE_CONTROLLER = Topic("/yaw_controller/active", "std_msgs/msg/String",
+                          "node name of the active controller, or 'none'", "-",
+                          "yaw controllers")
+
+
+def controller_yaw_rate_error(node: str) -> Topic:
+    return Topic(f"/yaw_controller/{node}/yaw_rate_error", "geometry_msgs/msg/Vector3Stamped",
+                 "rad/s (vector.x = Ψ̇des, vector.y = ΔΨ̇ = Ψ̇ − Ψ̇des)", BASE_FRAME, node)
+
+
+def controller_beta_estimate(node: str) -> Topic:
+    return Topic(f"/yaw_controller/{node}/body_slip_estimate",
+                 "geometry_msgs/msg/Vector3Stamped", "rad (vector.x = β̂)", BASE_FRAME, node)
+
+
 def corner_steer_state(corner: str) -> Topic:
     return Topic(f"/corner/{corner}/steer_state", "sensor_msgs/msg/JointState",
                  "rad, rad/s", steer_joint(corner), f"corner_{corner}")
@@ -68,5 +83,7 @@ class QosSpec:
 # Lockstep traffic must not be lost: reliable; transient-local so that a subscriber that
 # matches late (discovery race at start-up) still receives what was sent before it matched.
 LOCKSTEP_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
+# Last value for late joiners (which controller is active).
+LATCHED_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 # /clock as rclpy's time source expects it (best-effort subscribers are compatible).
 CLOCK_QOS = QosSpec(reliable=True, transient_local=False, depth=10)

@@ -7,7 +7,7 @@ scipy's ``solve_ivp`` at tight tolerances; used to measure the error the lockste
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -23,6 +23,23 @@ def _zero(_t: float) -> float:
     return 0.0
 
 
+def vehicle_derivative(
+    model: ChassisModel, x: Sequence[float], wheel_angles: Sequence[float]
+) -> tuple[float, ...]:
+    """ẋ of the chassis with each corner's forces evaluated at the state itself (no hold).
+
+    ``wheel_angles`` are the road-wheel angles δ_FL..δ_RR [rad]; this is the continuous model
+    that the lockstep exchange samples, and the one that is linearised for control design.
+    """
+    state = tuple(float(v) for v in x)
+    wire = to_wire(0, state)
+    loads = []
+    for geom, delta in zip(model.geometry, wheel_angles, strict=True):
+        forces = corner_forces(model.params, geom, wire, delta)
+        loads.append(WheelLoad(delta, forces.normal_force, forces.lateral_force))
+    return model.derivative(state, loads)
+
+
 def simulate_reference(
     params: VehicleParams,
     front_steer: SteerInput,
@@ -36,21 +53,18 @@ def simulate_reference(
     """(t, x) with x of shape (len(t), 12 + 4): chassis states, then wheel angles FL..RR."""
     model = ChassisModel(params)
     actuators = [params.actuator_front if c.is_front else params.actuator_rear for c in CORNERS]
+    if any(a.time_constant <= 0.0 for a in actuators):
+        raise ValueError("actuator time_constant: the continuous reference needs τ > 0")
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        x = tuple(float(v) for v in y[:N_STATES])
-        wire = to_wire(0, x)
-        loads = []
+        deltas = [float(v) for v in y[N_STATES:]]
         ddelta = []
-        for i, (geom, act) in enumerate(zip(model.geometry, actuators, strict=True)):
-            delta = float(y[N_STATES + i])
-            forces = corner_forces(params, geom, wire, delta)
-            loads.append(WheelLoad(delta, forces.normal_force, forces.lateral_force))
-            command = front_steer(t) if geom.corner.is_front else rear_steer(t)
+        for corner, act, delta in zip(CORNERS, actuators, deltas, strict=True):
+            command = front_steer(t) if corner.is_front else rear_steer(t)
             command = max(-act.max_angle, min(act.max_angle, command))
-            rate = (command - delta) / act.time_constant if act.time_constant > 0.0 else 0.0
+            rate = (command - delta) / act.time_constant
             ddelta.append(max(-act.max_rate, min(act.max_rate, rate)))
-        return np.array([*model.derivative(x, loads), *ddelta])
+        return np.array([*vehicle_derivative(model, y[:N_STATES].tolist(), deltas), *ddelta])
 
     y0 = np.array([*initial_state(params), 0.0, 0.0, 0.0, 0.0])
     dt = params.simulation.dt

@@ -164,7 +164,7 @@ class ChassisNode(Node):
         if self.result_file:
             RunResult(
                 series=self.sim.series(), digest=self.sim.digest, wall_time_s=wall,
-                scenario=self.scenario, mode="graph",
+                scenario=self.scenario, mode="graph", params=self.params,
                 mu=self.params.environment.friction_coefficient,
                 speed=self.params.simulation.speed,
                 rate_hz=self.params.simulation.exchange_rate,

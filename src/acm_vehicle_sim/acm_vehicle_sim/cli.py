@@ -1,7 +1,12 @@
 """``acm-sim``: run the ACM vehicle through the node graph or in-process.
 
     acm-sim run SCENARIO [--mu MU] [--speed-kmh V] [--rate HZ] [--duration S] [--json]
-    acm-sim simulate SCENARIO [same options]
+                         [--controller none|p|lqg] [--swap-at T:NAME ...]
+                         [--kill-at T[:NAME]] [--start-at T:NAME]
+    acm-sim simulate SCENARIO [same options; --swap-at only]
+    acm-sim swap-controller NAME --domain-id N
+    acm-sim evaluate [--json] [--out DIR]
+    acm-sim design [--out DIR]
     acm-sim demo
     acm-sim calibrate
 """
@@ -11,11 +16,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,9 +31,23 @@ from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from driver_scenarios import manoeuvres
 
-from .inprocess import RunConfig, simulate
-from .launcher import Graph, LaunchError, NodeSpec, domain_id, ros_environment, wait_for
+from yaw_controller.controllers import CONTROLLERS
+from yaw_controller.design import Design
+
+from .inprocess import RunConfig, Swap, simulate
+from .launcher import (
+    SAFE_DDS_ENV,
+    Graph,
+    LaunchError,
+    NodeSpec,
+    domain_id,
+    ros_environment,
+    wait_for,
+)
 from .results import RunResult
+
+if TYPE_CHECKING:
+    from .supervisor import Supervisor
 
 DEFAULT_OUT = Path("out")
 
@@ -51,6 +73,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", type=Path, help="vehicle parameter file (default: packaged V70)")
     p.add_argument("--gyro-noise", type=float, default=0.0, help="gyro noise std [rad/s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the gyro noise")
+    p.add_argument("--controller", choices=("none", *CONTROLLERS), default="none",
+                   help="yaw controller active from the start")
+    p.add_argument("--swap-at", type=_event("--swap-at", need_name=True), action="append",
+                   default=[], metavar="T:NAME",
+                   help="hot-standby swap to controller NAME at sim time T (repeatable)")
+    p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -63,13 +91,47 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output root (logs, results)")
     run.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    run.add_argument("--kill-at", type=_event("--kill-at", need_name=False), action="append",
+                     default=[], metavar="T[:NAME]",
+                     help="SIGKILL controller NAME (default: the active one) at sim time T")
+    run.add_argument("--start-at", type=_event("--start-at", need_name=True), action="append",
+                     default=[], metavar="T:NAME",
+                     help="start controller NAME as a new process at sim time T (it takes over)")
     sim = sub.add_parser("simulate", help="run the same configuration in-process")
     _add_run_options(sim)
     demo = sub.add_parser("demo", help="lane change on dry and ice through the graph")
     demo.add_argument("--out", type=Path, default=DEFAULT_OUT)
     demo.add_argument("--json", action="store_true")
     sub.add_parser("calibrate", help="solve the tire load factor for the thesis's Kr")
+    swap = sub.add_parser("swap-controller", help="activate controller NAME in a running graph")
+    swap.add_argument("name", choices=CONTROLLERS)
+    swap.add_argument("--domain-id", type=int, required=True, help="the run's ROS_DOMAIN_ID")
+    ev = sub.add_parser("evaluate", help="the thesis's four-run evaluation (section 7.4)")
+    ev.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ev.add_argument("--json", action="store_true")
+    ev.add_argument("--inprocess", action="store_true",
+                    help="nonlinear runs in-process instead of through the graph")
+    des = sub.add_parser("design", help="write the design figures and the design file")
+    des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
     return parser
+
+
+def _event(flag: str, *, need_name: bool) -> Any:
+    def parse(text: str) -> tuple[float, str | None]:
+        head, _, name = text.partition(":")
+        try:
+            t = float(head)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not T[:NAME]") from None
+        if not math.isfinite(t) or t < 0.0:
+            raise argparse.ArgumentTypeError(f"{flag}: time must be >= 0 s, got {head}")
+        if name and name not in CONTROLLERS:
+            raise argparse.ArgumentTypeError(
+                f"{flag}: unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+        if need_name and not name:
+            raise argparse.ArgumentTypeError(f"{flag}: expected T:NAME, got {text!r}")
+        return t, name or None
+    return parse
 
 
 def configure(args: argparse.Namespace) -> RunConfig:
@@ -81,8 +143,11 @@ def configure(args: argparse.Namespace) -> RunConfig:
     )
     if not math.isfinite(args.gyro_noise) or args.gyro_noise < 0.0:
         raise ParameterError(f"--gyro-noise: must be >= 0 rad/s, got {args.gyro_noise}")
+    gains = Design.load(args.design) if args.design is not None else None
     return RunConfig(params, manoeuvre, args.duration or manoeuvre.duration,
-                     gyro_noise_std=args.gyro_noise, noise_seed=args.seed)
+                     gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
+                     controller=None if args.controller == "none" else args.controller,
+                     swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains)
 
 
 def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
@@ -95,8 +160,14 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
     }
     if args.vehicle is not None:
         common["vehicle_file"] = str(args.vehicle.resolve())
+    with_controller = bool(config.controllers) or bool(getattr(args, "start_at", []))
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
-                        {**common, "corner": c.label}) for c in CORNERS]
+                        {**common, "corner": c.label,
+                         "wait_for_rear_command": with_controller and not c.is_front})
+               for c in CORNERS]
+    controllers = [controller_spec(name, config, args, common,
+                                   "active" if name == config.controller else "inactive")
+                   for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
                       {**common, "scenario": config.manoeuvre.name})
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
@@ -106,9 +177,22 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         "result_file": str(result_file),
         "gyro_noise_std": config.gyro_noise_std,
         "noise_seed": config.noise_seed,
-        "expected_nodes": [s.name for s in (*corners, driver)],
+        "expected_nodes": [s.name for s in (*corners, driver, *controllers)],
     })
-    return [*corners, driver, chassis]
+    return [*corners, driver, *controllers, chassis]
+
+
+def controller_spec(name: str, config: RunConfig, args: argparse.Namespace,
+                    common: dict[str, object], initial_state: str) -> NodeSpec:
+    parameters: dict[str, object] = {**common, "controller": name,
+                                     "initial_state": initial_state}
+    if getattr(args, "design", None) is not None:
+        parameters["design_file"] = str(args.design.resolve())
+    return NodeSpec(controller_node_name(name), "yaw_controller", "yaw_controller", parameters)
+
+
+def controller_node_name(name: str) -> str:
+    return f"yaw_{name}"
 
 
 def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
@@ -119,20 +203,91 @@ def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
     run_dir.mkdir(parents=True, exist_ok=True)
     result_file = run_dir / "result.npz"
     specs = node_specs(config, args, result_file.resolve())
+    script = Script.from_args(config, args)
     with domain_id(args.domain_id) as domain:
-        graph = Graph(run_dir, ros_environment(domain))
+        env = ros_environment(domain)
+        graph = Graph(run_dir, env)
+        print(f"acm-sim: graph on ROS_DOMAIN_ID={domain}, logs in {run_dir}", file=sys.stderr,
+              flush=True)
+        supervisor = None
         try:
+            if script.events:
+                from .supervisor import Supervisor
+                os.environ.update({k: env[k] for k in (*SAFE_DDS_ENV, "ROS_DOMAIN_ID")})
+                supervisor = Supervisor(config.params.simulation.dt_ns)
             processes = [graph.start(s) for s in specs]
             chassis = processes[-1]
-            wait_for(graph, chassis, processes[:-1], args.timeout)
+            tick = None if supervisor is None else (
+                lambda: script.tick(supervisor, graph, config, args))
+            wait_for(graph, chassis, timeout=args.timeout, tick=tick,
+                     expendable=script.expendable)
         finally:
             graph.stop()
+            if supervisor is not None:
+                supervisor.close()
     data = np.load(result_file)
+    rear = np.zeros((0, 2))
+    if supervisor is not None and supervisor.rear_commands:
+        rear = np.asarray(supervisor.rear_commands, dtype=np.float64)
     return RunResult(series=data["series"], digest=str(data["digest"]),
                      wall_time_s=_wall_time(chassis.log_path), scenario=config.manoeuvre.name,
-                     mode="graph", mu=config.params.environment.friction_coefficient,
+                     mode="graph", params=config.params,
+                     mu=config.params.environment.friction_coefficient,
                      speed=config.params.simulation.speed,
-                     rate_hz=config.params.simulation.exchange_rate)
+                     rate_hz=config.params.simulation.exchange_rate,
+                     controller=config.controller, events=script.log, rear_commands=rear)
+
+
+@dataclass
+class Script:
+    """Scripted controller events of a graph run, executed as sim time passes them."""
+
+    events: list[tuple[float, str, str | None]]  # (sim time, action, controller)
+    active: str | None
+    expendable: set[str] = field(default_factory=set)
+    log: list[dict[str, Any]] = field(default_factory=list)
+
+    @classmethod
+    def from_args(cls, config: RunConfig, args: argparse.Namespace) -> Script:
+        events = [(s.time, "swap", s.controller) for s in config.swaps]
+        events += [(t, "kill", name) for t, name in getattr(args, "kill_at", [])]
+        events += [(t, "start", name) for t, name in getattr(args, "start_at", [])]
+        script = cls(sorted(events, key=lambda e: e[0]), config.controller)
+        script.expendable = {controller_node_name(n) for _, a, n in events if a == "kill" and n}
+        if any(a == "kill" and n is None for _, a, n in events):
+            script.expendable |= {controller_node_name(n) for n in CONTROLLERS}
+        return script
+
+    def tick(self, supervisor: Supervisor, graph: Graph, config: RunConfig,
+             args: argparse.Namespace) -> None:
+        while self.events and supervisor.sim_time >= self.events[0][0]:
+            t, action, name = self.events.pop(0)
+            sim = supervisor.sim_time
+            if action == "swap":
+                assert name is not None
+                old = None if self.active is None else controller_node_name(self.active)
+                supervisor.swap(old, controller_node_name(name))
+                self.active = name
+            elif action == "kill":
+                victim = name or self.active
+                if victim is None:
+                    raise LaunchError(f"--kill-at {t:g}: no controller is active")
+                process = graph.find(controller_node_name(victim))
+                os.killpg(process.popen.pid, signal.SIGKILL)
+                if victim == self.active:
+                    self.active = None
+                name = victim
+            else:
+                assert name is not None
+                common = node_specs(config, args, Path(os.devnull))[0].parameters
+                common = {k: v for k, v in common.items()
+                          if k not in ("corner", "wait_for_rear_command")}
+                graph.start(controller_spec(name, config, args, common, "active"))
+                self.active = name
+            self.log.append({"action": action, "controller": name, "at_s": t,
+                             "sim_time_s": round(sim, 6), "wall": time.time()})
+            print(f"acm-sim: {action} {name} at sim t = {sim:.3f} s", file=sys.stderr,
+                  flush=True)
 
 
 def _wall_time(log_path: Path) -> float:
@@ -155,6 +310,8 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         ("lateral offset (final Y)", f"{summary['lateral_offset_m']:.4f} m"),
         ("friction use peak F/R",
          "{front:.3f} / {rear:.3f}".format(**summary["friction_use_peak"])),
+        ("linear demand peak F/R",
+         "{front:.3f} / {rear:.3f}".format(**summary["linear_demand_peak"])),
         ("axles at friction limit", ", ".join(summary["axles_at_friction_limit"]) or "none"),
     ]
     if summary["steady_state_yaw_gain"] is not None:
@@ -177,6 +334,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return calibrate()
         if args.command == "demo":
             return demo(args)
+        if args.command == "swap-controller":
+            return swap_controller(args)
+        if args.command == "evaluate":
+            from .evaluation import evaluate
+            return evaluate(args)
+        if args.command == "design":
+            from .evaluation import write_design
+            for line in write_design(load(), args.out):
+                print(line)
+            return 0
         config = configure(args)
         result = run_graph(config, args) if args.command == "run" else simulate(config)
         print_summary(result.summarize(), args.json)
@@ -187,6 +354,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("acm-sim: interrupted; all nodes stopped", file=sys.stderr)
         return 130
+
+
+def swap_controller(args: argparse.Namespace) -> int:
+    """Hot swap in a running graph (`acm-sim run` prints its domain id at start)."""
+    from .supervisor import Supervisor
+
+    os.environ.update({k: v for k, v in ros_environment(args.domain_id).items()
+                       if k in (*SAFE_DDS_ENV, "ROS_DOMAIN_ID")})
+    supervisor = Supervisor(load().simulation.dt_ns)
+    try:
+        deadline = time.monotonic() + 5.0
+        while not supervisor.announcements and time.monotonic() < deadline:
+            time.sleep(0.05)
+        current = supervisor.announcements[-1][2] if supervisor.announcements else "none"
+        new = controller_node_name(args.name)
+        if current == new:
+            print(f"{new} is already active")
+            return 0
+        supervisor.swap(None if current == "none" else current, new)
+        print(f"swapped {current} -> {new} at sim t = {supervisor.sim_time:.3f} s")
+        return 0
+    finally:
+        supervisor.close()
 
 
 def calibrate() -> int:

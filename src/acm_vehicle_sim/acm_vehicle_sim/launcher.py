@@ -23,7 +23,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -208,20 +208,32 @@ def report_progress(line: str | None, stream: IO[str] = sys.stderr) -> None:
     stream.flush()
 
 
-def wait_for(graph: Graph, main: Process, others: Sequence[Process], timeout: float) -> None:
-    """Wait until ``main`` exits; fail with the dead node's log if any node dies before it."""
+def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = None,
+             timeout: float = 600.0, tick: Callable[[], None] | None = None,
+             expendable: Collection[str] = ()) -> None:
+    """Wait until ``main`` exits; fail with the dead node's log if any other node dies before
+    it (``others``: default every other process of the graph, less the ``expendable`` ones,
+    e.g. a controller the script kills). ``tick`` runs every 10 ms while waiting."""
     deadline = time.monotonic() + timeout
     chassis_log = main.log_path
+    last_progress = 0.0
     while main.popen.poll() is None:
-        for p in others:
+        watched = others if others is not None else [
+            p for p in graph.processes if p is not main and p.spec.name not in expendable]
+        for p in watched:
             if p.popen.poll() is not None:
                 raise LaunchError(f"node {p.spec.name!r} exited with code {p.popen.returncode} "
                                   f"before the run ended; its log:\n{p.tail()}")
         if time.monotonic() > deadline:
             raise LaunchError(f"run did not finish within {timeout:g} s wall time; "
                               f"{main.spec.name} log:\n{main.tail()}")
-        report_progress(progress_line(chassis_log))
-        time.sleep(0.1)
+        if tick is not None:
+            tick()
+        now = time.monotonic()
+        if now - last_progress > 0.2:
+            last_progress = now
+            report_progress(progress_line(chassis_log))
+        time.sleep(0.01)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     if main.popen.returncode != 0:

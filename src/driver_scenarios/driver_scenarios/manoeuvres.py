@@ -33,15 +33,14 @@ class Straight:
 
 @dataclass(frozen=True)
 class LaneChange:
-    """One full sine period of front steer (thesis Fig. 6.1): about ±0.2° at 90 km/h.
+    """One full sine period of front steer (thesis Fig. 6.1): ±0.2° at 90 km/h.
 
-    0.22° with the thesis's Kr ≈ 8 1/s gives a yaw-rate peak of about 1.75 °/s on dry road and
-    moves the car about 3.7 m sideways; the lane change is over 6.5 s into the run (~160 m).
-    The lateral acceleration it asks for, ≈ 0.75 m/s², is about 110 % of what μ = 0.07 allows,
-    so on ice the tires saturate, as in the thesis (at exactly 0.20° the demand is ≈ 100 %).
+    With the thesis's Kr ≈ 8 1/s this gives a yaw-rate peak of about 1.6 °/s and moves the car
+    about 3.4 m sideways; the lane change is over 6.5 s into the run (~160 m). Its lateral
+    acceleration, ≈ 0.69 m/s², is what μ = 0.07 can just carry: on ice the tires saturate.
     """
 
-    amplitude: float = math.radians(0.22)
+    amplitude: float = math.radians(0.2)
     start: float = 1.0
     period: float = 5.5
     name: str = "lane_change"

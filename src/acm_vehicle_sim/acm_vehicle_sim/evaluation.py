@@ -1,0 +1,170 @@
+"""The thesis's four-run evaluation (section 7.4) and the design report (`acm-sim design`).
+
+Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller, μ 0.07 with
+P, μ 0.07 with LQG — on the nonlinear model (through the graph, or in-process) and on the
+linear model in-process. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
+path deviation from the μ 0.7 reference path, final Y.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from acm_vehicle_model.params import VehicleParams, load  # noqa: E402
+from driver_scenarios.manoeuvres import LaneChange  # noqa: E402
+from yaw_controller.design import design  # noqa: E402
+from yaw_controller.figures import design_figures, design_summary  # noqa: E402
+from yaw_controller.linearize import linearize  # noqa: E402
+from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate  # noqa: E402
+
+from .inprocess import RunConfig, simulate  # noqa: E402
+from .linear_sim import LinearRun, simulate_linear  # noqa: E402
+
+RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
+                                              (0.07, "lqg"))
+
+
+def metrics(t: np.ndarray, r: np.ndarray, r_des: np.ndarray, beta: np.ndarray,
+            rear: np.ndarray, x: np.ndarray, y: np.ndarray,
+            reference: tuple[np.ndarray, np.ndarray] | None) -> dict[str, float]:
+    deviation = 0.0
+    if reference is not None:
+        x_ref, y_ref = reference
+        inside = (x >= x_ref[0]) & (x <= x_ref[-1])
+        deviation = float(np.max(np.abs(y[inside] - np.interp(x[inside], x_ref, y_ref))))
+    return {
+        "yaw_rate_peak_deg_s": math.degrees(float(np.max(np.abs(r)))),
+        "yaw_rate_error_rms_deg_s": math.degrees(float(np.sqrt(np.mean((r - r_des) ** 2)))),
+        "beta_peak_deg": math.degrees(float(np.max(np.abs(beta)))),
+        "rear_steer_peak_deg": math.degrees(float(np.max(np.abs(rear)))),
+        "path_deviation_max_m": deviation,
+        "final_y_m": float(y[-1]),
+    }
+
+
+def _nonlinear_row(result: Any, reference: Any) -> dict[str, float]:
+    rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
+    ref = None if reference is None else (reference.column("X"), reference.column("Y"))
+    return metrics(result.column("t"), result.column("r"), result.yaw_rate_desired(),
+                   result.column("beta"), rear, result.column("X"), result.column("Y"), ref)
+
+
+def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
+                front_cmd: np.ndarray) -> dict[str, float]:
+    dt = float(run.t[1] - run.t[0])
+    r_des = np.array(desired_yaw_rate(ref, dt, front_cmd))
+    return metrics(run.t, run.yaw_rate, r_des, run.beta, run.rear, run.x, run.y,
+                   None if reference is None else (reference.x, reference.y))
+
+
+def evaluate(args: argparse.Namespace) -> int:
+    from .cli import build_parser, configure, run_graph
+
+    params = load()
+    gains = design(params)
+    lin = linearize(params)
+    nonlinear, linear = [], []
+    nl_results: list[Any] = []
+    lin_results: list[LinearRun] = []
+    lc = LaneChange()
+    for mu, controller in RUNS:
+        argv = ["run", "lane_change", "--mu", str(mu), "--out", str(args.out),
+                "--controller", controller or "none"]
+        run_args = build_parser().parse_args(argv)
+        config = configure(run_args)
+        config = RunConfig(config.params, config.manoeuvre, config.duration,
+                           controller=config.controller, design=gains)
+        result = simulate(config) if args.inprocess else run_graph(config, run_args)
+        nl_results.append(result)
+        row = {"mu": mu, "controller": controller or "none", "mode": result.mode,
+               **_nonlinear_row(result, nl_results[0] if nl_results[:-1] else None),
+               "digest": result.digest}
+        nonlinear.append(row)
+        lin_run = simulate_linear(config, lin)
+        lin_results.append(lin_run)
+        front_cmd = np.array([lc.front_steer(t) for t in lin_run.t])
+        linear.append({"mu": mu, "controller": controller or "none", "mode": "linear",
+                       **_linear_row(lin_run, lin_results[0] if lin_results[:-1] else None,
+                                     gains.reference, front_cmd)})
+    report = {"nonlinear": nonlinear, "linear": linear,
+              "rms_cut_p": 1.0 - nonlinear[2]["yaw_rate_error_rms_deg_s"]
+              / nonlinear[1]["yaw_rate_error_rms_deg_s"],
+              "rms_cut_lqg": 1.0 - nonlinear[3]["yaw_rate_error_rms_deg_s"]
+              / nonlinear[1]["yaw_rate_error_rms_deg_s"]}
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print_table(report)
+    return 0
+
+
+COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("yaw_rate_error_rms_deg_s", "RMS ΔΨ̇ °/s"),
+           ("beta_peak_deg", "peak |β| °"), ("rear_steer_peak_deg", "peak |δr| °"),
+           ("path_deviation_max_m", "path dev m"), ("final_y_m", "final Y m"))
+
+
+def print_table(report: dict[str, Any]) -> None:
+    header = f"{'model':<10} {'mu':>5} {'ctrl':>5} " + " ".join(f"{h:>12}" for _, h in COLUMNS)
+    print(header)
+    for kind in ("nonlinear", "linear"):
+        for row in report[kind]:
+            label = row["mode"] if kind == "nonlinear" else "linear"
+            print(f"{label:<10} {row['mu']:>5g} {row['controller']:>5} "
+                  + " ".join(f"{row[k]:>12.4f}" for k, _ in COLUMNS))
+    print(f"RMS ΔΨ̇ cut on ice: P {100 * report['rms_cut_p']:.1f} %, "
+          f"LQG {100 * report['rms_cut_lqg']:.1f} %")
+
+
+def write_design(params: VehicleParams, out: Path) -> list[str]:
+    """Design figures, the linear-vs-nonlinear check (Fig. 6.7) and the design file."""
+    out.mkdir(parents=True, exist_ok=True)
+    lin = linearize(params)
+    gains = design(params, lin=lin)
+    gains.save(out / "design.json")
+    paths = design_figures(lin, out)
+    comparison = linear_vs_nonlinear(params, lin, out)
+    paths.append(comparison.pop("figure"))
+    summary = {**design_summary(lin), **comparison}
+    (out / "design_summary.json").write_text(json.dumps(summary, indent=1))
+    lines = [f"wrote {p}" for p in (*paths, out / "design.json", out / "design_summary.json")]
+    lines.append(json.dumps({k: v for k, v in summary.items()
+                             if k not in ("kalman_gain", "lq_gain", "minimal_poles")}))
+    return lines
+
+
+def linear_vs_nonlinear(params: VehicleParams, lin: Any, out: Path) -> dict[str, Any]:
+    """Dry lane change, no control: Ψ̇ and β of the nonlinear and the linear model."""
+    lc = LaneChange()
+    config = RunConfig(params, lc, lc.duration)
+    nl = simulate(config)
+    li = simulate_linear(config, lin)
+    r_nl, r_li = nl.column("r"), li.yaw_rate
+    t = nl.column("t")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    a1.plot(t, np.degrees(r_nl), label="nonlinear model")
+    a1.plot(t, np.degrees(r_li), "--", label="linear model")
+    a1.set(xlabel="Time (s)", ylabel="Angular velocity (deg/s)", title="Yaw rate Ψ̇")
+    a2.plot(t, np.degrees(nl.column("beta")), label="nonlinear model")
+    a2.plot(t, np.degrees(li.beta), "--", label="linear model")
+    a2.set(xlabel="Time (s)", ylabel="Angle (deg)", title="Body slip β")
+    for a in (a1, a2):
+        a.legend()
+        a.grid(True, alpha=0.3)
+    fig.suptitle("Linear vs nonlinear model, dry lane change (cf. thesis Fig. 6.7, lower)")
+    fig.tight_layout()
+    path = out / "fig6_7_linear_vs_nonlinear.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    peak = float(np.max(np.abs(r_nl)))
+    return {"figure": path,
+            "linear_vs_nonlinear_yaw_diff_rel": float(np.max(np.abs(r_nl - r_li))) / peak}

@@ -1,0 +1,117 @@
+"""The launcher's own ROS node: follows sim time, swaps controllers through their lifecycle
+services, and records every rear-steer command and active-controller announcement.
+
+Lifecycle transitions are requested by *label* ("activate", "deactivate"): requesting one by
+id from a wrong state crashes the node in this rclpy (ros2/rclpy#1209).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from acm_vehicle_model import contract, ros_io
+
+from .launcher import LaunchError
+
+
+class SupervisorError(LaunchError):
+    """A lifecycle request failed; the message names the node."""
+
+
+class Supervisor:
+    """Runs an rclpy node in a background thread of the launcher process."""
+
+    def __init__(self, dt_ns: int) -> None:
+        self.dt_ns = dt_ns
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node("acm_sim_supervisor", context=self.context)
+        self.sim_time = -1.0
+        self.rear_commands: list[tuple[int, float]] = []
+        self.announcements: list[tuple[float, float, str]] = []  # (wall, sim, name)
+        self._lock = threading.Lock()
+        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        self.node.create_subscription(Clock, contract.CLOCK.name, self._on_clock,
+                                      ros_io.qos(contract.CLOCK_QOS))
+        self.node.create_subscription(JointState, contract.REAR_STEER_CMD.name,
+                                      self._on_rear, lockstep)
+        self.node.create_subscription(String, contract.ACTIVE_CONTROLLER.name,
+                                      self._on_active, ros_io.qos(contract.LATCHED_QOS))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - shutting down
+                return
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.sim_time = ros_io.stamp_ns(msg.clock) * 1e-9
+
+    def _on_rear(self, msg: JointState) -> None:
+        cmd = ros_io.steer_command(msg, self.dt_ns)
+        with self._lock:
+            self.rear_commands.append((cmd.step, cmd.angle))
+
+    def _on_active(self, msg: String) -> None:
+        with self._lock:
+            self.announcements.append((time.monotonic(), self.sim_time, msg.data))
+
+    def change_state(self, node: str, label: str, timeout: float = 10.0) -> None:
+        """Request a lifecycle transition of ``/node`` by label and wait for the answer."""
+        client = self.node.create_client(ChangeState, f"/{node}/change_state")
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise SupervisorError(f"lifecycle service of {node!r} not available")
+            request = ChangeState.Request(transition=Transition(label=label))
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise SupervisorError(f"{node!r} did not answer {label!r} in {timeout:g} s")
+                time.sleep(0.001)
+            if not future.result().success:
+                raise SupervisorError(f"{node!r} refused the transition {label!r}")
+        finally:
+            self.node.destroy_client(client)
+
+    def state(self, node: str, timeout: float = 10.0) -> str:
+        client = self.node.create_client(GetState, f"/{node}/get_state")
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise SupervisorError(f"lifecycle service of {node!r} not available")
+            future = client.call_async(GetState.Request())
+            deadline = time.monotonic() + timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise SupervisorError(f"{node!r} did not report its state")
+                time.sleep(0.001)
+            return str(future.result().current_state.label)
+        finally:
+            self.node.destroy_client(client)
+
+    def swap(self, old: str | None, new: str) -> None:
+        """Deactivate ``old`` then activate ``new``: the rear corners wait for the step's
+        command in between, so no sim time passes without a controller."""
+        if old is not None:
+            self.change_state(old, "deactivate")
+        self.change_state(new, "activate")
+
+    def close(self) -> None:
+        self.context.try_shutdown()
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()

@@ -1,0 +1,196 @@
+"""Yaw-controller node: a managed (lifecycle) node running the P or the LQG core.
+
+    yaw_controller --ros-args -r __node:=yaw_lqg -p controller:=lqg [-p initial_state:=active]
+
+It answers exchange step k once it has the gyro (sensor_msgs/Imu), the driver's front-steer
+command and both rear corners' steering states of step k. Configured but inactive it keeps
+computing — the estimator tracks the rear angle actually applied — and publishes only its
+analysis topics; active, it also publishes the rear-steer command. On activation it takes
+over from the command in force (bumpless) and, if the previous controller left the latest
+step unanswered, answers it at once, so a swap never leaves the rear corners waiting.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.lifecycle import Node as LifecycleNode
+from rclpy.lifecycle import State, TransitionCallbackReturn
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
+
+from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.params import ParameterError
+from acm_vehicle_model.wire import SteerCommand
+
+from .controllers import ControllerInput, ControllerOutput, YawController, create
+from .design import Design, design
+
+INITIAL_STATES = ("unconfigured", "inactive", "active")
+
+
+class YawControllerNode(LifecycleNode):
+    def __init__(self) -> None:
+        super().__init__("yaw_controller")
+        self.kind = str(self.declare_parameter("controller", "lqg").value)
+        self.initial_state = str(self.declare_parameter("initial_state", "unconfigured").value)
+        if self.initial_state not in INITIAL_STATES:
+            raise ValueError(f"initial_state: {self.initial_state!r} is not one of "
+                             f"{', '.join(INITIAL_STATES)}")
+        self.design_file = str(self.declare_parameter("design_file", "").value)
+        self.p_gain = float(self.declare_parameter("p_gain", 1.3).value)
+        self.kr = float(self.declare_parameter("kr", 7.9963).value)
+        self.tau_r = float(self.declare_parameter("tau_r", 0.1).value)
+        self.handover_time = float(self.declare_parameter("handover_time", 0.1).value)
+        self.params = ros_io.declare_vehicle_params(self)
+        self.dt_ns = self.params.simulation.dt_ns
+        self.core: YawController | None = None
+        self.active = False
+        self.finished = False
+        self.inputs: dict[int, dict[str, float]] = {}
+        self.next_step: int | None = None
+        self.last_output: ControllerOutput | None = None
+        self.last_command_seen: SteerCommand | None = None
+
+    # --- lifecycle ---------------------------------------------------------------------------
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        try:
+            self.core = self.make_core()
+        except (ParameterError, ValueError) as exc:
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        self.command_pub = self.create_lifecycle_publisher(
+            JointState, contract.REAR_STEER_CMD.name, lockstep)
+        self.error_pub = self.create_publisher(
+            Vector3Stamped, contract.controller_yaw_rate_error(self.get_name()).name, lockstep)
+        self.beta_pub = None if self.kind != "lqg" else self.create_publisher(
+            Vector3Stamped, contract.controller_beta_estimate(self.get_name()).name, lockstep)
+        self.active_pub = self.create_publisher(
+            String, contract.ACTIVE_CONTROLLER.name, ros_io.qos(contract.LATCHED_QOS))
+        self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep)
+        self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
+                                 lockstep)
+        self.create_subscription(JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
+                                 lockstep)
+        for corner in ("rl", "rr"):
+            self.create_subscription(
+                JointState, contract.corner_steer_state(corner).name,
+                lambda msg, c=corner: self.on_rear_angle(c, msg), lockstep)
+        self.get_logger().info(f"configured: {self.core.name} controller, "
+                               f"dt = {self.params.simulation.dt:g} s")
+        return TransitionCallbackReturn.SUCCESS
+
+    def make_core(self) -> YawController:
+        if self.design_file:
+            gains = Design.load(Path(self.design_file))
+            if abs(gains.dt - self.params.simulation.dt) > 1e-12:
+                raise ValueError(f"design_file: designed for dt = {gains.dt:g} s, the graph "
+                                 f"runs at {self.params.simulation.dt:g} s")
+        else:
+            from .reference_model import ReferenceParams
+            gains = design(self.params, ref=ReferenceParams(self.kr, self.tau_r),
+                           p_gain=self.p_gain)
+        return create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
+                      handover_time=self.handover_time)
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        assert self.core is not None
+        result = super().on_activate(state)
+        previous = self.last_command_seen
+        self.core.handover(None if previous is None else previous.angle)
+        self.active = True
+        self.announce(self.get_name())
+        out = self.last_output
+        if out is not None and (previous is None or previous.step < out.step):
+            self.publish_command(out)  # the previous controller left this step unanswered
+        return result
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self.active = False
+        self.announce("none")
+        return super().on_deactivate(state)
+
+    def announce(self, name: str) -> None:
+        t = self.next_step * self.dt_ns * 1e-9 if self.next_step is not None else 0.0
+        self.active_pub.publish(String(data=name))
+        self.get_logger().info(f"{'active' if name != 'none' else 'inactive'} "
+                               f"from sim t = {t:.3f} s")
+
+    # --- lockstep inputs -----------------------------------------------------------------
+    def store(self, step: int, key: str, value: float) -> None:
+        self.inputs.setdefault(step, {})[key] = value
+        self.try_step()
+
+    def on_imu(self, msg: Imu) -> None:
+        self.store(ros_io.step_of(msg.header.stamp, self.dt_ns), "r", msg.angular_velocity.z)
+
+    def on_front(self, msg: JointState) -> None:
+        cmd = ros_io.steer_command(msg, self.dt_ns)
+        self.store(cmd.step, "front", cmd.angle)
+
+    def on_rear_angle(self, corner: str, msg: JointState) -> None:
+        self.store(ros_io.step_of(msg.header.stamp, self.dt_ns), corner, msg.position[0])
+
+    def on_rear_command(self, msg: JointState) -> None:
+        cmd = ros_io.steer_command(msg, self.dt_ns)
+        if self.last_command_seen is None or cmd.step >= self.last_command_seen.step:
+            self.last_command_seen = cmd
+
+    def try_step(self) -> None:
+        while True:
+            complete = [s for s, v in self.inputs.items() if len(v) == 4]
+            if not complete:
+                return
+            if self.next_step is None or self.next_step not in self.inputs:
+                first = min(complete)
+                if self.next_step is not None and first > self.next_step:
+                    self.get_logger().warning(
+                        f"inputs of steps {self.next_step}..{first - 1} missing; resuming")
+                self.next_step = first
+            step = self.next_step
+            values = self.inputs.get(step)
+            if values is None or len(values) < 4:
+                return
+            del self.inputs[step]
+            for old in [s for s in self.inputs if s < step]:
+                del self.inputs[old]
+            self.answer(step, values)
+            self.next_step = step + 1
+
+    def answer(self, step: int, v: dict[str, float]) -> None:
+        assert self.core is not None
+        if not all(math.isfinite(x) for x in v.values()):
+            self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
+            return
+        out = self.core.step(ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"])))
+        self.last_output = out
+        if self.active:
+            self.publish_command(out)
+        stamp = ros_io.stamp(step * self.dt_ns)
+        err = Vector3Stamped()
+        err.header.stamp = stamp
+        err.vector.x, err.vector.y = out.yaw_rate_desired, out.yaw_rate_error
+        self.error_pub.publish(err)
+        if out.beta_estimate is not None and self.beta_pub is not None:
+            self.beta_pub.publish(ros_io.body_slip_msg(out.beta_estimate, step * self.dt_ns))
+
+    def publish_command(self, out: ControllerOutput) -> None:
+        self.command_pub.publish(ros_io.command_msg(
+            contract.REAR_STEER_JOINT, SteerCommand(out.step, out.rear_command), self.dt_ns))
+
+
+def main(args: list[str] | None = None) -> None:
+    raise SystemExit(ros_io.run_node(_create, args))
+
+
+def _create() -> YawControllerNode:
+    node = YawControllerNode()
+    if node.initial_state in ("inactive", "active"):
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise ValueError(f"{node.get_name()}: configuration failed (see log)")
+        if node.initial_state == "active":
+            node.trigger_activate()
+    return node

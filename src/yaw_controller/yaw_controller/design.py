@@ -1,0 +1,216 @@
+"""Control design on the linearised model (thesis sections 7.1–7.3).
+
+Signs. ΔΨ̇ = Ψ̇ − Ψ̇des and Δβ = β − 0 (actual minus desired, as in the thesis's extended
+error system). Every controller is written as δr = −F(s)·ΔΨ̇, so that with G_r(s) the
+transfer from δr to ΔΨ̇ the loop gives S = 1 / (1 + G_r·F) and T = 1 − S (eq. 7.4, 7.12).
+Our δr > 0 points the rear wheels left (same as the front); the thesis's rear angle has the
+opposite sign, so its G_sys = −G_r has a positive DC gain (≈ 8, Fig. 7.3) and its P law
+δr = P·ΔΨ̇ (P > 0) is F = −P here: δr = P·(Ψ̇ − Ψ̇des) in our signs.
+
+LQG (7.3): the extended error system z = (x_vehicle, Ψ̇des) with input δr and outputs
+(Δβ, ΔΨ̇); Kalman gain K = lqe(A, N, C_ΔΨ̇, R1, R2) with N a column of ones (δf's effect is
+modelled as process noise, eq. 7.7), LQ gain L = lqry(sys, Q1, Q2); controller
+dẑ/dt = (A − K C) ẑ + B δr + K ΔΨ̇, δr = −L ẑ (eq. 7.8).
+
+Discretisation: the estimator is discretised by zero-order hold at the controller period with
+inputs (δr, ΔΨ̇) — δr being the rear-wheel angle actually applied (measured by the rear corner
+modules), so an inactive controller keeps tracking and a handover is bumpless.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+from acm_vehicle_model.params import VehicleParams
+
+from .linearize import LinearModel, linearize
+from .reference_model import ReferenceParams
+
+Array = NDArray[np.float64]
+DESIGN_FORMAT = "acm-yaw-design-1"
+
+
+@dataclass(frozen=True)
+class LqgWeights:
+    # Tuned on the in-process lane change (dry and ice) to act like P = 1.3 without exciting
+    # the actuator lag and exchange delays that the design model leaves out (q_yaw = 10 does).
+    q_beta: float = 2.0  # Q1 weight on Δβ [1/rad²]
+    q_yaw: float = 5.0  # Q1 weight on ΔΨ̇ [s²/rad²]
+    r_input: float = 1.0  # Q2 weight on δr [1/rad²]; Q1 > Q2 (thesis)
+    r1: float = 1.0  # process-noise intensity of N·w
+    r2: float = 1e-4  # measurement-noise intensity of n; R1 > R2 (thesis)
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"lqg.{name}: must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ErrorSystem:
+    """Extended error system; state z = (x_min, Ψ̇des)."""
+
+    a: Array
+    b_r: Array  # δr column
+    b_f: Array  # δf column
+    c: Array  # rows: Δβ, ΔΨ̇
+
+    def tf(self, output: int, inp: str) -> control.TransferFunction:
+        b = self.b_r if inp == "r" else self.b_f
+        return control.ss2tf(control.ss(self.a, b, self.c[output:output + 1], 0.0))
+
+
+def error_system(lin: LinearModel, ref: ReferenceParams) -> ErrorSystem:
+    m = lin.minimal
+    n = m.nstates
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n] = m.A
+    a[n, n] = -1.0 / ref.tau_r
+    b_f = np.concatenate([np.asarray(m.B)[:, 0], [ref.kr / ref.tau_r]]).reshape(-1, 1)
+    b_r = np.concatenate([np.asarray(m.B)[:, 1], [0.0]]).reshape(-1, 1)
+    c = np.zeros((2, n + 1))
+    c[0, :n] = np.asarray(m.C)[0]
+    c[1, :n] = np.asarray(m.C)[1]
+    c[1, n] = -1.0
+    return ErrorSystem(a, b_r, b_f, c)
+
+
+@dataclass
+class Design:
+    """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
+
+    dt: float
+    reference: ReferenceParams
+    p_gain: float
+    weights: LqgWeights
+    kalman_gain: list[float]  # K (continuous), for the record
+    lq_gain: list[float]  # L
+    estimator_a: list[list[float]]  # discrete: ẑ[k+1] = Ad ẑ[k] + Bd (δr[k], ΔΨ̇[k])
+    estimator_b: list[list[float]]
+    beta_row: list[float]  # β̂ = beta_row · ẑ
+    poles: list[list[float]] = field(default_factory=list)  # minimal model poles (re, im)
+    dc_gain_yaw: float = math.nan
+
+    def save(self, path: Path) -> None:
+        doc = {"format": DESIGN_FORMAT, **asdict(self)}
+        path.write_text(json.dumps(doc, indent=1))
+
+    @classmethod
+    def load(cls, path: Path) -> Design:
+        try:
+            doc: dict[str, Any] = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"design file {path}: cannot read ({exc})") from None
+        if doc.pop("format", None) != DESIGN_FORMAT:
+            raise ValueError(f"design file {path}: not an {DESIGN_FORMAT} file")
+        doc["reference"] = ReferenceParams(**doc["reference"])
+        doc["weights"] = LqgWeights(**doc["weights"])
+        return cls(**doc)
+
+
+def lqry(sys: control.StateSpace, q: Array, r: Array) -> Array:
+    """MATLAB's lqry (output weighting), which python-control lacks: minimise ∫ yᵀQy + uᵀRu.
+
+    With y = Cx + Du it is lqr with Q_x = CᵀQC, R_u = R + DᵀQD and cross term N = CᵀQD.
+    """
+    c, d = np.asarray(sys.C), np.asarray(sys.D)
+    gain, _, _ = control.lqr(sys.A, sys.B, c.T @ q @ c, r + d.T @ q @ d, c.T @ q @ d)
+    return np.asarray(gain, dtype=float)
+
+
+def lqg_gains(es: ErrorSystem, w: LqgWeights) -> tuple[Array, Array]:
+    """(K, L): Kalman gain measuring ΔΨ̇ only, and the LQ output-weighting gain."""
+    n = es.a.shape[0]
+    c_meas = es.c[1:2]
+    kal, _, _ = control.lqe(es.a, np.ones((n, 1)), c_meas, w.r1 * np.eye(1), w.r2 * np.eye(1))
+    sys = control.ss(es.a, es.b_r, es.c, np.zeros((2, 1)))
+    lq = lqry(sys, np.diag([w.q_beta, w.q_yaw]), w.r_input * np.eye(1))
+    return np.asarray(kal, dtype=float), lq
+
+
+def zoh(a: Array, b: Array, dt: float) -> tuple[Array, Array]:
+    """Exact zero-order-hold discretisation via the augmented matrix exponential."""
+    n, m = a.shape[0], b.shape[1]
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a
+    aug[:n, n:] = b
+    e = expm(aug * dt)
+    return e[:n, :n], e[:n, n:]
+
+
+def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain: float = 1.3,
+           weights: LqgWeights | None = None, lin: LinearModel | None = None) -> Design:
+    ref = ref or ReferenceParams()
+    weights = weights or LqgWeights()
+    if not (math.isfinite(p_gain) and p_gain >= 0.0):
+        raise ValueError(f"p_gain: must be >= 0 s, got {p_gain!r}")
+    lin = lin or linearize(params)
+    es = error_system(lin, ref)
+    kal, lq = lqg_gains(es, weights)
+    c_meas = es.c[1:2]
+    est_a = es.a - kal @ c_meas
+    est_b = np.hstack([es.b_r, kal])
+    ad, bd = zoh(est_a, est_b, params.simulation.dt)
+    beta_row = es.c[0]
+    return Design(
+        dt=params.simulation.dt,
+        reference=ref,
+        p_gain=p_gain,
+        weights=weights,
+        kalman_gain=kal.ravel().tolist(),
+        lq_gain=lq.ravel().tolist(),
+        estimator_a=ad.tolist(),
+        estimator_b=bd.tolist(),
+        beta_row=beta_row.tolist(),
+        poles=[[float(p.real), float(p.imag)] for p in lin.minimal.poles()],
+        dc_gain_yaw=lin.dc_gain_yaw,
+    )
+
+
+# --- frequency-domain characteristics (Figs. 7.3, 7.4, 7.8–7.10) -----------------------------
+
+@dataclass(frozen=True)
+class Loop:
+    s: control.TransferFunction  # δf-disturbance w -> ΔΨ̇ sensitivity
+    t: control.TransferFunction
+
+
+def p_loop(es: ErrorSystem, p_gain: float) -> Loop:
+    g_r = es.tf(1, "r")
+    f = control.tf([-p_gain], [1.0])
+    s = control.feedback(1, g_r * f)
+    return Loop(s, 1 - s)
+
+
+def lqg_controller_tf(es: ErrorSystem, kal: Array, lq: Array) -> control.TransferFunction:
+    """F(s) from ΔΨ̇ to −δr of the continuous LQG controller (δr = −F ΔΨ̇)."""
+    c_meas = es.c[1:2]
+    a = es.a - kal @ c_meas - es.b_r @ lq
+    return control.ss2tf(control.ss(a, kal, lq, 0.0))
+
+
+def lqg_loop(es: ErrorSystem, kal: Array, lq: Array) -> tuple[Loop, control.TransferFunction,
+                                                                control.TransferFunction]:
+    """(S, T) of the LQG loop and the improvement ratios S1/Gw1 (Δβ), S2/Gw2 (ΔΨ̇)."""
+    f = lqg_controller_tf(es, kal, lq)
+    g_r1, g_r2 = es.tf(0, "r"), es.tf(1, "r")
+    g_w1, g_w2 = es.tf(0, "f"), es.tf(1, "f")
+    s = control.feedback(1, g_r2 * f)
+    s1 = g_w1 - g_r1 * f * g_w2 * s  # eq. 7.11
+    ratio_beta = control.minreal(s1 / g_w1, verbose=False)
+    return Loop(s, 1 - s), ratio_beta, control.minreal(s, verbose=False)  # S2/Gw2 = S (7.12)
+
+
+def model_error_margin(loop: Loop, omega: Array) -> float:
+    """min over ω of 1/|T(iω)| (eq. 7.5): the relative model error the loop tolerates."""
+    mag = np.abs(control.frequency_response(loop.t, omega).complex).ravel()
+    return float(1.0 / np.max(mag))

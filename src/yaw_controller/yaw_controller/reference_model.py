@@ -1,0 +1,47 @@
+"""The desired yaw rate (thesis eq. 7.2): Ψ̇des = Kr / (1 + τr·s) · δf.
+
+Discretised exactly for a front-steer command held over the controller step (zero-order
+hold): r_des[k+1] = a·r_des[k] + (1 − a)·Kr·δf[k], a = exp(−dt/τr).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
+THESIS_TAU_R = 0.1  # s
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    kr: float = THESIS_KR
+    tau_r: float = THESIS_TAU_R
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.kr) and self.kr > 0.0):
+            raise ValueError(f"kr: must be > 0 1/s, got {self.kr!r}")
+        if not (math.isfinite(self.tau_r) and self.tau_r > 0.0):
+            raise ValueError(f"tau_r: must be > 0 s, got {self.tau_r!r}")
+
+
+class DesiredYawRate:
+    def __init__(self, params: ReferenceParams, dt: float) -> None:
+        self.params = params
+        self._a = math.exp(-dt / params.tau_r)
+        self.value = 0.0
+
+    def update(self, front_steer: float) -> None:
+        """Advance one step with the front-steer command of the step just answered."""
+        self.value = self._a * self.value + (1.0 - self._a) * self.params.kr * front_steer
+
+
+def desired_yaw_rate(params: ReferenceParams, dt: float, front_steer: Iterable[float]) -> list[float]:
+    """Ψ̇des at every step for a sequence of per-step front-steer commands."""
+    ref = DesiredYawRate(params, dt)
+    out = []
+    for delta in front_steer:
+        out.append(ref.value)
+        ref.update(delta)
+    return out
