@@ -6,6 +6,7 @@ float64 fields, so graph and in-process runs compute the same bits.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +16,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -146,8 +148,15 @@ def body_slip_msg(beta: float, ns: int) -> Vector3Stamped:
 # --- process entry -----------------------------------------------------------------------------
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create and spin a node; parameter errors exit with code 2 and one clear line."""
-    rclpy.init(args=args)
+    """Create and spin a node; parameter errors exit with code 2 and one clear line.
+
+    SIGINT and SIGTERM end the spin loop between callbacks (never inside one), then the node
+    is destroyed and the context shut down, so every process leaves cleanly.
+    """
+    stop: list[int] = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, lambda signum, _frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None
     try:
         try:
@@ -157,12 +166,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             return 2
         executor = _executor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "finished", False):
+        while not stop and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
         return int(getattr(node, "exit_code", 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         if node is not None:
             node.destroy_node()
         if rclpy.ok():

@@ -40,6 +40,10 @@ class ChassisNode(Node):
         self.startup_timeout = float(self.declare_parameter("startup_timeout", 60.0).value)
         self.expected_nodes = [
             n for n in self.declare_parameter("expected_nodes", [""]).value if n]
+        # > 0: never run faster than this multiple of real time (0 = as fast as possible).
+        self.rtf = float(self.declare_parameter("real_time_factor", 0.0).value)
+        if not math.isfinite(self.rtf) or self.rtf < 0.0:
+            raise ValueError(f"real_time_factor: must be >= 0, got {self.rtf!r}")
         noise = float(self.declare_parameter("gyro_noise_std", 0.0).value)
         seed = int(self.declare_parameter("noise_seed", 0).value)
         self.params = params
@@ -75,7 +79,11 @@ class ChassisNode(Node):
         self.t_wait = time.monotonic()
         self.t_run = 0.0
         self.last_progress = 0.0
-        self.create_timer(0.05, self.watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self.watchdog, clock=steady)
+        self.paced_step_due = False
+        if self.rtf > 0.0:
+            self.create_timer(0.001, self.publish_when_due, clock=steady)
 
     # --- start-up: wait (bounded) until the graph is there -------------------------------
     def graph_ready(self) -> list[str]:
@@ -157,7 +165,18 @@ class ChassisNode(Node):
             self.finish()
             return
         self.sim.advance(reports)
-        self.publish_step()
+        if self.rtf > 0.0:
+            self.paced_step_due = True
+            self.publish_when_due()
+        else:
+            self.publish_step()
+
+    def publish_when_due(self) -> None:
+        if not self.paced_step_due:
+            return
+        if time.monotonic() - self.t_run >= self.sim.time_ns * 1e-9 / self.rtf:
+            self.paced_step_due = False
+            self.publish_step()
 
     def finish(self) -> None:
         wall = time.monotonic() - self.t_run

@@ -32,7 +32,7 @@ from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from driver_scenarios import manoeuvres
 
 from yaw_controller.controllers import CONTROLLERS
-from yaw_controller.design import Design
+from yaw_controller.gains import Design
 
 from .inprocess import RunConfig, Swap, simulate
 from .launcher import (
@@ -91,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output root (logs, results)")
     run.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    run.add_argument("--rtf", type=_positive("--rtf"),
+                     help="pace the graph to at most RTF x real time (default: flat out)")
     run.add_argument("--kill-at", type=_event("--kill-at", need_name=False), action="append",
                      default=[], metavar="T[:NAME]",
                      help="SIGKILL controller NAME (default: the active one) at sim time T")
@@ -177,6 +179,7 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         "result_file": str(result_file),
         "gyro_noise_std": config.gyro_noise_std,
         "noise_seed": config.noise_seed,
+        "real_time_factor": getattr(args, "rtf", None) or 0.0,
         "expected_nodes": [s.name for s in (*corners, driver, *controllers)],
     })
     return [*corners, driver, *controllers, chassis]
@@ -202,6 +205,13 @@ def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
     run_dir = args.out / "runs" / f"{stamp}-{config.manoeuvre.name}-mu{mu:g}-{unique:06d}"
     run_dir.mkdir(parents=True, exist_ok=True)
     result_file = run_dir / "result.npz"
+    design_file = getattr(args, "design", None)
+    if design_file is None and (config.controllers or getattr(args, "start_at", [])):
+        # Designed once here, so every controller process starts without python-control.
+        from yaw_controller.design import design as compute_design
+        design_file = run_dir / "design.json"
+        (config.design or compute_design(config.params)).save(design_file)
+    args = argparse.Namespace(**{**vars(args), "design": design_file})
     specs = node_specs(config, args, result_file.resolve())
     script = Script.from_args(config, args)
     with domain_id(args.domain_id) as domain:

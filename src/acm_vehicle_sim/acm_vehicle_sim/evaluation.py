@@ -72,7 +72,6 @@ def evaluate(args: argparse.Namespace) -> int:
 
     params = load()
     gains = design(params)
-    lin = linearize(params)
     nonlinear, linear = [], []
     nl_results: list[Any] = []
     lin_results: list[LinearRun] = []
@@ -90,7 +89,7 @@ def evaluate(args: argparse.Namespace) -> int:
                **_nonlinear_row(result, nl_results[0] if nl_results[:-1] else None),
                "digest": result.digest}
         nonlinear.append(row)
-        lin_run = simulate_linear(config, lin)
+        lin_run = simulate_linear(config, linearize(config.params))  # at this run's μ
         lin_results.append(lin_run)
         front_cmd = np.array([lc.front_steer(t) for t in lin_run.t])
         linear.append({"mu": mu, "controller": controller or "none", "mode": "linear",

@@ -20,7 +20,7 @@ from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import VehicleParams
 from driver_scenarios.manoeuvres import Manoeuvre
 from yaw_controller.controllers import ControllerInput, YawController, create
-from yaw_controller.design import Design
+from yaw_controller.gains import Design
 
 from .chassis_sim import ChassisSim
 from .results import RunResult

@@ -63,6 +63,35 @@ class RunResult:
         dt = float(self.column("t")[1] - self.column("t")[0])
         return np.array(desired_yaw_rate(ref or ReferenceParams(), dt, self.front_command()))
 
+    def command_series(self) -> np.ndarray:
+        """Rear-steer commands seen on the topic, one per step (first seen wins), by step."""
+        seen: dict[int, float] = {}
+        for step, angle in self.rear_commands:
+            seen.setdefault(int(step), float(angle))
+        return np.array(sorted(seen.items()), dtype=np.float64).reshape(-1, 2)
+
+    def event_summary(self) -> dict[str, Any]:
+        """Scripted events and, for swaps, the largest step-to-step rear-command change within
+        ±5 steps of the swap (the "jump"), next to the largest change anywhere in the run."""
+        if not self.events:
+            return {}
+        cmds = self.command_series()
+        out: dict[str, Any] = {"events": self.events}
+        if len(cmds) > 1:
+            jumps = np.abs(np.diff(cmds[:, 1]))
+            dt = 1.0 / self.rate_hz
+            swap_jumps = []
+            for event in self.events:
+                if event["action"] != "swap":
+                    continue
+                k = event["sim_time_s"] / dt
+                near = np.abs(cmds[1:, 0] - k) <= 5
+                swap_jumps.append(math.degrees(float(np.max(jumps[near]))) if near.any()
+                                  else math.nan)
+            out["swap_jumps_deg"] = swap_jumps
+            out["command_step_change_max_deg"] = math.degrees(float(np.max(jumps)))
+        return out
+
     def summarize(self) -> dict[str, Any]:
         t = self.column("t")
         r = self.column("r")
@@ -91,6 +120,7 @@ class RunResult:
             "friction_use_peak": {k: float(v) for k, v in friction.items()},
             "linear_demand_peak": demand,
             "axles_at_friction_limit": [k for k, v in demand.items() if v > 1.0],
+            **self.event_summary(),
             "sim_time_s": float(t[-1]),
             "wall_time_s": self.wall_time_s,
             "steps": int(len(t) - 1),

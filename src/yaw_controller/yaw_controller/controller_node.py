@@ -26,7 +26,7 @@ from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.wire import SteerCommand
 
 from .controllers import ControllerInput, ControllerOutput, YawController, create
-from .design import Design, design
+from .gains import Design
 
 INITIAL_STATES = ("unconfigured", "inactive", "active")
 
@@ -89,7 +89,8 @@ class YawControllerNode(LifecycleNode):
             if abs(gains.dt - self.params.simulation.dt) > 1e-12:
                 raise ValueError(f"design_file: designed for dt = {gains.dt:g} s, the graph "
                                  f"runs at {self.params.simulation.dt:g} s")
-        else:
+        else:  # design from the vehicle file (imports python-control: slower start)
+            from .design import design
             from .reference_model import ReferenceParams
             gains = design(self.params, ref=ReferenceParams(self.kr, self.tau_r),
                            p_gain=self.p_gain)
@@ -114,10 +115,13 @@ class YawControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def announce(self, name: str) -> None:
-        t = self.next_step * self.dt_ns * 1e-9 if self.next_step is not None else 0.0
         self.active_pub.publish(String(data=name))
-        self.get_logger().info(f"{'active' if name != 'none' else 'inactive'} "
-                               f"from sim t = {t:.3f} s")
+        state = "active" if name != "none" else "inactive"
+        if self.next_step is None:
+            self.get_logger().info(f"{state} from its first step")
+        else:
+            self.get_logger().info(
+                f"{state} from step {self.next_step} (sim t = {self.next_step * self.dt_ns * 1e-9:.3f} s)")
 
     # --- lockstep inputs -----------------------------------------------------------------
     def store(self, step: int, key: str, value: float) -> None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import Design
+from .gains import Design
 from .reference_model import DesiredYawRate
 
 

@@ -19,11 +19,8 @@ modules), so an inactive controller keeps tracking and a handover is bumpless.
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -32,27 +29,12 @@ from scipy.linalg import expm
 
 from acm_vehicle_model.params import VehicleParams
 
+from .gains import Design, LqgWeights
 from .linearize import LinearModel, linearize
 from .reference_model import ReferenceParams
 
 Array = NDArray[np.float64]
-DESIGN_FORMAT = "acm-yaw-design-1"
-
-
-@dataclass(frozen=True)
-class LqgWeights:
-    # Tuned on the in-process lane change (dry and ice) to act like P = 1.3 without exciting
-    # the actuator lag and exchange delays that the design model leaves out (q_yaw = 10 does).
-    q_beta: float = 2.0  # Q1 weight on Δβ [1/rad²]
-    q_yaw: float = 5.0  # Q1 weight on ΔΨ̇ [s²/rad²]
-    r_input: float = 1.0  # Q2 weight on δr [1/rad²]; Q1 > Q2 (thesis)
-    r1: float = 1.0  # process-noise intensity of N·w
-    r2: float = 1e-4  # measurement-noise intensity of n; R1 > R2 (thesis)
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"lqg.{name}: must be > 0, got {value!r}")
+__all__ = ["Design", "LqgWeights", "design", "error_system", "lqg_gains", "lqry", "zoh"]
 
 
 @dataclass(frozen=True)
@@ -82,39 +64,6 @@ def error_system(lin: LinearModel, ref: ReferenceParams) -> ErrorSystem:
     c[1, :n] = np.asarray(m.C)[1]
     c[1, n] = -1.0
     return ErrorSystem(a, b_r, b_f, c)
-
-
-@dataclass
-class Design:
-    """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
-
-    dt: float
-    reference: ReferenceParams
-    p_gain: float
-    weights: LqgWeights
-    kalman_gain: list[float]  # K (continuous), for the record
-    lq_gain: list[float]  # L
-    estimator_a: list[list[float]]  # discrete: ẑ[k+1] = Ad ẑ[k] + Bd (δr[k], ΔΨ̇[k])
-    estimator_b: list[list[float]]
-    beta_row: list[float]  # β̂ = beta_row · ẑ
-    poles: list[list[float]] = field(default_factory=list)  # minimal model poles (re, im)
-    dc_gain_yaw: float = math.nan
-
-    def save(self, path: Path) -> None:
-        doc = {"format": DESIGN_FORMAT, **asdict(self)}
-        path.write_text(json.dumps(doc, indent=1))
-
-    @classmethod
-    def load(cls, path: Path) -> Design:
-        try:
-            doc: dict[str, Any] = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"design file {path}: cannot read ({exc})") from None
-        if doc.pop("format", None) != DESIGN_FORMAT:
-            raise ValueError(f"design file {path}: not an {DESIGN_FORMAT} file")
-        doc["reference"] = ReferenceParams(**doc["reference"])
-        doc["weights"] = LqgWeights(**doc["weights"])
-        return cls(**doc)
 
 
 def lqry(sys: control.StateSpace, q: Array, r: Array) -> Array:

@@ -1,0 +1,93 @@
+"""Yaw controllers in the node graph: real processes, lifecycle swaps, a killed controller."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acm_vehicle_sim import cli
+from acm_vehicle_sim.inprocess import simulate
+
+from .conftest import run_args
+
+
+@pytest.fixture(scope="module")
+def ice(tmp_path_factory: pytest.TempPathFactory) -> dict[str, cli.RunResult]:
+    out = tmp_path_factory.mktemp("ice")
+    runs = {}
+    for name in ("none", "p", "lqg"):
+        args = run_args("lane_change", "--mu", "0.07", "--controller", name, out=out)
+        runs[name] = cli.run_graph(cli.configure(args), args)
+    return runs
+
+
+def test_p_and_lqg_through_the_graph_on_ice(ice: dict[str, cli.RunResult],
+                                            tmp_path: Path) -> None:
+    none = ice["none"].summarize()["yaw_rate_error_rms_deg_s"]
+    for name in ("p", "lqg"):
+        s = ice[name].summarize()
+        assert s["yaw_rate_error_rms_deg_s"] <= 0.5 * none, (name, s)
+        assert s["rear_steer_peak_deg"] <= 0.5
+        args = run_args("lane_change", "--mu", "0.07", "--controller", name, out=tmp_path)
+        assert ice[name].digest == simulate(cli.configure(args)).digest  # graph == in-process
+
+
+def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
+    args = run_args("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
+                    out=tmp_path)
+    result = cli.run_graph(cli.configure(args), args)
+    s = result.summarize()
+    assert s["sim_time_s"] == 10.0 and s["steps"] == 2000
+    (event,) = s["events"]
+    assert event["action"] == "swap" and 4.0 <= event["sim_time_s"] < 4.1
+    assert s["swap_jumps_deg"][0] <= 0.05
+    run_dir = next((tmp_path / "runs").iterdir())
+    assert "inactive from step" in (run_dir / "yaw_p.log").read_text()
+    assert "active from step" in (run_dir / "yaw_lqg.log").read_text()
+    # every step got exactly one command stream, with no gap
+    steps = result.command_series()[:, 0]
+    assert np.array_equal(steps, np.arange(steps[0], steps[-1] + 1))
+
+
+def test_replacing_a_killed_controller(tmp_path: Path) -> None:
+    args = run_args("lane_change", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
+                    "--start-at", "4:lqg", "--rtf", "1", out=tmp_path)
+    result = cli.run_graph(cli.configure(args), args)
+    assert result.summarize()["steps"] == 2000
+    run_dir = next((tmp_path / "runs").iterdir())
+    corner_log = (run_dir / "corner_rl.log").read_text()
+    assert "rear to neutral" in corner_log and "commands from the yaw controller again" in corner_log
+    t = result.column("t")
+    rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
+    cmds = result.command_series()
+    resumed = cmds[cmds[:, 0] > 3.0 / 0.005, 0].min() * 0.005  # first command after the kill
+    gap = (t > 3.2) & (t < resumed)
+    assert gap.any() and np.max(np.abs(rear[gap])) < 1e-4  # neutral while no controller
+    assert np.max(np.abs(rear[t > resumed + 0.1])) > 1e-4  # the new controller steers
+
+
+def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "evaluate", "--inprocess", "--json", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    report = json.loads(proc.stdout)
+    assert [(r["mu"], r["controller"]) for r in report["nonlinear"]] == [
+        (0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg")]
+    assert report["rms_cut_p"] >= 0.5 and report["rms_cut_lqg"] >= 0.5
+    assert len(report["linear"]) == 4
+
+
+def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "design", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=300, check=True)
+    names = {p.name for p in tmp_path.iterdir()}
+    for fig in ("fig5_7_poles", "fig5_8_bode_front_steer", "fig6_7_linear_vs_nonlinear",
+                "fig7_3_gsys", "fig7_4_p_sensitivity", "fig7_8_lqg_improvement",
+                "fig7_9_sensitivity_p_vs_lqg", "fig7_10_complementary_p_vs_lqg"):
+        assert f"{fig}.png" in names
+    assert "design.json" in names
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["minimal_states"] == 4 and summary["all_poles_stable"]
