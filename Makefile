@@ -48,7 +48,9 @@ CORE_MODULES := $(filter-out %/ros_io.py,$(wildcard src/acm_vehicle_model/acm_ve
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
 	src/driver_scenarios/driver_scenarios/manoeuvres.py \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py results.py inprocess.py \
-	calibrate.py launcher.py)
+	calibrate.py launcher.py linear_sim.py) \
+	$(addprefix src/yaw_controller/yaw_controller/,linearize.py reference_model.py gains.py \
+	design.py controllers.py)
 
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)

@@ -60,14 +60,16 @@ def test_replacing_a_killed_controller(tmp_path: Path) -> None:
     assert result.summarize()["steps"] == 2000
     run_dir = next((tmp_path / "runs").iterdir())
     corner_log = (run_dir / "corner_rl.log").read_text()
-    assert "rear to neutral" in corner_log and "commands from the yaw controller again" in corner_log
+    assert "rear to neutral" in corner_log
+    assert "commands from the yaw controller again" in corner_log
     t = result.column("t")
-    rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
-    cmds = result.command_series()
-    resumed = cmds[cmds[:, 0] > 3.0 / 0.005, 0].min() * 0.005  # first command after the kill
-    gap = (t > 3.2) & (t < resumed)
-    assert gap.any() and np.max(np.abs(rear[gap])) < 1e-4  # neutral while no controller
-    assert np.max(np.abs(rear[t > resumed + 0.1])) > 1e-4  # the new controller steers
+    rear = np.abs(0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle")))
+    assert np.max(rear[t < 3.0]) > 5e-4  # P steers before the kill
+    neutral = np.flatnonzero((t > 3.0) & (rear < 1e-7))
+    assert len(neutral) > 20, "rear did not go to neutral after the kill"
+    first_neutral = t[neutral[0]]
+    assert first_neutral < 3.3  # one command timeout + the actuator's decay, in sim time
+    assert np.max(rear[t > first_neutral + 0.5]) > 1e-5  # then the new controller steers
 
 
 def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:

@@ -30,7 +30,6 @@ import numpy as np
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from driver_scenarios import manoeuvres
-
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design
 

@@ -17,18 +17,18 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from acm_vehicle_model.params import VehicleParams, load  # noqa: E402
-from driver_scenarios.manoeuvres import LaneChange  # noqa: E402
-from yaw_controller.design import design  # noqa: E402
-from yaw_controller.figures import design_figures, design_summary  # noqa: E402
-from yaw_controller.linearize import linearize  # noqa: E402
-from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate  # noqa: E402
+from acm_vehicle_model.params import VehicleParams, load
+from driver_scenarios.manoeuvres import LaneChange
+from yaw_controller.design import design
+from yaw_controller.figures import design_figures, design_summary
+from yaw_controller.linearize import linearize
+from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
-from .inprocess import RunConfig, simulate  # noqa: E402
-from .linear_sim import LinearRun, simulate_linear  # noqa: E402
+from .inprocess import RunConfig, simulate
+from .linear_sim import LinearRun, simulate_linear
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
                                               (0.07, "lqg"))

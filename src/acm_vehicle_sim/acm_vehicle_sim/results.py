@@ -17,7 +17,6 @@ from acm_vehicle_model.chassis import STATE_NAMES, to_wire
 from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.tire import cornering_stiffness
-
 from driver_scenarios import manoeuvres
 from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
@@ -59,7 +58,7 @@ class RunResult:
         return np.array([m.front_steer(t) for t in self.column("t")])
 
     def yaw_rate_desired(self, ref: ReferenceParams | None = None) -> np.ndarray:
-        """Ψ̇des (thesis eq. 7.2) from the driver's command, exactly as the controllers compute it."""
+        """Ψ̇des (thesis eq. 7.2) from the driver's command, as the controllers compute it."""
         dt = float(self.column("t")[1] - self.column("t")[0])
         return np.array(desired_yaw_rate(ref or ReferenceParams(), dt, self.front_command()))
 

@@ -56,7 +56,7 @@ class Supervisor:
         while self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - shutting down
+            except Exception:
                 return
 
     def _on_clock(self, msg: Clock) -> None:

@@ -120,8 +120,8 @@ class YawControllerNode(LifecycleNode):
         if self.next_step is None:
             self.get_logger().info(f"{state} from its first step")
         else:
-            self.get_logger().info(
-                f"{state} from step {self.next_step} (sim t = {self.next_step * self.dt_ns * 1e-9:.3f} s)")
+            t = self.next_step * self.dt_ns * 1e-9
+            self.get_logger().info(f"{state} from step {self.next_step} (sim t = {t:.3f} s)")
 
     # --- lockstep inputs -----------------------------------------------------------------
     def store(self, step: int, key: str, value: float) -> None:

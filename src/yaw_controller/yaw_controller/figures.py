@@ -8,10 +8,10 @@ import control
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .design import (  # noqa: E402
+from .design import (
     LqgWeights,
     error_system,
     lqg_gains,
@@ -19,8 +19,8 @@ from .design import (  # noqa: E402
     model_error_margin,
     p_loop,
 )
-from .linearize import LinearModel  # noqa: E402
-from .reference_model import ReferenceParams  # noqa: E402
+from .linearize import LinearModel
+from .reference_model import ReferenceParams
 
 OMEGA = np.logspace(-1, 4, 600)
 P_GAINS = (0.7, 0.9, 1.1, 1.3)
@@ -116,8 +116,9 @@ def design_figures(lin: LinearModel, out: Path, *, ref: ReferenceParams | None =
         ax.semilogx(OMEGA, _mag(getattr(p, pick)), label=f"P controller (P = {p_gain:g} s)")
         ax.semilogx(OMEGA, _mag(getattr(lqg, pick)), label="LQG controller")
         label = "S" if pick == "s" else "T"
+        thesis_fig = fig_no.replace("_", ".")
         ax.set(xlabel="Frequency (rad/s)", ylabel=f"|{label}| (-)",
-               title=f"{name.capitalize()} function, δf to ΔΨ̇ (cf. thesis Fig. {fig_no.replace('_', '.')})")
+               title=f"{name.capitalize()} function, δf to ΔΨ̇ (cf. thesis Fig. {thesis_fig})")
         ax.legend()
         ax.grid(True, which="both", alpha=0.3)
         paths.append(_save(fig, out / f"fig{fig_no}_{name}_p_vs_lqg.png"))

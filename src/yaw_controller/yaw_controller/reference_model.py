@@ -37,7 +37,9 @@ class DesiredYawRate:
         self.value = self._a * self.value + (1.0 - self._a) * self.params.kr * front_steer
 
 
-def desired_yaw_rate(params: ReferenceParams, dt: float, front_steer: Iterable[float]) -> list[float]:
+def desired_yaw_rate(
+    params: ReferenceParams, dt: float, front_steer: Iterable[float]
+) -> list[float]:
     """Ψ̇des at every step for a sequence of per-step front-steer commands."""
     ref = DesiredYawRate(params, dt)
     out = []
