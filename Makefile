@@ -14,7 +14,7 @@ PY_ENV := . ./env.sh &&
 COLCON := . $(VENV)/bin/activate && env -u COLCON_PREFIX_PATH -u AMENT_PREFIX_PATH \
 	-u CMAKE_PREFIX_PATH -u COLCON_PYTHON_EXECUTABLE -u PYTHONDONTWRITEBYTECODE \
 	colcon --log-base log
-COLCON_BUILD_FLAGS := --base-paths src --build-base build --install-base install \
+COLCON_BUILD_FLAGS := --base-paths src bag_tools --build-base build --install-base install \
 	--event-handlers console_direct- console_start_end- desktop_notification- status- \
 	terminal_title-
 

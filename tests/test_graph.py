@@ -171,3 +171,24 @@ def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,
     message = str(info.value)
     assert "graph not ready after 3 s" in message and "corner_rr" in message
     assert sys.executable  # the launcher ran under the project's python
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_stopping_acm_sim_stops_every_node(sig: signal.Signals, tmp_path: Path) -> None:
+    proc = subprocess.Popen(["acm-sim", "run", "lane_change", "--duration", "60", "--rtf", "1",
+                             "--out", str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    nodes: list[int] = []
+    while time.monotonic() < deadline and len(nodes) < 6:
+        nodes = [p for p in descendants(proc.pid) if p != proc.pid]
+        time.sleep(0.2)
+    time.sleep(2.0)
+    nodes = [p for p in descendants(proc.pid) if p != proc.pid]
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "all nodes stopped" in err
+    alive = [p for p in nodes if Path(f"/proc/{p}").exists()
+             and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
+    assert not alive, f"processes left: {alive}"

@@ -47,15 +47,20 @@ class CornerNode(Node):
             ros_io.WrenchStamped, contract.corner_tire_wrench(c).name, lockstep)
         cmd_topic = contract.FRONT_STEER_CMD if self.corner.is_front else contract.REAR_STEER_CMD
         self.command_source = cmd_topic.publisher
-        self.create_subscription(JointState, cmd_topic.name, self.on_command, lockstep)
-        self.create_subscription(Odometry, contract.ODOM.name, self.on_odom, lockstep)
+        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
+        self.odom_io = ros_io.OdometryIO()
+        self.command_io = ros_io.CommandIO(
+            contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
+        self.report_io = ros_io.CornerReportIO(c)
+        self.create_subscription(JointState, cmd_topic.name, self.on_command, lockstep, raw=True)
+        self.create_subscription(Odometry, contract.ODOM.name, self.on_odom, lockstep, raw=True)
         self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | None = None
         self.pending_since = 0.0
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def on_command(self, msg: JointState) -> None:
-        command = ros_io.steer_command(msg, self.dt_ns)
+    def on_command(self, data: bytes) -> None:
+        command = self.command_io.decode(data, self.dt_ns)
         self.commands[command.step] = command
         if self.command_lost:
             self.command_lost = False
@@ -63,8 +68,8 @@ class CornerNode(Node):
                                    f"(step {command.step})")
         self.try_answer()
 
-    def on_odom(self, msg: Odometry) -> None:
-        self.pending = ros_io.chassis_state(msg, self.dt_ns)
+    def on_odom(self, data: bytes) -> None:
+        self.pending = self.odom_io.decode(data, self.dt_ns)
         self.pending_since = time.monotonic()
         self.try_answer()
 
@@ -93,7 +98,7 @@ class CornerNode(Node):
                 del self.commands[old]
         self.pending = None
         report = self.module.step(state)
-        joint, wrench = ros_io.corner_msgs(self.corner.label, report, self.dt_ns)
+        joint, wrench = self.report_io.encode(report, self.dt_ns)
         self.joint_pub.publish(joint)
         self.wrench_pub.publish(wrench)
 

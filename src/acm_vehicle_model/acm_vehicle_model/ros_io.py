@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import signal
+import struct
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -19,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 
 from . import contract
 from .params import ParameterError, VehicleParams, load
@@ -187,3 +188,235 @@ def _executor() -> rclpy.executors.Executor:
     except ImportError:  # pragma: no cover - older rclpy
         return rclpy.executors.SingleThreadedExecutor()
     return EventsExecutor()
+
+
+# --- raw CDR for the hot paths -----------------------------------------------------------------
+
+class RawCodec:
+    """Serialised template of one message layout, with numeric slots at fixed byte offsets.
+
+    Built once from a real message: each slot (an attribute path such as
+    ``pose.pose.position.x``) is set to a sentinel, the message is serialised by rclpy and the
+    sentinel's bytes are located. ``encode`` then writes the values into a copy of the template
+    (no Python message objects, no rclpy serialisation) and ``decode`` reads them back — after
+    checking that every byte outside the slots matches the template (same frame ids, names and
+    array lengths); a message of another layout returns ``None`` and the caller takes the
+    general path. The bytes are exactly what rclpy would send, so all numbers stay bit-equal.
+    """
+
+    _KINDS = {"d": ("<d", 8), "i": ("<i", 4), "I": ("<I", 4)}
+
+    def __init__(self, template: object, slots: list[tuple[str, str]]) -> None:
+        from rclpy.serialization import serialize_message
+
+        self.msg_type = type(template)
+        self._paths = [path for path, _ in slots]
+        offsets: list[tuple[int, str]] = []
+        for i, (path, kind) in enumerate(slots):
+            fmt, size = self._KINDS[kind]
+            sentinel: float | int = (
+                1.0e300 * (1.0 + 1e-3 * (i + 1)) if kind == "d" else 0x3A5A5A00 + i)
+            original = _get(template, path)
+            _set(template, path, sentinel)
+            data = serialize_message(template)
+            _set(template, path, original)
+            needle = struct.pack(fmt, sentinel)
+            at = data.find(needle)
+            if at < 0 or data.find(needle, at + 1) >= 0:
+                raise RuntimeError(f"RawCodec: cannot locate {path} in {self.msg_type.__name__}")
+            offsets.append((at, fmt))
+        self.template = serialize_message(template)
+        order = sorted(range(len(offsets)), key=lambda i: offsets[i][0])
+        self._offsets = offsets
+        layout, pos, self._fixed = "<", 0, []
+        for i in order:
+            at, fmt = offsets[i]
+            if at > pos:
+                layout += f"{at - pos}x"
+                self._fixed.append((pos, at))
+            layout += fmt[1]
+            pos = at + struct.calcsize(fmt)
+        if pos < len(self.template):
+            self._fixed.append((pos, len(self.template)))
+            layout += f"{len(self.template) - pos}x"
+        self._struct = struct.Struct(layout)
+        self._inverse = [order.index(i) for i in range(len(order))]
+        self._packers = [(struct.Struct(fmt).pack_into, at) for at, fmt in offsets]
+
+    def encode(self, *values: float | int) -> bytes:
+        buffer = bytearray(self.template)
+        for (pack_into, at), value in zip(self._packers, values, strict=True):
+            pack_into(buffer, at, value)
+        return bytes(buffer)
+
+    def decode(self, data: bytes) -> tuple[float | int, ...] | None:
+        template = self.template
+        if len(data) != len(template):
+            return None
+        for start, end in self._fixed:
+            if data[start:end] != template[start:end]:
+                return None
+        raw = self._struct.unpack(data)
+        return tuple(raw[j] for j in self._inverse)
+
+
+def _get(obj: object, path: str) -> object:
+    for part in path.split("."):
+        obj = obj[int(part)] if part.isdigit() else getattr(obj, part)  # type: ignore[index]
+    return obj
+
+
+def _set(obj: object, path: str, value: object) -> None:
+    *parents, last = path.split(".")
+    for part in parents:
+        obj = obj[int(part)] if part.isdigit() else getattr(obj, part)  # type: ignore[index]
+    if last.isdigit():
+        obj[int(last)] = value  # type: ignore[index]
+    else:
+        setattr(obj, last, value)
+
+
+def _split(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _stamp_slots() -> list[tuple[str, str]]:
+    return [("header.stamp.sec", "i"), ("header.stamp.nanosec", "I")]
+
+
+def _xyz(prefix: str) -> list[tuple[str, str]]:
+    return [(f"{prefix}.{a}", "d") for a in "xyz"]
+
+
+class OdometryIO:
+    """ChassisState <-> serialised nav_msgs/Odometry."""
+
+    def __init__(self) -> None:
+        msg = Odometry()
+        msg.header.frame_id = contract.ODOM_FRAME
+        msg.child_frame_id = contract.BASE_FRAME
+        self.codec = RawCodec(msg, [
+            *_stamp_slots(), *_xyz("pose.pose.position"),
+            *[(f"pose.pose.orientation.{a}", "d") for a in "xyzw"],
+            *_xyz("twist.twist.linear"), *_xyz("twist.twist.angular")])
+
+    def encode(self, state: ChassisState, ns: int) -> bytes:
+        return self.codec.encode(*_split(ns), *state.position, *state.orientation,
+                                 *state.linear_velocity, *state.angular_velocity)
+
+    def decode(self, data: bytes, dt_ns: int) -> ChassisState:
+        v = self.codec.decode(data)
+        if v is None:
+            from rclpy.serialization import deserialize_message
+            return chassis_state(deserialize_message(data, Odometry), dt_ns)
+        return ChassisState(
+            step=round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns),
+            position=(float(v[2]), float(v[3]), float(v[4])),
+            orientation=(float(v[5]), float(v[6]), float(v[7]), float(v[8])),
+            linear_velocity=(float(v[9]), float(v[10]), float(v[11])),
+            angular_velocity=(float(v[12]), float(v[13]), float(v[14])))
+
+
+class CommandIO:
+    """SteerCommand <-> serialised sensor_msgs/JointState (one joint, position only)."""
+
+    def __init__(self, joint: str) -> None:
+        msg = JointState(name=[joint], position=[0.0])
+        self.codec = RawCodec(msg, [*_stamp_slots(), ("position.0", "d")])
+
+    def encode(self, command: SteerCommand, dt_ns: int) -> bytes:
+        return self.codec.encode(*_split(command.step * dt_ns), command.angle)
+
+    def decode(self, data: bytes, dt_ns: int) -> SteerCommand:
+        v = self.codec.decode(data)
+        if v is None:  # another publisher's layout (e.g. a hand-made JointState)
+            from rclpy.serialization import deserialize_message
+            return steer_command(deserialize_message(data, JointState), dt_ns)
+        return SteerCommand(round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]))
+
+
+class CornerReportIO:
+    """CornerReport <-> serialised JointState (steering joint) + WrenchStamped (tire forces)."""
+
+    def __init__(self, corner: str) -> None:
+        joint = JointState(name=[contract.steer_joint(corner)], position=[0.0], velocity=[0.0])
+        joint.header.frame_id = contract.BASE_FRAME
+        self.joint = RawCodec(joint, [*_stamp_slots(), ("position.0", "d"), ("velocity.0", "d")])
+        wrench = WrenchStamped()
+        wrench.header.frame_id = contract.wheel_frame(corner)
+        self.wrench = RawCodec(wrench, [*_stamp_slots(), ("wrench.force.y", "d"),
+                                        ("wrench.force.z", "d")])
+
+    def encode(self, report: CornerReport, dt_ns: int) -> tuple[bytes, bytes]:
+        sec, nsec = _split(report.step * dt_ns)
+        return (self.joint.encode(sec, nsec, report.steer_angle, report.steer_rate),
+                self.wrench.encode(sec, nsec, report.lateral_force, report.normal_force))
+
+    def decode_joint(self, data: bytes, dt_ns: int) -> tuple[int, float, float]:
+        """(step, angle, rate)."""
+        v = self.joint.decode(data)
+        if v is None:
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(data, JointState)
+            return (step_of(msg.header.stamp, dt_ns), float(msg.position[0]),
+                    float(msg.velocity[0]) if len(msg.velocity) else 0.0)
+        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]), float(v[3])
+
+    def decode_wrench(self, data: bytes, dt_ns: int) -> tuple[int, float, float]:
+        """(step, lateral force, normal force)."""
+        v = self.wrench.decode(data)
+        if v is None:
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(data, WrenchStamped)
+            return (step_of(msg.header.stamp, dt_ns), msg.wrench.force.y, msg.wrench.force.z)
+        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]), float(v[3])
+
+
+class ImuIO:
+    """Gyro and accelerometer <-> serialised sensor_msgs/Imu (no orientation)."""
+
+    def __init__(self) -> None:
+        msg = Imu()
+        msg.header.frame_id = contract.BASE_FRAME
+        msg.orientation_covariance[0] = -1.0  # orientation not provided
+        self.codec = RawCodec(msg, [*_stamp_slots(), *_xyz("angular_velocity"),
+                                    *_xyz("linear_acceleration")])
+
+    def encode(self, ns: int, gyro: tuple[float, float, float],
+               accel: tuple[float, float, float]) -> bytes:
+        return self.codec.encode(*_split(ns), *gyro, *accel)
+
+    def decode_yaw_rate(self, data: bytes, dt_ns: int) -> tuple[int, float]:
+        v = self.codec.decode(data)
+        if v is None:
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(data, Imu)
+            return step_of(msg.header.stamp, dt_ns), msg.angular_velocity.z
+        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[4])
+
+
+class Vector3IO:
+    """Stamped 3-vector (β, controller signals) -> serialised geometry_msgs/Vector3Stamped."""
+
+    def __init__(self) -> None:
+        msg = Vector3Stamped()
+        msg.header.frame_id = contract.BASE_FRAME
+        self.codec = RawCodec(msg, [*_stamp_slots(), *_xyz("vector")])
+
+    def encode(self, ns: int, x: float, y: float = 0.0, z: float = 0.0) -> bytes:
+        return self.codec.encode(*_split(ns), x, y, z)
+
+
+class ClockIO:
+    def __init__(self) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        self.codec = RawCodec(Clock(), [("clock.sec", "i"), ("clock.nanosec", "I")])
+
+    def encode(self, ns: int) -> bytes:
+        return self.codec.encode(*_split(ns))
+
+    def decode_ns(self, data: bytes) -> int:
+        v = self.codec.decode(data)
+        assert v is not None  # Clock has no variable-length field
+        return int(v[0]) * 1_000_000_000 + int(v[1])

@@ -57,21 +57,22 @@ class ChassisNode(Node):
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
         self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
         self.beta_pub = self.create_publisher(Vector3Stamped, contract.BODY_SLIP.name, lockstep)
-        self.joints: dict[int, dict[int, JointState]] = {}
-        self.wrenches: dict[int, dict[int, WrenchStamped]] = {}
-        self.corner_subs = []
+        # Per step and corner: (angle, rate) from the JointState, (F_N, F_y) from the wrench.
+        self.joints: dict[int, dict[int, tuple[float, float]]] = {}
+        self.wrenches: dict[int, dict[int, tuple[float, float]]] = {}
+        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
+        self.report_io = [ros_io.CornerReportIO(c.label) for c in CORNERS]
         for c in CORNERS:
-            self.corner_subs.append(self.create_subscription(
+            self.create_subscription(
                 JointState, contract.corner_steer_state(c.label).name,
-                lambda msg, i=int(c): self.on_corner(self.joints, i, msg), lockstep))
-            self.corner_subs.append(self.create_subscription(
+                lambda data, i=int(c): self.on_joint(i, data), lockstep, raw=True)
+            self.create_subscription(
                 WrenchStamped, contract.corner_tire_wrench(c.label).name,
-                lambda msg, i=int(c): self.on_corner(self.wrenches, i, msg), lockstep))
-
-        self._odom = Odometry()
-        self._imu = Imu()
-        self._imu.header.frame_id = contract.BASE_FRAME
-        self._imu.orientation_covariance[0] = -1.0  # orientation not provided by the gyro
+                lambda data, i=int(c): self.on_wrench(i, data), lockstep, raw=True)
+        self.odom_io = ros_io.OdometryIO()
+        self.imu_io = ros_io.ImuIO()
+        self.beta_io = ros_io.Vector3IO()
+        self.clock_io = ros_io.ClockIO()
         self.started = False
         self.finished = False
         self.exit_code = 0
@@ -136,30 +137,34 @@ class ChassisNode(Node):
     def publish_step(self) -> None:
         sim = self.sim
         ns = sim.time_ns
-        t = ros_io.stamp(ns)
         self.t_wait = time.monotonic()
-        self.clock_pub.publish(ClockMsg(clock=t))
-        self.odom_pub.publish(ros_io.fill_odometry(self._odom, sim.wire_state(), ns))
+        self.clock_pub.publish(self.clock_io.encode(ns))
+        self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
         imu = sim.imu()
-        msg = self._imu
-        msg.header.stamp = t
-        gyro = msg.angular_velocity
-        gyro.x, gyro.y, gyro.z = imu.angular_velocity
-        (msg.linear_acceleration.x, msg.linear_acceleration.y,
-         msg.linear_acceleration.z) = imu.linear_acceleration
-        self.imu_pub.publish(msg)
-        self.beta_pub.publish(ros_io.body_slip_msg(sim.beta(), ns))
+        self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
+        self.beta_pub.publish(self.beta_io.encode(ns, sim.beta()))
 
-    def on_corner(self, store: dict[int, dict[int, object]], index: int, msg: object) -> None:
-        step = ros_io.step_of(msg.header.stamp, self.dt_ns)  # type: ignore[attr-defined]
-        store.setdefault(step, {})[index] = msg
+    def on_joint(self, index: int, data: bytes) -> None:
+        step, angle, rate = self.report_io[index].decode_joint(data, self.dt_ns)
+        self.joints.setdefault(step, {})[index] = (angle, rate)
+        self.try_advance()
+
+    def on_wrench(self, index: int, data: bytes) -> None:
+        step, lateral, normal = self.report_io[index].decode_wrench(data, self.dt_ns)
+        self.wrenches.setdefault(step, {})[index] = (normal, lateral)
+        self.try_advance()
+
+    def try_advance(self) -> None:
         k = self.sim.step
         joints, wrenches = self.joints.get(k, {}), self.wrenches.get(k, {})
         if self.finished or len(joints) < len(CORNERS) or len(wrenches) < len(CORNERS):
             return
-        reports: list[CornerReport] = [
-            ros_io.corner_report(joints[int(c)], wrenches[int(c)], self.dt_ns) for c in CORNERS]
+        reports = [CornerReport(k, *joints[i], *wrenches[i]) for i in range(len(CORNERS))]
         del self.joints[k], self.wrenches[k]
+        for old in [s for s in self.joints if s < k]:
+            del self.joints[old]
+        for old in [s for s in self.wrenches if s < k]:
+            del self.wrenches[old]
         self.sim.record(reports)
         if k >= self.steps:
             self.finish()

@@ -336,8 +336,13 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(f"{key:<{width}}  {value}")
 
 
+def _terminate(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM stops the graph the way Ctrl-C does (finally: stop all)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         if args.command == "calibrate":
             return calibrate()

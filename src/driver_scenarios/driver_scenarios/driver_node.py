@@ -26,17 +26,18 @@ class DriverNode(Node):
         self.last_step = -1
         self.pub = self.create_publisher(
             JointState, contract.FRONT_STEER_CMD.name, ros_io.qos(contract.LOCKSTEP_QOS))
+        self.clock_io = ros_io.ClockIO()
+        self.command_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
         self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
-                                 ros_io.qos(contract.CLOCK_QOS))
+                                 ros_io.qos(contract.CLOCK_QOS), raw=True)
 
-    def on_clock(self, msg: Clock) -> None:
-        step = ros_io.step_of(msg.clock, self.dt_ns)
+    def on_clock(self, data: bytes) -> None:
+        step = round(self.clock_io.decode_ns(data) / self.dt_ns)
         if step <= self.last_step:
             return
         self.last_step = step
         angle = self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
-        self.pub.publish(ros_io.command_msg(
-            contract.FRONT_STEER_JOINT, SteerCommand(step, angle), self.dt_ns))
+        self.pub.publish(self.command_io.encode(SteerCommand(step, angle), self.dt_ns))
 
 
 def main(args: list[str] | None = None) -> None:

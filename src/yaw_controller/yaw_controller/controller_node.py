@@ -70,15 +70,21 @@ class YawControllerNode(LifecycleNode):
             Vector3Stamped, contract.controller_beta_estimate(self.get_name()).name, lockstep)
         self.active_pub = self.create_publisher(
             String, contract.ACTIVE_CONTROLLER.name, ros_io.qos(contract.LATCHED_QOS))
-        self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep)
+        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
+        self.imu_io = ros_io.ImuIO()
+        self.front_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
+        self.rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
+        self.corner_io = {c: ros_io.CornerReportIO(c) for c in ("rl", "rr")}
+        self.signal_io = ros_io.Vector3IO()
+        self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True)
         self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
-                                 lockstep)
+                                 lockstep, raw=True)
         self.create_subscription(JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
-                                 lockstep)
+                                 lockstep, raw=True)
         for corner in ("rl", "rr"):
             self.create_subscription(
                 JointState, contract.corner_steer_state(corner).name,
-                lambda msg, c=corner: self.on_rear_angle(c, msg), lockstep)
+                lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True)
         self.get_logger().info(f"configured: {self.core.name} controller, "
                                f"dt = {self.params.simulation.dt:g} s")
         return TransitionCallbackReturn.SUCCESS
@@ -128,18 +134,20 @@ class YawControllerNode(LifecycleNode):
         self.inputs.setdefault(step, {})[key] = value
         self.try_step()
 
-    def on_imu(self, msg: Imu) -> None:
-        self.store(ros_io.step_of(msg.header.stamp, self.dt_ns), "r", msg.angular_velocity.z)
+    def on_imu(self, data: bytes) -> None:
+        step, yaw_rate = self.imu_io.decode_yaw_rate(data, self.dt_ns)
+        self.store(step, "r", yaw_rate)
 
-    def on_front(self, msg: JointState) -> None:
-        cmd = ros_io.steer_command(msg, self.dt_ns)
+    def on_front(self, data: bytes) -> None:
+        cmd = self.front_io.decode(data, self.dt_ns)
         self.store(cmd.step, "front", cmd.angle)
 
-    def on_rear_angle(self, corner: str, msg: JointState) -> None:
-        self.store(ros_io.step_of(msg.header.stamp, self.dt_ns), corner, msg.position[0])
+    def on_rear_angle(self, corner: str, data: bytes) -> None:
+        step, angle, _ = self.corner_io[corner].decode_joint(data, self.dt_ns)
+        self.store(step, corner, angle)
 
-    def on_rear_command(self, msg: JointState) -> None:
-        cmd = ros_io.steer_command(msg, self.dt_ns)
+    def on_rear_command(self, data: bytes) -> None:
+        cmd = self.rear_io.decode(data, self.dt_ns)
         if self.last_command_seen is None or cmd.step >= self.last_command_seen.step:
             self.last_command_seen = cmd
 
@@ -173,17 +181,15 @@ class YawControllerNode(LifecycleNode):
         self.last_output = out
         if self.active:
             self.publish_command(out)
-        stamp = ros_io.stamp(step * self.dt_ns)
-        err = Vector3Stamped()
-        err.header.stamp = stamp
-        err.vector.x, err.vector.y = out.yaw_rate_desired, out.yaw_rate_error
-        self.error_pub.publish(err)
+        ns = step * self.dt_ns
+        self.error_pub.publish(self.signal_io.encode(ns, out.yaw_rate_desired,
+                                                     out.yaw_rate_error))
         if out.beta_estimate is not None and self.beta_pub is not None:
-            self.beta_pub.publish(ros_io.body_slip_msg(out.beta_estimate, step * self.dt_ns))
+            self.beta_pub.publish(self.signal_io.encode(ns, out.beta_estimate))
 
     def publish_command(self, out: ControllerOutput) -> None:
-        self.command_pub.publish(ros_io.command_msg(
-            contract.REAR_STEER_JOINT, SteerCommand(out.step, out.rear_command), self.dt_ns))
+        self.command_pub.publish(
+            self.rear_io.encode(SteerCommand(out.step, out.rear_command), self.dt_ns))
 
 
 def main(args: list[str] | None = None) -> None:

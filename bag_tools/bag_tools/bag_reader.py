@@ -1,0 +1,192 @@
+"""Reading complete bags (pure): summary info, custom data and decoded messages.
+
+A bag is complete when its metadata.yaml is there (the writer closed it). For a bag whose
+writer died, every function here refuses with one line pointing to ``bag-tools salvage``.
+Messages are decoded with rosbags' Jazzy type store; analysis uses their header stamps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rosbags.interfaces import ConnectionExtRosbag2
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from rosbags.rosbag2.metadata import dump_qos_v9
+from ruamel.yaml import YAML
+
+from .bag_writer import typestore
+
+
+class BagError(Exception):
+    """A bag that cannot be used as asked; the message is one line for the user."""
+
+
+def _check_bag(path: Path) -> None:
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    if not path.is_dir():
+        raise BagError(f"{path}: a bag is a directory (with metadata.yaml and the storage file)")
+    if not (path / "metadata.yaml").is_file():
+        raise BagError(f"{path}: no metadata.yaml (the writer did not close the bag); "
+                       f"run `bag-tools salvage {path}`")
+
+
+def open_reader(path: Path) -> Reader:
+    """An opened rosbags Reader of a complete bag (close it, or use it as a context manager)."""
+    _check_bag(path)
+    reader = Reader(path)
+    try:
+        reader.open()
+    except (ReaderError, OSError, ValueError, KeyError) as exc:
+        raise BagError(f"{path}: cannot read the bag: {exc}") from None
+    return reader
+
+
+def metadata(path: Path) -> dict[str, Any]:
+    _check_bag(path)
+    try:
+        data = YAML(typ="safe").load((path / "metadata.yaml").read_text())
+        info = data["rosbag2_bagfile_information"]
+    except Exception as exc:
+        raise BagError(f"{path}/metadata.yaml: not rosbag2 metadata: {exc}") from None
+    if not isinstance(info, dict):
+        raise BagError(f"{path}/metadata.yaml: not rosbag2 metadata")
+    return info
+
+
+def custom_data(path: Path) -> dict[str, str]:
+    return {str(k): str(v) for k, v in (metadata(path).get("custom_data") or {}).items()}
+
+
+def stamp_ns(msg: Any) -> int | None:
+    """The header stamp [ns] of a decoded message (``clock`` for rosgraph_msgs/Clock)."""
+    header = getattr(msg, "header", None)
+    if header is not None:
+        return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    clock = getattr(msg, "clock", None)
+    if clock is not None and hasattr(clock, "nanosec"):
+        return int(clock.sec) * 1_000_000_000 + int(clock.nanosec)
+    return None
+
+
+@dataclass
+class TopicSummary:
+    name: str
+    msgtype: str
+    count: int
+    type_hash: str
+    offered_qos: list[dict[str, Any]]
+    first_ns: int = 0  # receive time (bag timestamp)
+    last_ns: int = 0
+    first_stamp_ns: int | None = None  # header stamp (sim time)
+    last_stamp_ns: int | None = None
+
+    @property
+    def rate_hz(self) -> float:
+        """Messages per second of receive (wall) time."""
+        span = (self.last_ns - self.first_ns) * 1e-9
+        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+
+    @property
+    def sim_rate_hz(self) -> float | None:
+        """Messages per second of header-stamp (sim) time."""
+        if self.first_stamp_ns is None or self.last_stamp_ns is None or self.count < 2:
+            return None
+        span = (self.last_stamp_ns - self.first_stamp_ns) * 1e-9
+        return (self.count - 1) / span if span > 0 else None
+
+
+@dataclass
+class BagSummary:
+    path: str
+    storage: str
+    version: int
+    message_count: int
+    start_ns: int
+    end_ns: int
+    topics: list[TopicSummary] = field(default_factory=list)
+    custom_data: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return max(0, self.end_ns - self.start_ns) * 1e-9
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "path": self.path, "storage": self.storage, "version": self.version,
+            "message_count": self.message_count, "start_ns": self.start_ns,
+            "end_ns": self.end_ns, "duration_s": self.duration_s,
+            "custom_data": self.custom_data,
+            "topics": [{
+                "name": t.name, "type": t.msgtype, "count": t.count, "rate_hz": t.rate_hz,
+                "sim_rate_hz": t.sim_rate_hz, "type_hash": t.type_hash,
+                "first_stamp_s": None if t.first_stamp_ns is None else t.first_stamp_ns * 1e-9,
+                "last_stamp_s": None if t.last_stamp_ns is None else t.last_stamp_ns * 1e-9,
+                "offered_qos": t.offered_qos,
+            } for t in self.topics],
+        }
+
+
+def summarize_bag(path: Path) -> BagSummary:
+    """Topics, types, counts, receive-time span and rate, header-stamp span per topic."""
+    meta = metadata(path)
+    store = typestore()
+    with open_reader(path) as reader:
+        topics: dict[str, TopicSummary] = {}
+        ends: dict[str, tuple[bytes, bytes]] = {}
+        for conn in reader.connections:
+            ext = conn.ext
+            qos = dump_qos_v9(ext.offered_qos_profiles) if isinstance(
+                ext, ConnectionExtRosbag2) else []
+            topics[conn.topic] = TopicSummary(conn.topic, conn.msgtype, 0, conn.digest,
+                                              [dict(q) for q in qos])
+        for conn, timestamp, raw in reader.messages():
+            t = topics[conn.topic]
+            if t.count == 0:
+                t.first_ns = timestamp
+                ends[conn.topic] = (raw, raw)
+            t.count += 1
+            t.last_ns = timestamp
+            ends[conn.topic] = (ends[conn.topic][0], raw)
+        for name, (first, last) in ends.items():
+            t = topics[name]
+            if t.msgtype in store.fielddefs:
+                try:
+                    t.first_stamp_ns = stamp_ns(store.deserialize_cdr(first, t.msgtype))
+                    t.last_stamp_ns = stamp_ns(store.deserialize_cdr(last, t.msgtype))
+                except Exception:  # undecodable: no sim-time span
+                    t.first_stamp_ns = t.last_stamp_ns = None
+        counted = [t for t in topics.values() if t.count]
+        start = min((t.first_ns for t in counted), default=0)
+        end = max((t.last_ns for t in counted), default=0)
+        return BagSummary(
+            path=str(path), storage=str(meta.get("storage_identifier", "")),
+            version=int(meta.get("version", 0)),
+            message_count=sum(t.count for t in topics.values()), start_ns=start, end_ns=end,
+            topics=sorted(topics.values(), key=lambda t: t.name),
+            custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()})
+
+
+def read_messages(path: Path, topics: Collection[str] | None = None
+                  ) -> Iterator[tuple[str, int, Any]]:
+    """(topic, receive time [ns], decoded message) in bag order; ``topics`` filters."""
+    store = typestore()
+    with open_reader(path) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        if topics is not None:
+            missing = set(topics) - {c.topic for c in conns}
+            if missing:
+                raise BagError(f"{path}: no topic(s) {', '.join(sorted(missing))} in the bag "
+                               f"(has: {', '.join(sorted(c.topic for c in reader.connections))})")
+        for conn in conns:
+            if conn.msgtype not in store.fielddefs:
+                raise BagError(f"{path}: {conn.topic}: type {conn.msgtype} unknown to the "
+                               f"ROS 2 Jazzy type store")
+        if not conns:
+            return
+        for conn, timestamp, raw in reader.messages(connections=conns):
+            yield conn.topic, timestamp, store.deserialize_cdr(raw, conn.msgtype)

@@ -1,0 +1,254 @@
+"""Recorder node: every topic of the graph into a rosbag2 bag (MCAP or sqlite3), raw CDR.
+
+    ros2 run bag_tools recorder --ros-args -p bag_path:=out/bags/run1 [-p storage:=sqlite3]
+
+It polls the graph (``discovery_period``) and subscribes to each new topic that has a
+publisher — ``raw=True``, so the CDR bytes go to the bag untouched — with a QoS that matches
+every offering publisher: reliable and transient-local when they all offer it (so the history a
+lockstep publisher sent before the recorder matched still arrives), a keep-last depth of 1000.
+/rosout and /parameter_events are skipped unless ``include_ros_internal`` is set.
+
+Bag timestamps are the receive time (wall clock, ns, taken in the callback: the EventsExecutor
+gives no message info), as rosbag2 does; the analysis tools use the header stamps (sim time).
+metadata.yaml keeps each topic's RIHS01 type hash (from the publisher) and the publishers'
+offered QoS. ``flush_period`` (s): the bag is flushed (MCAP chunk closed / sqlite3 committed)
+at least that often, so a SIGKILL loses at most about that much.
+
+Stop: SIGINT or SIGTERM. The node then drains — it keeps writing until nothing has arrived for
+``drain_idle`` s (at most ``drain_timeout`` s) — and closes the bag (summary, metadata.yaml);
+a second signal closes at once. Message counts per topic are printed at close.
+Custom data (``scenario``, ``mu``, ``speed``, ``exchange_rate``, ``controller``,
+``vehicle_file``, ``duration``, and ``custom_data`` = ["key=value", ...]) are stored as strings.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import signal
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+
+from acm_vehicle_model import ros_io
+
+from .bag_writer import (
+    ROS_INTERNAL_TOPICS,
+    STORAGES,
+    BagRecorder,
+    SubscriptionQos,
+    make_qos,
+    subscription_qos,
+)
+from .topics import contract_topics
+
+CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
+                      "duration")
+
+
+def _to_str(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # round-trips exactly
+    if isinstance(value, list | tuple):
+        return json.dumps(list(value))
+    return str(value)
+
+
+def _message_class(msgtype: str) -> Any:
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _offered(profile: QoSProfile) -> Any:
+    return make_qos(int(profile.history), int(profile.depth), int(profile.reliability),
+                    int(profile.durability), profile.deadline.nanoseconds,
+                    profile.lifespan.nanoseconds, int(profile.liveliness),
+                    profile.liveliness_lease_duration.nanoseconds,
+                    bool(profile.avoid_ros_namespace_conventions))
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        bag_path = str(self.declare_parameter("bag_path", "").value)
+        storage = str(self.declare_parameter("storage", "mcap").value)
+        self.flush_period = float(self.declare_parameter("flush_period", 0.5).value)
+        discovery = float(self.declare_parameter("discovery_period", 0.05).value)
+        self.include_internal = bool(self.declare_parameter("include_ros_internal", False).value)
+        with_contract = bool(self.declare_parameter("contract_topics", True).value)
+        self.drain_idle = float(self.declare_parameter("drain_idle", 0.3).value)
+        self.drain_timeout = float(self.declare_parameter("drain_timeout", 3.0).value)
+        if not bag_path:
+            raise ValueError("bag_path: required (a directory that does not exist yet)")
+        if storage not in STORAGES:
+            raise ValueError(f"storage: {storage!r} is not one of {', '.join(STORAGES)}")
+        for name, value in (("flush_period", self.flush_period),
+                            ("discovery_period", discovery)):
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name}: must be > 0 s, got {value!r}")
+        custom: dict[str, str] = {}
+        dynamic = ParameterDescriptor(dynamic_typing=True)
+        for key in CUSTOM_DATA_PARAMS:
+            value = self.declare_parameter(key, None, dynamic).value
+            if value is not None and value != "":
+                custom[key] = _to_str(value)
+        for item in self.declare_parameter("custom_data", [""]).value:
+            if item:
+                key, sep, value = str(item).partition("=")
+                if not sep or not key:
+                    raise ValueError(f"custom_data: expected 'key=value', got {item!r}")
+                custom[key] = value
+
+        self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
+        self.ignored: set[str] = set()
+        self.publisher_count: dict[str, int] = {}
+        self.last_message = time.monotonic()
+        self.stop_requested: float | None = None
+        self.finished = False
+        self.exit_code = 0
+        # Last: nothing below can fail, so an opened bag is always closed in destroy_node.
+        self.bag: BagRecorder | None = BagRecorder(Path(bag_path).absolute(), storage, custom)
+        self.get_logger().info(f"recording to {self.bag.path} ({storage}), custom data {custom}")
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(discovery, self.discover, clock=steady)
+        self.create_timer(self.flush_period, self.flush, clock=steady)
+        self.create_timer(0.05, self.check_drain, clock=steady)
+        if with_contract:
+            self.subscribe_contract_topics()
+        self.discover()
+        # Drain before closing: replaces run_node's handlers (which would stop the loop at once);
+        # ``finished`` then ends the loop, and run_node's destroy_node closes the bag.
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self.on_signal)
+
+    # --- subscriptions ------------------------------------------------------------------------
+    def subscribe_contract_topics(self) -> None:
+        """Subscribe at once to the contract's topics with their contract QoS: the readers then
+        exist before the chassis starts stepping (discovery alone may be late under load, and
+        a transient-local publisher keeps only its last 100 messages)."""
+        for known in contract_topics():
+            spec = known.qos
+            self.subscribe(known.name, known.msgtype,
+                           SubscriptionQos(spec.reliable, spec.transient_local,
+                                           max(1000, spec.depth)))
+
+    def subscribe(self, topic: str, msgtype: str, sq: SubscriptionQos) -> None:
+        try:
+            cls = _message_class(msgtype)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f"{topic}: type {msgtype} not importable; not recorded")
+            self.ignored.add(topic)
+            return
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=sq.depth,
+            reliability=ReliabilityPolicy.RELIABLE if sq.reliable
+            else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if sq.transient_local
+            else DurabilityPolicy.VOLATILE)
+        old = self.subs.pop(topic, None)
+        if old is not None:
+            self.destroy_subscription(old[0])
+        self.subs[topic] = (self.create_subscription(
+            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True),
+            sq, msgtype)
+
+    def discover(self) -> None:
+        """New topics with a publisher: subscribe; known ones: keep the offered QoS up to date
+        and re-subscribe if a publisher offers less than the reader asks (no match else)."""
+        if self.bag is None or self.stop_requested is not None:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.ignored:
+                continue
+            if topic in ROS_INTERNAL_TOPICS and not self.include_internal:
+                self.ignored.add(topic)
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # only subscribers so far: the offered QoS is not known yet
+            if len(types) != 1 or (topic in self.subs and types[0] != self.subs[topic][2]):
+                self.get_logger().warning(f"{topic}: type(s) {types}; not recorded")
+                self.ignored.add(topic)
+                old = self.subs.pop(topic, None)
+                if old is not None:
+                    self.destroy_subscription(old[0])
+                continue
+            offered = [_offered(i.qos_profile) for i in infos]
+            if topic in self.bag.connections:
+                if len(infos) != self.publisher_count.get(topic):
+                    self.publisher_count[topic] = len(infos)
+                    self.bag.add_offered_qos(topic, offered)
+            else:
+                self.publisher_count[topic] = len(infos)
+                self.add_to_bag(topic, types[0], offered, str(infos[0].topic_type_hash))
+            wanted = subscription_qos(offered)
+            have = self.subs[topic][1] if topic in self.subs else None
+            if have is None or (have.reliable and not wanted.reliable) or (
+                    have.transient_local and not wanted.transient_local):
+                if have is not None:
+                    self.get_logger().warning(f"{topic}: publisher offers less than the "
+                                              f"recorder asked for; re-subscribing")
+                self.subscribe(topic, types[0], wanted)
+
+    def add_to_bag(self, topic: str, msgtype: str, offered: list[Any], type_hash: str) -> None:
+        assert self.bag is not None
+        self.bag.add_topic(topic, msgtype, offered, type_hash)
+        if topic in self.bag.hash_mismatches:
+            self.get_logger().warning(f"{topic}: publisher type hash {type_hash} differs from "
+                                      f"the Jazzy type store's; decoding may fail")
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        receive_ns = time.time_ns()
+        if self.bag is not None:
+            if topic not in self.bag.connections:  # before discovery saw the publisher
+                infos = self.get_publishers_info_by_topic(topic)
+                self.publisher_count[topic] = len(infos)
+                self.add_to_bag(topic, self.subs[topic][2],
+                                [_offered(i.qos_profile) for i in infos],
+                                str(infos[0].topic_type_hash) if infos else "")
+            self.bag.write(topic, receive_ns, data)
+            self.last_message = time.monotonic()
+
+    # --- flushing and stopping --------------------------------------------------------------
+    def flush(self) -> None:
+        if self.bag is not None:
+            self.bag.flush()
+
+    def on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        if self.stop_requested is not None:
+            self.finished = True  # second signal: close now
+        else:
+            self.stop_requested = time.monotonic()
+
+    def check_drain(self) -> None:
+        if self.stop_requested is None:
+            return
+        now = time.monotonic()
+        if (now - self.last_message >= self.drain_idle
+                or now - self.stop_requested >= self.drain_timeout):
+            self.finished = True
+
+    def destroy_node(self) -> None:
+        bag, self.bag = self.bag, None
+        if bag is not None:
+            counts = bag.close()
+            total = sum(counts.values())
+            print(f"recorder: closed {bag.path}: {total} messages on {len(counts)} topics",
+                  flush=True)
+            for topic, count in counts.items():
+                print(f"recorder:   {topic}: {count}", flush=True)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    raise SystemExit(ros_io.run_node(RecorderNode, args))

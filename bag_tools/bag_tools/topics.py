@@ -1,0 +1,34 @@
+"""The graph's topics as the bag tools know them (pure: from ``acm_vehicle_model.contract``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from acm_vehicle_model import contract
+from acm_vehicle_model.corners import CORNERS
+
+CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.cli.controller_node_name(...)
+
+
+@dataclass(frozen=True)
+class KnownTopic:
+    name: str
+    msgtype: str
+    qos: contract.QosSpec
+
+
+def contract_topics() -> list[KnownTopic]:
+    """Every topic of the contract with its type and QoS, incl. both controllers' topics."""
+    lockstep = contract.LOCKSTEP_QOS
+    out = [KnownTopic(contract.CLOCK.name, contract.CLOCK.type, contract.CLOCK_QOS),
+           KnownTopic(contract.ACTIVE_CONTROLLER.name, contract.ACTIVE_CONTROLLER.type,
+                      contract.LATCHED_QOS)]
+    topics = [contract.ODOM, contract.IMU, contract.BODY_SLIP, contract.FRONT_STEER_CMD,
+              contract.REAR_STEER_CMD]
+    for c in CORNERS:
+        topics += [contract.corner_steer_state(c.label), contract.corner_tire_wrench(c.label)]
+    for node in CONTROLLER_NODES:
+        topics.append(contract.controller_yaw_rate_error(node))
+    topics.append(contract.controller_beta_estimate("yaw_lqg"))
+    out += [KnownTopic(t.name, t.type, lockstep) for t in topics]
+    return out

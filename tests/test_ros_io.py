@@ -1,0 +1,60 @@
+"""The raw-CDR codecs of the hot paths write exactly what rclpy would and read it back."""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
+
+DT = 5_000_000
+STATE = ChassisState(step=1234, position=(30.1, -0.2, 0.55),
+                     orientation=(0.001, -0.002, 0.3, 0.95), linear_velocity=(25.0, 0.01, -1e-3),
+                     angular_velocity=(1e-4, -2e-4, 0.028))
+
+
+def test_odometry_bytes_equal_rclpy_serialisation() -> None:
+    io = ros_io.OdometryIO()
+    data = io.encode(STATE, STATE.step * DT)
+    msg = Odometry()
+    ros_io.fill_odometry(msg, STATE, STATE.step * DT)
+    assert data == serialize_message(msg)
+    assert io.decode(data, DT) == STATE
+    msg.child_frame_id = "another_frame"  # another layout: general path, same values
+    assert io.decode(serialize_message(msg), DT) == STATE
+
+
+def test_command_report_imu_vector_and_clock() -> None:
+    cmd = SteerCommand(77, -0.00123)
+    io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
+    data = io.encode(cmd, DT)
+    assert data == serialize_message(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
+    assert io.decode(data, DT) == cmd
+    foreign = JointState(name=["x", "y"], position=[0.5, 0.7])  # e.g. a hand-made command
+    foreign.header.stamp = ros_io.stamp(78 * DT)
+    assert io.decode(serialize_message(foreign), DT) == SteerCommand(78, 0.5)
+
+    report = CornerReport(9, 0.0035, 0.1, 3912.5, -240.25)
+    rio = ros_io.CornerReportIO("fl")
+    joint, wrench = rio.encode(report, DT)
+    ref_joint, ref_wrench = ros_io.corner_msgs("fl", report, DT)
+    assert joint == serialize_message(ref_joint) and wrench == serialize_message(ref_wrench)
+    assert rio.decode_joint(joint, DT) == (9, 0.0035, 0.1)
+    assert rio.decode_wrench(wrench, DT) == (9, -240.25, 3912.5)
+
+    imu = ros_io.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))
+    msg = deserialize_message(imu, Imu)
+    assert (msg.angular_velocity.z, msg.linear_acceleration.z) == (0.3, 9.81)
+    assert msg.orientation_covariance[0] == -1.0 and msg.header.frame_id == "base_link"
+    assert ros_io.ImuIO().decode_yaw_rate(imu, DT) == (9, 0.3)
+
+    vec = deserialize_message(ros_io.Vector3IO().encode(9 * DT, 0.25), Vector3Stamped)
+    assert (vec.vector.x, vec.vector.y, vec.header.stamp.nanosec) == (0.25, 0.0, 45_000_000)
+    clock = ros_io.ClockIO()
+    assert deserialize_message(clock.encode(12_345_000_000), Clock).clock.sec == 12
+    assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
+    assert deserialize_message(wrench, WrenchStamped).header.frame_id == "fl_wheel"
