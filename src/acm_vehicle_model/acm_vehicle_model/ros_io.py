@@ -204,16 +204,15 @@ class RawCodec:
     general path. The bytes are exactly what rclpy would send, so all numbers stay bit-equal.
     """
 
-    _KINDS = {"d": ("<d", 8), "i": ("<i", 4), "I": ("<I", 4)}
+    _KINDS = {"d": "<d", "i": "<i", "I": "<I"}  # float64, int32, uint32
 
     def __init__(self, template: object, slots: list[tuple[str, str]]) -> None:
         from rclpy.serialization import serialize_message
 
         self.msg_type = type(template)
-        self._paths = [path for path, _ in slots]
         offsets: list[tuple[int, str]] = []
         for i, (path, kind) in enumerate(slots):
-            fmt, size = self._KINDS[kind]
+            fmt = self._KINDS[kind]
             sentinel: float | int = (
                 1.0e300 * (1.0 + 1e-3 * (i + 1)) if kind == "d" else 0x3A5A5A00 + i)
             original = _get(template, path)
