@@ -14,11 +14,12 @@ bit-exact: the Euler angles (quaternion round trip, ~1e-16 rad), hence not the d
 
 from __future__ import annotations
 
+import importlib
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -48,18 +49,18 @@ def wrench_topic(c: str) -> str:
     return contract.corner_tire_wrench(c).name
 
 
-def _yaw_error_topic(node: str) -> str:
+def yaw_error_topic(node: str) -> str:
     return contract.controller_yaw_rate_error(node).name
 
 
-def _beta_estimate_topic(node: str) -> str:
+def beta_estimate_topic(node: str) -> str:
     return contract.controller_beta_estimate(node).name
 
 
 REQUIRED = (ODOM, BODY_SLIP, *(steer_topic(c.label) for c in CORNERS),
             *(wrench_topic(c.label) for c in CORNERS))
-OPTIONAL = (FRONT_CMD, REAR_CMD, IMU, *(_yaw_error_topic(n) for n in CONTROLLER_NODES),
-            *(_beta_estimate_topic(n) for n in CONTROLLER_NODES))
+OPTIONAL = (FRONT_CMD, REAR_CMD, IMU, *(yaw_error_topic(n) for n in CONTROLLER_NODES),
+            *(beta_estimate_topic(n) for n in CONTROLLER_NODES))
 
 
 def _values(topic: str, msg: Any) -> tuple[float, ...]:
@@ -223,9 +224,13 @@ def run_result(run: BagRun) -> RunResult:
 
 
 def evaluation_metrics(result: RunResult, reference: RunResult | None) -> dict[str, float]:
-    """``acm_vehicle_sim.evaluation.metrics`` of a run, as ``acm-sim evaluate`` computes it."""
-    from acm_vehicle_sim.evaluation import metrics
+    """``acm_vehicle_sim.evaluation.metrics`` of a run, as ``acm-sim evaluate`` computes it.
 
+    Imported when needed: that module pulls in python-control and matplotlib (≈ 2.5 s), and
+    through the CLI the ROS shells, which are outside the typed cores.
+    """
+    module = importlib.import_module("acm_vehicle_sim.evaluation")
+    metrics = cast("Callable[..., dict[str, float]]", module.metrics)
     rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
     ref = None if reference is None else (reference.column("X"), reference.column("Y"))
     return metrics(result.column("t"), result.column("r"), result.yaw_rate_desired(),
@@ -255,7 +260,7 @@ def yaw_rate_desired(run: BagRun, result: RunResult) -> tuple[np.ndarray, str]:
     steps = run.steps()
     nodes = [f"yaw_{run.controller}"] if run.controller else []
     for node in (*nodes, *CONTROLLER_NODES):
-        topic = _yaw_error_topic(node)
+        topic = yaw_error_topic(node)
         if topic in run.signals:
             values = run.signals[topic].at(steps, 0)
             if not np.isnan(values).any():
@@ -319,12 +324,13 @@ class Table:
 
 def topic_table(path: Path, topic: str) -> Table:
     """One row per message: t (header stamp [s]; receive time [s] for header-less types),
-    receive_time_ns, then the flattened numeric fields (NaN where a message has fewer)."""
+    receive_time_s (wall clock, epoch), then the flattened numeric fields (NaN where a
+    message has fewer, e.g. shorter arrays)."""
     records: list[dict[str, float]] = []
     for _, receive_ns, msg in read_messages(path, [topic]):
         ns = stamp_ns(msg)
         rec = {"t": (receive_ns if ns is None else ns) * 1e-9,
-               "receive_time_ns": float(receive_ns)}
+               "receive_time_s": receive_ns * 1e-9}
         rec.update(flatten(msg))
         records.append(rec)
     return _table(records)

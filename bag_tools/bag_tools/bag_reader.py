@@ -7,6 +7,7 @@ Messages are decoded with rosbags' Jazzy type store; analysis uses their header 
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,15 +36,19 @@ def _check_bag(path: Path) -> None:
                        f"run `bag-tools salvage {path}`")
 
 
-def open_reader(path: Path) -> Reader:
-    """An opened rosbags Reader of a complete bag (close it, or use it as a context manager)."""
+@contextlib.contextmanager
+def open_reader(path: Path) -> Iterator[Reader]:
+    """An opened rosbags Reader of a complete bag, closed on exit."""
     _check_bag(path)
     reader = Reader(path)
     try:
         reader.open()
     except (ReaderError, OSError, ValueError, KeyError) as exc:
         raise BagError(f"{path}: cannot read the bag: {exc}") from None
-    return reader
+    try:
+        yield reader
+    finally:
+        reader.close()
 
 
 def metadata(path: Path) -> dict[str, Any]:

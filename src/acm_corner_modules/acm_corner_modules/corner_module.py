@@ -1,15 +1,32 @@
 """One Autonomous Corner Module: steering actuator, suspension and tire of one wheel (pure core).
 
 Lockstep contract (the same in the node graph and in-process): at exchange step k the module
-first advances its actuator over [t_{k-1}, t_k] with the command it received for step k-1 (a
-one-step actuation delay, as on a real by-wire bus), then evaluates its forces for the chassis
-state of step k. A command that never arrived leaves the previous command in place; the rear
-axle starts at neutral (0 rad).
+first advances its actuator over [t_{k-1}, t_k] with the command in force, then evaluates its
+forces for the chassis state of step k. The command in force is the one received for step
+k-1 (a one-step actuation delay, as on a real by-wire bus).
+
+Command validation: a non-finite command is rejected (the last valid one stays in force), an
+out-of-range one is saturated to the actuator's angle limit; both are counted. The actuator
+then rate-limits every move.
+
+Watchdog (sim time, so graph and in-process agree): when the command in force is older than
+``command_max_age`` — the controller or driver went silent — the module falls back:
+  rear:  steer to neutral (0 rad) within the actuator's rate limit;
+  front: hold the last valid command for ``front_hold_time`` (the driver may be back within
+         a few steps), then steer to neutral within the rate limit: with a silent driver the
+         car goes straight rather than keep turning.
+
+Faults (injected at a sim time, for fault-tolerance studies): ``stuck`` freezes the wheel at
+its angle; ``free`` leaves it unpowered and it returns to neutral with the actuator's dynamics;
+``offset`` adds a constant angle error [rad] to every command; ``reduced_rate`` scales the
+rate limit by a factor in (0, 1].
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
+from enum import Enum
 
 from acm_vehicle_model.actuator import ActuatorStep
 from acm_vehicle_model.corners import Corner, corner_forces, corner_geometry
@@ -17,8 +34,66 @@ from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.wire import ChassisState, CornerReport
 
 
+class FaultKind(Enum):
+    NONE = "none"
+    STUCK = "stuck"
+    FREE = "free"
+    OFFSET = "offset"
+    REDUCED_RATE = "reduced_rate"
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: FaultKind
+    value: float = 0.0  # offset [rad] or rate factor (0, 1]
+    start: float = 0.0  # sim time [s] from which the fault acts
+
+    @classmethod
+    def parse(cls, text: str) -> Fault:
+        """``KIND[:VALUE][@T]``, e.g. ``stuck@2.5``, ``offset:0.002``, ``reduced_rate:0.3@4``."""
+        spec, _, at = text.strip().partition("@")
+        name, _, value = spec.partition(":")
+        try:
+            kind = FaultKind(name)
+        except ValueError:
+            raise ValueError(f"fault: unknown kind {name!r}; choose one of "
+                             f"{', '.join(k.value for k in FaultKind)}") from None
+        try:
+            number = float(value) if value else 0.0
+            start = float(at) if at else 0.0
+        except ValueError:
+            raise ValueError(f"fault: {text!r} is not KIND[:VALUE][@T]") from None
+        if not (math.isfinite(number) and math.isfinite(start) and start >= 0.0):
+            raise ValueError(f"fault: value and time must be finite, time >= 0 s, got {text!r}")
+        if kind is FaultKind.OFFSET and not value:
+            raise ValueError("fault: offset needs a value in rad, e.g. offset:0.002")
+        if kind is FaultKind.REDUCED_RATE and not 0.0 < number <= 1.0:
+            raise ValueError(f"fault: reduced_rate needs a factor in (0, 1], got {value!r}")
+        return cls(kind, number, start)
+
+
+NO_FAULT = Fault(FaultKind.NONE)
+
+
+@dataclass(frozen=True, slots=True)
+class CornerStatus:
+    """What the diagnostics report."""
+
+    fallback: str  # "", "hold" or "neutral"
+    fault: str
+    command_age: float  # sim time since the command in force was sent [s]; inf if none
+    rejected_commands: int
+    saturated_commands: int
+    missed_commands: int
+
+
 class CornerModule:
-    def __init__(self, params: VehicleParams, corner: Corner) -> None:
+    def __init__(self, params: VehicleParams, corner: Corner, *,
+                 command_max_age: float = 0.05, front_hold_time: float = 1.0) -> None:
+        for name, value in (("command_max_age", command_max_age),
+                            ("front_hold_time", front_hold_time)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name}: must be >= 0 s, got {value!r}")
         self.params = params
         self.corner = corner
         self.geometry = corner_geometry(params, corner)
@@ -26,14 +101,22 @@ class CornerModule:
         self._dt = params.simulation.dt
         self._actuator = ActuatorStep.create(actuator, self._dt)
         self._max_angle = actuator.max_angle
+        # Ages are counted in whole steps: deterministic, no float comparisons of times.
+        self._max_age_steps = round(command_max_age / self._dt)
+        self._hold_steps = round(front_hold_time / self._dt)
         self.angle = 0.0
         self.command = 0.0
+        self.command_step: int | None = None  # step the command in force was sent for
         self.rejected_commands = 0
         self.saturated_commands = 0
+        self.missed_commands = 0
+        self.fault = NO_FAULT
+        self.fallback = ""
+        self._stuck_angle: float | None = None
         self._last_step: int | None = None
 
-    def set_command(self, angle: float) -> None:
-        """Accept a road-wheel angle command [rad]: non-finite is rejected, range saturated."""
+    def set_command(self, angle: float, step: int | None = None) -> None:
+        """Accept a road-wheel angle command [rad] sent for ``step``."""
         if not math.isfinite(angle):
             self.rejected_commands += 1
             return
@@ -41,12 +124,52 @@ class CornerModule:
             self.saturated_commands += 1
             angle = math.copysign(self._max_angle, angle)
         self.command = angle
+        self.command_step = step
+
+    def set_fault(self, fault: Fault) -> None:
+        self.fault = fault
+        self._stuck_angle = None
+
+    def command_age_steps(self, step: int) -> float:
+        """Steps between the command in force and the one step k-1 should have brought."""
+        if self.command_step is None:
+            return math.inf
+        return (step - 1) - self.command_step
+
+    def _target(self, step: int) -> float:
+        age = self.command_age_steps(step)
+        if age <= self._max_age_steps:
+            self.fallback = ""
+            return self.command
+        if not self.corner.is_front:
+            self.fallback = "neutral"
+            return 0.0
+        if self.command_step is not None and age <= self._max_age_steps + self._hold_steps:
+            self.fallback = "hold"
+            return self.command
+        self.fallback = "neutral"
+        return 0.0
 
     def step(self, state: ChassisState) -> CornerReport:
         """Answer exchange step ``state.step``."""
         previous = self.angle
         if self._last_step is not None:
-            self.angle = self._actuator.advance(self.angle, self.command)
+            target = self._target(state.step)
+            fault = self.fault
+            active = fault.kind is not FaultKind.NONE and state.step * self._dt >= fault.start - 1e-12
+            if not active:
+                self.angle = self._actuator.advance(self.angle, target)
+            elif fault.kind is FaultKind.STUCK:
+                if self._stuck_angle is None:
+                    self._stuck_angle = self.angle
+                self.angle = self._stuck_angle
+            elif fault.kind is FaultKind.FREE:
+                self.angle = self._actuator.advance(self.angle, 0.0)
+            elif fault.kind is FaultKind.OFFSET:
+                self.angle = self._actuator.advance(self.angle, target + fault.value)
+            else:
+                slow = replace(self._actuator, max_step=self._actuator.max_step * fault.value)
+                self.angle = slow.advance(self.angle, target)
         self._last_step = state.step
         forces = corner_forces(self.params, self.geometry, state, self.angle)
         return CornerReport(
@@ -55,4 +178,15 @@ class CornerModule:
             steer_rate=(self.angle - previous) / self._dt,
             normal_force=forces.normal_force,
             lateral_force=forces.lateral_force,
+        )
+
+    def status(self, step: int) -> CornerStatus:
+        age = self.command_age_steps(step)
+        return CornerStatus(
+            fallback=self.fallback,
+            fault=self.fault.kind.value,
+            command_age=age * self._dt if math.isfinite(age) else math.inf,
+            rejected_commands=self.rejected_commands,
+            saturated_commands=self.saturated_commands,
+            missed_commands=self.missed_commands,
         )

@@ -1,28 +1,38 @@
 """Corner-module node: one process per wheel (``-p corner:=fl|fr|rl|rr``).
 
 Subscribes to the chassis odometry and to its axle's steering command; publishes its steering
-joint state (sensor_msgs/JointState) and tire forces (geometry_msgs/WrenchStamped in its wheel
-frame). The state of step k is answered once the command of step k-1 has arrived (front: from
-the driver, always; rear: from the yaw controller when ``wait_for_rear_command`` is set), or
-after ``command_timeout`` wall seconds: then the front holds its last command and the rear
-goes to neutral, and the miss is counted and logged. After such a miss the module stops
-waiting (the car drives on) until a command arrives again.
+joint state (sensor_msgs/JointState), its tire forces (geometry_msgs/WrenchStamped in its wheel
+frame) and its health (diagnostic_msgs/DiagnosticArray on /diagnostics).
+
+Lockstep: the state of step k is answered once the command of step k-1 has arrived (front:
+from the driver, always; rear: from the yaw controller when ``wait_for_rear_command`` is set),
+or after ``command_timeout`` wall seconds; after such a miss the module stops waiting (the car
+drives on) until a command arrives again. What a missing command *does* is the core's sim-time
+watchdog (``command_max_age``, ``front_hold_time``; see corner_module.py). ``fault`` (runtime
+parameter, ``KIND[:VALUE][@T]``) injects an actuator fault. Without any input for
+``idle_timeout`` wall seconds (the chassis is gone) the node exits with code 4.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.wire import ChassisState, SteerCommand
 
-from .corner_module import CornerModule
+from .corner_module import CornerModule, CornerStatus, Fault
+
+DIAGNOSTICS_PERIOD_STEPS = 200  # also on every change
 
 
 class CornerNode(Node):
@@ -31,13 +41,20 @@ class CornerNode(Node):
         label = str(self.declare_parameter("corner", "").value)
         self.corner = Corner.parse(label)
         params = ros_io.declare_vehicle_params(self)
-        self.command_timeout = float(self.declare_parameter("command_timeout", 1.0).value)
+        self.command_timeout = ros_io.positive_parameter(self, "command_timeout", 1.0)
+        self.idle_timeout = ros_io.positive_parameter(self, "idle_timeout", 30.0)
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         self.dt_ns = params.simulation.dt_ns
-        self.module = CornerModule(params, self.corner)
-        self.missed_commands = 0
+        self.module = CornerModule(
+            params, self.corner,
+            command_max_age=float(self.declare_parameter("command_max_age", 0.05).value),
+            front_hold_time=float(self.declare_parameter("front_hold_time", 1.0).value))
+        self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
+        self.add_on_set_parameters_callback(self.on_parameters)
         self.command_lost = False
+        self.finished = False
+        self.exit_code = 0
 
         c = self.corner.label
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
@@ -45,6 +62,7 @@ class CornerNode(Node):
             JointState, contract.corner_steer_state(c).name, lockstep)
         self.wrench_pub = self.create_publisher(
             ros_io.WrenchStamped, contract.corner_tire_wrench(c).name, lockstep)
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name, 10)
         cmd_topic = contract.FRONT_STEER_CMD if self.corner.is_front else contract.REAR_STEER_CMD
         self.command_source = cmd_topic.publisher
         # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
@@ -57,9 +75,24 @@ class CornerNode(Node):
         self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | None = None
         self.pending_since = 0.0
+        self.last_input = time.monotonic()
+        self.started = False
+        self.last_status: tuple[str, str, int, int, int] | None = None
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def on_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        for change in changes:
+            if change.name == "fault":
+                try:
+                    fault = Fault.parse(str(change.value))
+                except ValueError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+                self.module.set_fault(fault)
+                self.get_logger().warning(f"fault injected: {change.value}")
+        return SetParametersResult(successful=True)
+
     def on_command(self, data: bytes) -> None:
+        self.last_input = time.monotonic()
         command = self.command_io.decode(data, self.dt_ns)
         self.commands[command.step] = command
         if self.command_lost:
@@ -69,6 +102,8 @@ class CornerNode(Node):
         self.try_answer()
 
     def on_odom(self, data: bytes) -> None:
+        self.last_input = time.monotonic()
+        self.started = True
         self.pending = self.odom_io.decode(data, self.dt_ns)
         self.pending_since = time.monotonic()
         self.try_answer()
@@ -80,20 +115,18 @@ class CornerNode(Node):
         if state.step > 0:
             command = self.commands.pop(state.step - 1, None)
             if command is not None:
-                self.module.set_command(command.angle)
+                self.module.set_command(command.angle, command.step)
             elif self.waits_for_command and not self.command_lost and not timed_out:
                 return  # wait for the command of the previous step
             elif self.waits_for_command:
-                self.missed_commands += 1
-                if not self.corner.is_front:
-                    self.module.set_command(0.0)  # rear: neutral without a controller
+                self.module.missed_commands += 1
                 if not self.command_lost:
                     self.command_lost = True
-                    policy = "holding last command" if self.corner.is_front else "rear to neutral"
                     self.get_logger().error(
                         f"no steering command for step {state.step - 1} from the "
-                        f"{self.command_source} within {self.command_timeout:g} s ({policy}; "
-                        f"not waiting until commands return)")
+                        f"{self.command_source} within {self.command_timeout:g} s; not waiting "
+                        "until commands return (watchdog: "
+                        f"{'hold, then neutral' if self.corner.is_front else 'rear to neutral'})")
             for old in [s for s in self.commands if s < state.step - 1]:
                 del self.commands[old]
         self.pending = None
@@ -101,11 +134,55 @@ class CornerNode(Node):
         joint, wrench = self.report_io.encode(report, self.dt_ns)
         self.joint_pub.publish(joint)
         self.wrench_pub.publish(wrench)
+        self.report_status(state.step)
+
+    def report_status(self, step: int) -> None:
+        status = self.module.status(step)
+        key = (status.fallback, status.fault, status.rejected_commands,
+               status.saturated_commands, status.missed_commands)
+        if key == self.last_status and step % DIAGNOSTICS_PERIOD_STEPS:
+            return
+        if key != self.last_status and self.last_status is not None:
+            if status.fallback and status.fallback != self.last_status[0]:
+                self.get_logger().warning(
+                    f"watchdog at step {step}: command {status.command_age:.3f} s old, "
+                    f"fallback {status.fallback}")
+        self.last_status = key
+        self.diag_pub.publish(self.diagnostics(step, status))
+
+    def diagnostics(self, step: int, s: CornerStatus) -> DiagnosticArray:
+        level = DiagnosticStatus.OK
+        message = "ok"
+        if s.fault != "none":
+            level, message = DiagnosticStatus.ERROR, f"actuator fault: {s.fault}"
+        elif s.fallback:
+            level = DiagnosticStatus.ERROR if s.fallback == "neutral" else DiagnosticStatus.WARN
+            message = f"no valid command: {s.fallback}"
+        elif s.rejected_commands or s.saturated_commands:
+            level, message = DiagnosticStatus.WARN, "invalid commands seen"
+        age = f"{s.command_age:.4f}" if math.isfinite(s.command_age) else "inf"
+        array = DiagnosticArray()
+        array.header.stamp = ros_io.stamp(step * self.dt_ns)
+        array.status = [DiagnosticStatus(
+            level=level, name=f"acm/corner_{self.corner.label}", message=message,
+            hardware_id=f"acm_{self.corner.label}",
+            values=[KeyValue(key=k, value=v) for k, v in (
+                ("fallback", s.fallback or "none"), ("fault", s.fault),
+                ("command_age_s", age),
+                ("rejected_commands", str(s.rejected_commands)),
+                ("saturated_commands", str(s.saturated_commands)),
+                ("missed_commands", str(s.missed_commands)))])]
+        return array
 
     def check_timeout(self) -> None:
-        waited = time.monotonic() - self.pending_since
-        if self.pending is not None and waited > self.command_timeout:
+        now = time.monotonic()
+        if self.pending is not None and now - self.pending_since > self.command_timeout:
             self.try_answer(timed_out=True)
+        if self.started and now - self.last_input > self.idle_timeout:
+            self.get_logger().error(f"no input for {self.idle_timeout:g} s: the chassis is "
+                                    "gone; exiting")
+            self.exit_code = 4
+            self.finished = True
 
 
 def main(args: list[str] | None = None) -> None:

@@ -47,6 +47,9 @@ REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointS
                        "rad (position[0] = δr)", "-", "yaw controller")
 
 
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+                    "status of each corner module: fallback, fault, rejected/saturated/missed "
+                    "commands", "-", "corner modules")
 ACTIVE_CONTROLLER = Topic("/yaw_controller/active", "std_msgs/msg/String",
                           "node name of the active controller, or 'none'", "-",
                           "yaw controllers")

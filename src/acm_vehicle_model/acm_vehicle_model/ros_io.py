@@ -47,12 +47,24 @@ def declare_vehicle_params(node: Node) -> VehicleParams:
     mu = float(node.declare_parameter("mu", 0.0).value)
     speed = float(node.declare_parameter("speed", 0.0).value)
     rate = float(node.declare_parameter("exchange_rate", 0.0).value)
+    for name, value in (("mu", mu), ("speed", speed), ("exchange_rate", rate)):
+        if not math.isfinite(value) or value < 0.0:
+            raise ParameterError(f"{name}: must be > 0 (or 0 = from the vehicle file), "
+                                 f"got {value!r}")
     params = load(Path(vehicle_file) if vehicle_file else None)
     return params.with_overrides(
         mu=mu if mu > 0.0 else None,
         speed=speed if speed > 0.0 else None,
         exchange_rate=rate if rate > 0.0 else None,
     )
+
+
+def positive_parameter(node: Node, name: str, default: float) -> float:
+    """Declare a float parameter that must be finite and > 0 (ParameterError otherwise)."""
+    value = float(node.declare_parameter(name, default).value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ParameterError(f"{name}: must be a finite number > 0, got {value!r}")
+    return value
 
 
 def stamp(ns: int) -> Time:

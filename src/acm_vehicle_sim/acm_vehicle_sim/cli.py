@@ -27,7 +27,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from acm_vehicle_model.corners import CORNERS
+from acm_corner_modules.corner_module import Fault
+from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS
@@ -78,6 +79,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    default=[], metavar="T:NAME",
                    help="hot-standby swap to controller NAME at sim time T (repeatable)")
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
+    p.add_argument("--fault", type=_fault, action="append", default=[],
+                   metavar="T:CORNER:KIND[:VALUE]",
+                   help="actuator fault from sim time T: stuck, free, offset:RAD, "
+                        "reduced_rate:FACTOR (repeatable)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -117,6 +122,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _fault(text: str) -> tuple[Corner, Fault]:
+    head, _, rest = text.partition(":")
+    corner, _, kind = rest.partition(":")
+    try:
+        return Corner.parse(corner), Fault.parse(f"{kind}@{head}")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--fault {text}: {exc}") from None
+
+
 def _event(flag: str, *, need_name: bool) -> Any:
     def parse(text: str) -> tuple[float, str | None]:
         head, _, name = text.partition(":")
@@ -148,7 +162,8 @@ def configure(args: argparse.Namespace) -> RunConfig:
     return RunConfig(params, manoeuvre, args.duration or manoeuvre.duration,
                      gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
                      controller=None if args.controller == "none" else args.controller,
-                     swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains)
+                     swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
+                     faults=tuple(args.fault))
 
 
 def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
@@ -162,9 +177,11 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
     if args.vehicle is not None:
         common["vehicle_file"] = str(args.vehicle.resolve())
     with_controller = bool(config.controllers) or bool(getattr(args, "start_at", []))
+    faults = {corner: fault for corner, fault in config.faults}
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
                         {**common, "corner": c.label,
-                         "wait_for_rear_command": with_controller and not c.is_front})
+                         "wait_for_rear_command": with_controller and not c.is_front,
+                         "fault": _fault_param(faults.get(c))})
                for c in CORNERS]
     controllers = [controller_spec(name, config, args, common,
                                    "active" if name == config.controller else "inactive")
@@ -182,6 +199,13 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         "expected_nodes": [s.name for s in (*corners, driver, *controllers)],
     })
     return [*corners, driver, *controllers, chassis]
+
+
+def _fault_param(fault: Fault | None) -> str:
+    if fault is None:
+        return "none"
+    value = f":{fault.value!r}" if fault.kind.value in ("offset", "reduced_rate") else ""
+    return f"{fault.kind.value}{value}@{fault.start!r}"
 
 
 def controller_spec(name: str, config: RunConfig, args: argparse.Namespace,

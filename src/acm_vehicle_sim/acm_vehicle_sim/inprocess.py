@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from acm_corner_modules.corner_module import CornerModule
+from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import VehicleParams
 from driver_scenarios.manoeuvres import Manoeuvre
@@ -45,6 +45,7 @@ class RunConfig:
     swaps: Sequence[Swap] = field(default_factory=tuple)
     design: Design | None = None
     handover_time: float = 0.1
+    faults: Sequence[tuple[Corner, Fault]] = field(default_factory=tuple)
 
     @property
     def steps(self) -> int:
@@ -79,6 +80,8 @@ def simulate(config: RunConfig) -> RunResult:
     chassis = ChassisSim(params, gyro_noise_std=config.gyro_noise_std,
                          noise_seed=config.noise_seed)
     corners = [CornerModule(params, c) for c in CORNERS]
+    for corner, fault in config.faults:
+        corners[corner].set_fault(fault)
     dt_ns = params.simulation.dt_ns
     active = config.controller
     swaps = sorted(config.swaps, key=lambda s: s.time)
@@ -112,9 +115,9 @@ def simulate(config: RunConfig) -> RunResult:
         chassis.advance(reports)
         for corner in corners:
             if corner.corner.is_front:
-                corner.set_command(front)
+                corner.set_command(front, k)
             elif rear_command is not None:
-                corner.set_command(rear_command)
+                corner.set_command(rear_command, k)
     return RunResult(
         series=chassis.series(),
         digest=chassis.digest,

@@ -1,0 +1,332 @@
+"""bag_tools: the recorder in a real graph (MCAP and sqlite3), salvage after SIGKILL, metrics
+equal to the run's own summary, the report. Real processes over DDS (shared memory only)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import random
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_sim import cli
+from acm_vehicle_sim.launcher import (
+    Graph,
+    NodeSpec,
+    Process,
+    domain_id,
+    progress_line,
+    resolve_executable,
+    ros_environment,
+    wait_for,
+)
+from acm_vehicle_sim.results import RunResult
+
+from .conftest import run_args
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/vehicle/body_slip",
+                   "/driver/front_steer_cmd",
+                   *(f"/corner/{c.label}/{kind}" for c in CORNERS
+                     for kind in ("steer_state", "tire_wrench"))]
+FIGURES = ["fig6_1_front_steer.png", "fig6_4_xy_path.png", "fig7_12_yaw_rate.png",
+           "fig7_13_yaw_rate_error.png", "fig7_14_rear_steer.png", "fig7_20_body_slip.png",
+           "fig6_6_tire_forces.png", "fig6_7_slip_angles.png"]
+
+
+def recorder_spec(config: cli.RunConfig, bag: Path, storage: str) -> NodeSpec:
+    """What `acm-sim run --bag DIR` starts (see the lead's wiring): custom data = the run."""
+    p = config.params
+    return NodeSpec("recorder", "bag_tools", "recorder", {
+        "bag_path": str(bag), "storage": storage, "flush_period": 0.5,
+        "scenario": config.manoeuvre.name, "mu": p.environment.friction_coefficient,
+        "speed": p.simulation.speed, "exchange_rate": p.simulation.exchange_rate,
+        "controller": config.controller or "none", "duration": config.duration,
+    })
+
+
+@dataclass
+class Recording:
+    bag: Path
+    result: RunResult
+    recorder_rc: int | None
+    recorder_log: str
+    kill_ns: int | None  # wall time of the SIGKILL
+
+
+def record(tmp: Path, argv: list[str], storage: str, kill: bool = False) -> Recording:
+    """Run the graph with the recorder started first and expected by the chassis; stop it
+    last with SIGINT (so it drains and closes), or SIGKILL it at a random moment mid-run."""
+    args = run_args(*argv, out=tmp)
+    config = cli.configure(args)
+    result_file = tmp / "result.npz"
+    bag = tmp / f"bag_{storage}"
+    specs = cli.node_specs(config, args, result_file)
+    specs[-1].parameters["expected_nodes"] = [*specs[-1].parameters["expected_nodes"],
+                                              "recorder"]
+    kill_ns = None
+    with domain_id() as domain:
+        graph = Graph(tmp, ros_environment(domain))
+        try:
+            recorder = graph.start(recorder_spec(config, bag, storage))
+            procs = [graph.start(s) for s in specs]
+            chassis = procs[-1]
+            if kill:
+                kill_ns = _kill_mid_run(graph, chassis, recorder)
+            wait_for(graph, chassis, procs[:-1], timeout=120)
+            _interrupt([p for p in procs if p.popen.poll() is None])
+            if not kill:
+                _interrupt([recorder])
+        finally:
+            graph.stop()
+    data = np.load(result_file)
+    p = config.params
+    result = RunResult(series=data["series"], digest=str(data["digest"]), wall_time_s=0.0,
+                       scenario=config.manoeuvre.name, mode="graph", params=p,
+                       mu=p.environment.friction_coefficient, speed=p.simulation.speed,
+                       rate_hz=p.simulation.exchange_rate, controller=config.controller)
+    return Recording(bag, result, recorder.popen.returncode, recorder.log_path.read_text(),
+                     kill_ns)
+
+
+def _interrupt(procs: list[Process], timeout: float = 15.0) -> None:
+    for p in procs:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.popen.pid, signal.SIGINT)
+    for p in procs:
+        p.popen.wait(timeout)
+
+
+def _kill_mid_run(graph: Graph, chassis: Process, recorder: Process) -> int:
+    deadline = time.monotonic() + 60
+    while progress_line(chassis.log_path) is None and time.monotonic() < deadline:
+        assert chassis.popen.poll() is None, chassis.tail()
+        time.sleep(0.02)
+    time.sleep(random.uniform(0.8, 2.0))  # a random moment mid-run
+    assert chassis.popen.poll() is None, "the run ended before the kill"
+    kill_ns = time.time_ns()
+    os.killpg(recorder.popen.pid, signal.SIGKILL)
+    recorder.popen.wait(5)
+    return kill_ns
+
+
+def bag_tools(*argv: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["bag-tools", *argv], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def read_all(bag: Path) -> dict[str, list[tuple[int, int, Any]]]:
+    """topic -> [(step, receive ns, message)] in bag order, every message decoded."""
+    out: dict[str, list[tuple[int, int, Any]]] = {}
+    with Reader(bag) as reader:
+        for conn, t, raw in reader.messages():
+            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            stamp = msg.clock if conn.topic == "/clock" else getattr(msg, "header", None)
+            stamp = getattr(stamp, "stamp", stamp)
+            step = -1 if stamp is None else round(
+                (stamp.sec * 1_000_000_000 + stamp.nanosec) / 5_000_000)
+            out.setdefault(conn.topic, []).append((step, t, msg))
+    return out
+
+
+@pytest.fixture(scope="module")
+def mcap_run(tmp_path_factory: pytest.TempPathFactory) -> Recording:
+    return record(tmp_path_factory.mktemp("mcap"), ["lane_change", "--duration", "3"], "mcap")
+
+
+@pytest.fixture(scope="module")
+def killed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Recording]:
+    runs = {}
+    for storage, mu in (("mcap", "0.7"), ("sqlite3", "0.07")):
+        runs[storage] = record(tmp_path_factory.mktemp(f"kill_{storage}"),
+                               ["lane_change", "--duration", "6", "--mu", mu], storage,
+                               kill=True)
+    return runs
+
+
+def test_sigint_closes_the_bag_completely(mcap_run: Recording) -> None:
+    assert mcap_run.recorder_rc == 0, mcap_run.recorder_log
+    assert (mcap_run.bag / "metadata.yaml").is_file()
+    assert "Traceback" not in mcap_run.recorder_log
+    assert "/vehicle/odom: 601" in mcap_run.recorder_log  # totals logged at close
+
+
+def test_mcap_bag_opens_with_rosbags_and_mcap_and_every_message_decodes(
+    mcap_run: Recording,
+) -> None:
+    steps = len(mcap_run.result.series)  # steps + 1 = 601 for 3 s at 200 Hz
+    assert steps == 601
+    messages = read_all(mcap_run.bag)
+    for topic in LOCKSTEP_TOPICS:
+        got = [k for k, _, _ in messages[topic]]
+        assert got == list(range(steps)), topic  # every step, once, in order
+    assert len(messages["/clock"]) <= steps
+    assert "/rosout" not in messages and "/parameter_events" not in messages
+    with Reader(mcap_run.bag) as reader:
+        custom = reader.storage.metadata.custom  # type: ignore[attr-defined]
+        assert custom["scenario"] == "lane_change" and float(custom["mu"]) == 0.7
+        for conn in reader.connections:
+            # The publisher's RIHS01 (recorded) == the Jazzy type store's.
+            assert conn.digest == TYPESTORE.hash_rihs01(conn.msgtype), conn.topic
+            qos = conn.ext.offered_qos_profiles  # type: ignore[union-attr]
+            assert qos, conn.topic
+            if conn.topic in LOCKSTEP_TOPICS:
+                assert {q.reliability.name for q in qos} == {"RELIABLE"}
+                assert {q.durability.name for q in qos} == {"TRANSIENT_LOCAL"}
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    (storage,) = mcap_run.bag.glob("*.mcap")
+    counts: dict[str, int] = {}
+    with storage.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/vehicle/odom":
+                assert decoded.child_frame_id == "base_link"
+    assert counts == {t: len(v) for t, v in messages.items()}
+
+
+def test_metrics_from_the_bag_equal_the_runs_summary(mcap_run: Recording) -> None:
+    proc = bag_tools("metrics", str(mcap_run.bag), "--json")
+    assert proc.returncode == 0, proc.stderr
+    from_bag = json.loads(proc.stdout)
+    expected = mcap_run.result.summarize()
+    compared = 0
+
+    def same(a: Any, b: Any, key: str) -> None:
+        nonlocal compared
+        if isinstance(b, dict):
+            for k in b:
+                same(a[k], b[k], f"{key}.{k}")
+        elif isinstance(b, float | int) and not isinstance(b, bool):
+            assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-300), (key, a, b)
+            compared += 1
+        else:
+            assert a == b, (key, a, b)
+
+    for key, value in expected.items():
+        if key not in ("digest", "wall_time_s", "mode"):
+            same(from_bag[key], value, key)
+    assert compared >= 15
+    assert from_bag["digest"] is None and "not bit-exact" in from_bag["digest_note"]
+    ev = from_bag["evaluation"]
+    assert ev["yaw_rate_peak_deg_s"] == expected["yaw_rate_peak_deg_s"]
+    assert ev["path_deviation_max_m"] == 0.0
+
+
+def test_slip_angles_from_the_bag_reproduce_the_corners_forces(mcap_run: Recording) -> None:
+    """The report's slip angles come from corner_forces on the recorded odometry; the force
+    that code gives is bit-identical to what each corner published."""
+    from bag_tools.analysis import ODOM, load_run, slip_angles, steer_topic, wrench_topic
+
+    from acm_vehicle_model.corners import corner_forces, corner_geometry
+    from acm_vehicle_model.wire import ChassisState
+
+    run = load_run(mcap_run.bag)
+    alpha = slip_angles(run)
+    assert alpha.shape == (601, 4) and np.isfinite(alpha).all()
+    odom = run.signals[ODOM]
+    for k in (0, 250, 600):
+        v = odom.values[k].tolist()
+        state = ChassisState(k, tuple(v[0:3]), tuple(v[3:7]), tuple(v[7:10]), tuple(v[10:13]))
+        for c in CORNERS:
+            delta = float(run.signals[steer_topic(c.label)].values[k, 0])
+            f = corner_forces(run.params, corner_geometry(run.params, c), state, delta)
+            assert f.lateral_force == run.signals[wrench_topic(c.label)].values[k, 0]
+            assert f.slip_angle == alpha[k, int(c)]
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_salvage_after_sigkill_recovers_all_but_the_last_second(
+    killed: dict[str, Recording], storage: str,
+) -> None:
+    rec = killed[storage]
+    assert rec.kill_ns is not None and rec.recorder_rc == -signal.SIGKILL
+    assert not (rec.bag / "metadata.yaml").exists()
+    proc = bag_tools("info", str(rec.bag))
+    assert proc.returncode == 2 and "salvage" in proc.stderr and "Traceback" not in proc.stderr
+    proc = bag_tools("salvage", str(rec.bag), "--json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    salvaged = Path(report["output"])
+    assert salvaged == rec.bag.with_name(rec.bag.name + ".salvaged")
+    assert (salvaged / "metadata.yaml").is_file() and not report["storage_complete"]
+    messages = read_all(salvaged)  # opens with rosbags, every message decodes
+    series = rec.result.series
+    for topic in LOCKSTEP_TOPICS:
+        got = messages[topic]
+        steps = [k for k, _, _ in got]
+        receive = [t for _, t, _ in got]
+        # Contiguous from step 0, received in order, and up to less than 1 s before the kill:
+        # every message the recorder had received more than 1 s before it died is there.
+        assert steps == list(range(len(steps))), topic
+        assert receive == sorted(receive), topic
+        assert receive[-1] >= rec.kill_ns - 1_000_000_000, (
+            topic, (rec.kill_ns - receive[-1]) * 1e-9)
+        assert report["counts"][topic] == len(steps)
+        assert len(steps) < len(series)  # the kill was mid-run
+    odom = messages["/vehicle/odom"]
+    x = np.array([m.pose.pose.position.x for _, _, m in odom])
+    assert np.array_equal(x, series[:len(x), 1])  # the data, not just the count
+    with Reader(salvaged) as reader:
+        custom = reader.storage.metadata.custom  # type: ignore[attr-defined]
+    assert custom["scenario"] == "lane_change"  # custom data survives the kill
+    proc = bag_tools("metrics", str(salvaged), "--json")  # a partial run still analyses
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["steps"] >= len(odom) - 2
+
+
+def test_report_over_bags_writes_every_figure_and_the_markdown(
+    mcap_run: Recording, killed: dict[str, Recording], tmp_path: Path,
+) -> None:
+    from bag_tools.salvage import salvage
+
+    bags = [mcap_run.bag]
+    for rec in killed.values():  # partial runs, μ 0.7 and 0.07
+        salvaged = rec.bag.with_name(rec.bag.name + ".salvaged")
+        if not salvaged.exists():
+            salvage(rec.bag)
+        bags.append(salvaged)
+    out = tmp_path / "report"
+    t0 = time.monotonic()
+    proc = bag_tools("report", *map(str, bags), "--out", str(out))
+    elapsed = time.monotonic() - t0
+    assert proc.returncode == 0, proc.stderr
+    assert elapsed < 20.0, elapsed
+    md = (out / "report.md").read_text()
+    for name in FIGURES:
+        assert (out / name).stat().st_size > 10_000, name
+        assert f"]({name})" in md
+    assert md.count("| μ = ") == len(bags)
+
+
+def test_cli_and_recorder_refuse_bad_input_with_one_line(tmp_path: Path) -> None:
+    proc = bag_tools("info", str(tmp_path / "none"))
+    assert proc.returncode == 2 and proc.stderr.startswith("bag-tools: error: ")
+    assert "Traceback" not in proc.stderr and len(proc.stderr.splitlines()) == 1
+    proc = bag_tools("export", str(tmp_path), "--topics", "/x", "--format", "xls")
+    assert proc.returncode == 2 and "bag-tools: error:" in proc.stderr
+    exe = str(resolve_executable("bag_tools", "recorder"))
+    env = ros_environment(101)
+    for params, message in ((["-p", f"bag_path:={tmp_path}"], "exists already"),
+                            ([], "bag_path: required"),
+                            (["-p", f"bag_path:={tmp_path}/b", "-p", "storage:=zip"],
+                             "storage: 'zip' is not one of")):
+        proc = subprocess.run([exe, "--ros-args", *params], env=env, capture_output=True,
+                              text=True, timeout=60)
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr
