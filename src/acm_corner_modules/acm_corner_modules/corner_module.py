@@ -111,6 +111,7 @@ class CornerModule:
         self.saturated_commands = 0
         self.missed_commands = 0
         self.fault = NO_FAULT
+        self._fault_step = 0
         self.fallback = ""
         self._stuck_angle: float | None = None
         self._last_step: int | None = None
@@ -128,6 +129,7 @@ class CornerModule:
 
     def set_fault(self, fault: Fault) -> None:
         self.fault = fault
+        self._fault_step = math.ceil(fault.start / self._dt - 1e-9)  # first step it acts in
         self._stuck_angle = None
 
     def command_age_steps(self, step: int) -> float:
@@ -156,7 +158,7 @@ class CornerModule:
         if self._last_step is not None:
             target = self._target(state.step)
             fault = self.fault
-            active = fault.kind is not FaultKind.NONE and state.step * self._dt >= fault.start - 1e-12
+            active = fault.kind is not FaultKind.NONE and state.step >= self._fault_step
             if not active:
                 self.angle = self._actuator.advance(self.angle, target)
             elif fault.kind is FaultKind.STUCK:

@@ -80,8 +80,8 @@ def simulate(config: RunConfig) -> RunResult:
     chassis = ChassisSim(params, gyro_noise_std=config.gyro_noise_std,
                          noise_seed=config.noise_seed)
     corners = [CornerModule(params, c) for c in CORNERS]
-    for corner, fault in config.faults:
-        corners[corner].set_fault(fault)
+    for which, fault in config.faults:
+        corners[which].set_fault(fault)
     dt_ns = params.simulation.dt_ns
     active = config.controller
     swaps = sorted(config.swaps, key=lambda s: s.time)
