@@ -15,19 +15,33 @@ import pytest
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.launcher import Graph, LaunchError, resolve_executable, wait_for
+from acm_vehicle_sim.launcher import (
+    Graph,
+    LaunchError,
+    _shm_in_use,
+    resolve_executable,
+    wait_for,
+)
 
 from .conftest import descendants, run_args
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
+    ("acm_corner_modules", "corner_module", ["-p", "corner:=fl", "-p", "command_timeout:=-1.0"],
+     "command_timeout: must be a finite number > 0"),
+    ("acm_corner_modules", "corner_module", ["-p", "corner:=rl", "-p", "fault:=melted"],
+     "fault: unknown kind 'melted'"),
     ("driver_scenarios", "driver", ["-p", "scenario:=nope"], "scenario: unknown 'nope'"),
     ("acm_vehicle_sim", "chassis", ["-p", "duration:=-1.0"], "duration: must be > 0 s"),
-    ("acm_vehicle_sim", "chassis", ["-p", "mu:=-0.5"], ""),  # <= 0 means "from the file"
+    ("acm_vehicle_sim", "chassis", ["-p", "mu:=-0.5"], "mu: must be > 0 (or 0 = from the"),
+    ("acm_vehicle_sim", "chassis", ["-p", "vehicle_file:=/nonexistent.yaml"],
+     "cannot read vehicle parameter file"),
+    ("yaw_controller", "yaw_controller", ["-p", "initial_state:=running"],
+     "initial_state: 'running' is not one of"),
 ]
 
 
-@pytest.mark.parametrize(("package", "exe", "ros_args", "message"), EXECUTABLES[:3])
+@pytest.mark.parametrize(("package", "exe", "ros_args", "message"), EXECUTABLES)
 def test_executables_resolve_like_ros2_run_and_refuse_bad_parameters(
     package: str, exe: str, ros_args: list[str], message: str, tmp_path: Path
 ) -> None:
@@ -158,6 +172,30 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
         wait_for(graph, chassis, [p for p in procs[:-1] if p is not victim], timeout=30)
     assert time.monotonic() - t_kill < 10
     assert "corner module(s) corner_rl did not answer step" in str(info.value)
+    graph.stop()
+    leftovers = [p.name for p in Path("/dev/shm").glob("*fastrtps_*")
+                 if p.stat().st_mtime >= graph.started_at - 1.0]
+    in_use = _shm_in_use(Path("/dev/shm"))
+    assert all(f"/dev/shm/{name}" in in_use for name in leftovers), "orphaned shm segments"
+
+
+def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path) -> None:
+    args = run_args("lane_change", "--duration", "60", "--rtf", "1", out=tmp_path)
+    specs = cli.node_specs(cli.configure(args), args, tmp_path / "r.npz")
+    for spec in specs[:-1]:
+        spec.parameters["idle_timeout"] = 2.0
+    procs = [graph.start(s) for s in specs]
+    chassis = procs[-1]
+    deadline = time.monotonic() + 60
+    while "progress" not in chassis.tail() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    os.killpg(chassis.popen.pid, signal.SIGKILL)
+    t_kill = time.monotonic()
+    for p in procs[:-1]:
+        p.popen.wait(timeout=20)
+    assert time.monotonic() - t_kill < 10  # idle timeout 2 s + shutdown
+    assert all(p.popen.returncode == 4 for p in procs[:-1]), [p.popen.returncode for p in procs]
+    assert "the chassis is gone" in procs[0].tail()
 
 
 def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,

@@ -42,7 +42,7 @@ class CornerNode(Node):
         self.corner = Corner.parse(label)
         params = ros_io.declare_vehicle_params(self)
         self.command_timeout = ros_io.positive_parameter(self, "command_timeout", 1.0)
-        self.idle_timeout = ros_io.positive_parameter(self, "idle_timeout", 30.0)
+        self.idle = ros_io.IdleWatch(self)
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         self.dt_ns = params.simulation.dt_ns
@@ -75,8 +75,6 @@ class CornerNode(Node):
         self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | None = None
         self.pending_since = 0.0
-        self.last_input = time.monotonic()
-        self.started = False
         self.last_status: tuple[str, str, int, int, int] | None = None
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -92,7 +90,7 @@ class CornerNode(Node):
         return SetParametersResult(successful=True)
 
     def on_command(self, data: bytes) -> None:
-        self.last_input = time.monotonic()
+        self.idle.touch()
         command = self.command_io.decode(data, self.dt_ns)
         self.commands[command.step] = command
         if self.command_lost:
@@ -102,8 +100,7 @@ class CornerNode(Node):
         self.try_answer()
 
     def on_odom(self, data: bytes) -> None:
-        self.last_input = time.monotonic()
-        self.started = True
+        self.idle.touch()
         self.pending = self.odom_io.decode(data, self.dt_ns)
         self.pending_since = time.monotonic()
         self.try_answer()
@@ -175,14 +172,9 @@ class CornerNode(Node):
         return array
 
     def check_timeout(self) -> None:
-        now = time.monotonic()
-        if self.pending is not None and now - self.pending_since > self.command_timeout:
+        waited = time.monotonic() - self.pending_since
+        if self.pending is not None and waited > self.command_timeout:
             self.try_answer(timed_out=True)
-        if self.started and now - self.last_input > self.idle_timeout:
-            self.get_logger().error(f"no input for {self.idle_timeout:g} s: the chassis is "
-                                    "gone; exiting")
-            self.exit_code = 4
-            self.finished = True
 
 
 def main(args: list[str] | None = None) -> None:

@@ -9,6 +9,7 @@ import math
 import signal
 import struct
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -65,6 +66,29 @@ def positive_parameter(node: Node, name: str, default: float) -> float:
     if not math.isfinite(value) or value <= 0.0:
         raise ParameterError(f"{name}: must be a finite number > 0, got {value!r}")
     return value
+
+
+class IdleWatch:
+    """Ends a node that stops hearing from the graph: after its first input, ``idle_timeout``
+    wall seconds without one mean the chassis is gone, and the node exits with code 4."""
+
+    def __init__(self, node: Node, default: float = 30.0) -> None:
+        from rclpy.clock import Clock, ClockType
+
+        self.node = node
+        self.timeout = positive_parameter(node, "idle_timeout", default)
+        self.last: float | None = None
+        node.create_timer(0.25, self._check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def touch(self) -> None:
+        self.last = time.monotonic()
+
+    def _check(self) -> None:
+        if self.last is not None and time.monotonic() - self.last > self.timeout:
+            self.node.get_logger().error(
+                f"no input for {self.timeout:g} s: the chassis is gone; exiting")
+            self.node.exit_code = 4  # type: ignore[attr-defined]
+            self.node.finished = True  # type: ignore[attr-defined]
 
 
 def stamp(ns: int) -> Time:

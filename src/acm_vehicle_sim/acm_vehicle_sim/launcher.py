@@ -138,6 +138,7 @@ class Graph:
         self.run_dir = run_dir
         self.env = env
         self.processes: list[Process] = []
+        self.started_at = time.time()
 
     def start(self, spec: NodeSpec) -> Process:
         log_path = self.run_dir / f"{spec.name}.log"
@@ -177,6 +178,60 @@ class Graph:
                     p.popen.wait(max(0.0, deadline - time.monotonic()))
         for p in self.processes:
             p.log.close()
+        remove_orphan_shm(self.started_at)
+
+
+SHM_DIR = Path("/dev/shm")
+
+
+def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
+    """Delete the Fast DDS shared-memory files created since ``since`` that no live process
+    maps or holds open: a SIGKILLed participant cannot remove its own segments and ports."""
+    candidates = []
+    try:
+        entries = list(shm_dir.iterdir())
+    except OSError:
+        return []
+    for path in entries:
+        name = path.name
+        if not (name.startswith("fastrtps_") or name.startswith("sem.fastrtps_")):
+            continue
+        try:
+            if path.stat().st_mtime >= since - 1.0:
+                candidates.append(path)
+        except OSError:
+            continue
+    if not candidates:
+        return []
+    in_use = _shm_in_use(shm_dir)
+    removed = []
+    for path in candidates:
+        if str(path) not in in_use:
+            with contextlib.suppress(OSError):
+                path.unlink()
+                removed.append(path.name)
+    return removed
+
+
+def _shm_in_use(shm_dir: Path) -> set[str]:
+    prefix = str(shm_dir) + "/"
+    used: set[str] = set()
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        with contextlib.suppress(OSError):
+            with open(f"/proc/{pid}/maps") as maps:
+                for line in maps:
+                    at = line.find(prefix)
+                    if at >= 0:
+                        used.add(line[at:].strip().removesuffix(" (deleted)"))
+        with contextlib.suppress(OSError):
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                with contextlib.suppress(OSError):
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                    if target.startswith(prefix):
+                        used.add(target)
+    return used
 
 
 def progress_line(log_path: Path) -> str | None:

@@ -24,6 +24,9 @@ class DriverNode(Node):
         self.manoeuvre = manoeuvres.get(scenario)
         self.dt_ns = params.simulation.dt_ns
         self.last_step = -1
+        self.finished = False
+        self.exit_code = 0
+        self.idle = ros_io.IdleWatch(self)
         self.pub = self.create_publisher(
             JointState, contract.FRONT_STEER_CMD.name, ros_io.qos(contract.LOCKSTEP_QOS))
         self.clock_io = ros_io.ClockIO()
@@ -32,6 +35,7 @@ class DriverNode(Node):
                                  ros_io.qos(contract.CLOCK_QOS), raw=True)
 
     def on_clock(self, data: bytes) -> None:
+        self.idle.touch()
         step = round(self.clock_io.decode_ns(data) / self.dt_ns)
         if step <= self.last_step:
             return

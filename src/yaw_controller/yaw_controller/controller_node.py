@@ -49,6 +49,8 @@ class YawControllerNode(LifecycleNode):
         self.core: YawController | None = None
         self.active = False
         self.finished = False
+        self.exit_code = 0
+        self.idle = ros_io.IdleWatch(self)
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
         self.last_output: ControllerOutput | None = None
@@ -131,6 +133,7 @@ class YawControllerNode(LifecycleNode):
 
     # --- lockstep inputs -----------------------------------------------------------------
     def store(self, step: int, key: str, value: float) -> None:
+        self.idle.touch()
         self.inputs.setdefault(step, {})[key] = value
         self.try_step()
 
