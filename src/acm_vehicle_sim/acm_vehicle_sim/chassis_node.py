@@ -47,8 +47,8 @@ class ChassisNode(Node):
         noise = float(self.declare_parameter("gyro_noise_std", 0.0).value)
         seed = int(self.declare_parameter("noise_seed", 0).value)
         self.params = params
-        self.sim = ChassisSim(params, gyro_noise_std=noise, noise_seed=seed)
         self.steps = round(duration / params.simulation.dt)
+        self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed)
         self.dt_ns = params.simulation.dt_ns
 
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)

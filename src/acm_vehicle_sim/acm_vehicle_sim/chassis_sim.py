@@ -31,6 +31,7 @@ _STATE_PACK = struct.Struct(f"<{N_STATES}d")
 
 # Recorded per step: time, 12 states, β, then per corner (δ, F_N, F_y).
 CORNER_FIELDS = ("steer_angle", "normal_force", "lateral_force")
+N_COLUMNS = 1 + N_STATES + 1 + 4 * len(CORNER_FIELDS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +42,7 @@ class ImuSample:
 
 
 class ChassisSim:
-    def __init__(self, params: VehicleParams, *, gyro_noise_std: float = 0.0,
+    def __init__(self, params: VehicleParams, *, steps: int, gyro_noise_std: float = 0.0,
                  noise_seed: int = 0) -> None:
         if not math.isfinite(gyro_noise_std) or gyro_noise_std < 0.0:
             raise ValueError(f"gyro_noise_std: must be >= 0 rad/s, got {gyro_noise_std!r}")
@@ -55,7 +56,9 @@ class ChassisSim:
         self._noise_std = gyro_noise_std
         self._rng = random.Random(noise_seed)
         self._hash = hashlib.sha256()
-        self._rows: list[tuple[float, ...]] = []
+        # Preallocated: recording an hour-long run does not grow the process.
+        self._series = np.full((steps + 1, N_COLUMNS), np.nan)
+        self._recorded = 0
         self._last_loads: tuple[WheelLoad, ...] | None = None
 
     @property
@@ -86,11 +89,15 @@ class ChassisSim:
         for rep in reports:
             if rep.step != self.step:
                 raise ValueError(f"corner report for step {rep.step} at step {self.step}")
+        if self._recorded >= len(self._series):
+            raise ValueError(f"step {self.step}: beyond the {len(self._series) - 1} steps "
+                             "this run was sized for")
         self._hash.update(_STATE_PACK.pack(*self.x))
         row: list[float] = [self.time_ns * 1e-9, *self.x, self.beta()]
         for rep in reports:
             row += (rep.steer_angle, rep.normal_force, rep.lateral_force)
-        self._rows.append(tuple(row))
+        self._series[self._recorded] = row
+        self._recorded += 1
 
     def advance(self, reports: Sequence[CornerReport]) -> None:
         """Integrate from step k to k+1 with the corner forces of step k held (ZOH)."""
@@ -104,4 +111,4 @@ class ChassisSim:
         return self._hash.hexdigest()
 
     def series(self) -> np.ndarray:
-        return np.asarray(self._rows, dtype=np.float64)
+        return self._series[: self._recorded].copy()

@@ -20,7 +20,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true")
     ev.add_argument("--inprocess", action="store_true",
                     help="nonlinear runs in-process instead of through the graph")
+    soak = sub.add_parser("soak", help="long graph run: memory and step rate over time")
+    soak.add_argument("--sim-time", type=_positive("--sim-time"), default=3600.0,
+                      help="sim time [s] (default: one hour)")
+    soak.add_argument("--controller", choices=("none", *CONTROLLERS), default="lqg")
+    soak.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    soak.add_argument("--json", action="store_true")
     des = sub.add_parser("design", help="write the design figures and the design file")
     des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
     return parser
@@ -221,7 +227,8 @@ def controller_node_name(name: str) -> str:
     return f"yaw_{name}"
 
 
-def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
+def run_graph(config: RunConfig, args: argparse.Namespace,
+              monitor: Callable[[Graph], None] | None = None) -> RunResult:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     mu = config.params.environment.friction_coefficient
     unique = time.monotonic_ns() % 1_000_000
@@ -250,8 +257,12 @@ def run_graph(config: RunConfig, args: argparse.Namespace) -> RunResult:
                 supervisor = Supervisor(config.params.simulation.dt_ns)
             processes = [graph.start(s) for s in specs]
             chassis = processes[-1]
-            tick = None if supervisor is None else (
-                lambda: script.tick(supervisor, graph, config, args))
+            def tick() -> None:
+                if supervisor is not None:
+                    script.tick(supervisor, graph, config, args)
+                if monitor is not None:
+                    monitor(graph)
+
             wait_for(graph, chassis, timeout=args.timeout, tick=tick,
                      expendable=script.expendable)
         finally:
@@ -377,6 +388,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "evaluate":
             from .evaluation import evaluate
             return evaluate(args)
+        if args.command == "soak":
+            from .soak import soak
+            return soak(args)
         if args.command == "design":
             from .evaluation import write_design
             for line in write_design(load(), args.out):

@@ -77,7 +77,7 @@ def simulate(config: RunConfig) -> RunResult:
     params = config.params
     controllers = make_controllers(config)
     start = time.perf_counter()
-    chassis = ChassisSim(params, gyro_noise_std=config.gyro_noise_std,
+    chassis = ChassisSim(params, steps=config.steps, gyro_noise_std=config.gyro_noise_std,
                          noise_seed=config.noise_seed)
     corners = [CornerModule(params, c) for c in CORNERS]
     for which, fault in config.faults:

@@ -72,8 +72,23 @@ class StepSteer:
         return self.amplitude * tau / self.ramp
 
 
+@dataclass(frozen=True)
+class RepeatedLaneChange:
+    """Straight driving with the thesis lane change every ``every`` seconds (soak test)."""
+
+    every: float = 20.0
+    lane_change: LaneChange = LaneChange()
+    name: str = "soak"
+    duration: float = 3600.0
+
+    def front_steer(self, t: float) -> float:
+        if not math.isfinite(t) or t < 0.0:
+            return 0.0
+        return self.lane_change.front_steer(math.fmod(t, self.every))
+
+
 SCENARIOS: dict[str, Manoeuvre] = {
-    m.name: m for m in (LaneChange(), StepSteer(), Straight())
+    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange())
 }
 
 
