@@ -63,8 +63,10 @@ def test_non_finite_commands_are_rejected_and_out_of_range_saturated() -> None:
 
 @pytest.mark.parametrize(
     ("text", "fault"),
-    [("stuck@2.5", Fault(FaultKind.STUCK, 0.0, 2.5)), ("offset:0.002", Fault(FaultKind.OFFSET, 0.002)),
-     ("reduced_rate:0.3@4", Fault(FaultKind.REDUCED_RATE, 0.3, 4.0)), ("none", Fault(FaultKind.NONE))],
+    [("stuck@2.5", Fault(FaultKind.STUCK, 0.0, 2.5)),
+     ("offset:0.002", Fault(FaultKind.OFFSET, 0.002)),
+     ("reduced_rate:0.3@4", Fault(FaultKind.REDUCED_RATE, 0.3, 4.0)),
+     ("none", Fault(FaultKind.NONE))],
 )
 def test_fault_syntax(text: str, fault: Fault) -> None:
     assert Fault.parse(text) == fault
