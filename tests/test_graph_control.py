@@ -11,6 +11,7 @@ import pytest
 
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.results import COL
 
 from .conftest import run_args
 
@@ -93,3 +94,49 @@ def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
     assert "design.json" in names
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert summary["minimal_states"] == 4 and summary["all_poles_stable"]
+
+
+def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None:
+    """A fault set through the parameter service of a running corner, seen in /diagnostics."""
+    import os
+
+    from acm_vehicle_sim.launcher import SAFE_DDS_ENV, Graph, domain_id, ros_environment, wait_for
+    from acm_vehicle_sim.supervisor import Supervisor
+
+    args = run_args("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",
+                    out=tmp_path)
+    config = cli.configure(args)
+    saved = dict(os.environ)
+    with domain_id() as domain:
+        env = ros_environment(domain)
+        graph = Graph(tmp_path, env)
+        os.environ.update({k: env[k] for k in (*SAFE_DDS_ENV, "ROS_DOMAIN_ID")})
+        supervisor = Supervisor(config.params.simulation.dt_ns)
+        try:
+            design_file = tmp_path / "design.json"
+            from yaw_controller.design import design
+            design(config.params).save(design_file)
+            args.design = design_file
+            procs = [graph.start(s) for s in cli.node_specs(config, args, tmp_path / "r.npz")]
+            fault_set = []
+
+            def tick() -> None:
+                if not fault_set and supervisor.sim_time >= 3.0:
+                    supervisor.set_parameter("corner_rl", "fault", "stuck")
+                    fault_set.append(supervisor.sim_time)
+
+            wait_for(graph, procs[-1], timeout=120, tick=tick)
+            with pytest.raises(Exception, match="refused fault='melted'"):
+                supervisor.set_parameter("corner_rr", "fault", "melted")
+        finally:
+            graph.stop()
+            supervisor.close()
+            os.environ.clear()
+            os.environ.update(saved)
+    data = np.load(tmp_path / "r.npz")
+    t, rl = data["series"][:, 0], data["series"][:, COL["rl_steer_angle"]]
+    frozen = t > fault_set[0] + 0.05
+    assert np.ptp(rl[frozen]) == 0.0  # stuck from shortly after the request
+    errors = [d for d in supervisor.diagnostics if d[1] == "acm/corner_rl" and d[2] == 2]
+    assert any("actuator fault: stuck" in d[3] for d in errors)
+    assert "fault injected: stuck" in (tmp_path / "corner_rl.log").read_text()

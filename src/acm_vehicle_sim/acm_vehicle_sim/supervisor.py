@@ -11,7 +11,10 @@ import threading
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -47,6 +50,9 @@ class Supervisor:
                                       self._on_rear, lockstep)
         self.node.create_subscription(String, contract.ACTIVE_CONTROLLER.name,
                                       self._on_active, ros_io.qos(contract.LATCHED_QOS))
+        self.diagnostics: list[tuple[float, str, int, str]] = []  # (sim, name, level, message)
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name,
+                                      self._on_diagnostics, 100)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -66,6 +72,34 @@ class Supervisor:
         cmd = ros_io.steer_command(msg, self.dt_ns)
         with self._lock:
             self.rear_commands.append((cmd.step, cmd.angle))
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        t = ros_io.stamp_ns(msg.header.stamp) * 1e-9
+        with self._lock:
+            for status in msg.status:
+                self.diagnostics.append((t, status.name, int.from_bytes(status.level, "little")
+                                         if isinstance(status.level, bytes) else int(status.level),
+                                         status.message))
+
+    def set_parameter(self, node: str, name: str, value: str, timeout: float = 10.0) -> None:
+        """Set a string parameter of a running node through its parameter service."""
+        client = self.node.create_client(SetParameters, f"/{node}/set_parameters")
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise SupervisorError(f"parameter service of {node!r} not available")
+            param = Parameter(name=name, value=ParameterValue(
+                type=ParameterType.PARAMETER_STRING, string_value=value))
+            future = client.call_async(SetParameters.Request(parameters=[param]))
+            deadline = time.monotonic() + timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise SupervisorError(f"{node!r} did not answer set_parameters")
+                time.sleep(0.001)
+            result = future.result().results[0]
+            if not result.successful:
+                raise SupervisorError(f"{node!r} refused {name}={value!r}: {result.reason}")
+        finally:
+            self.node.destroy_client(client)
 
     def _on_active(self, msg: String) -> None:
         with self._lock:
