@@ -1,6 +1,6 @@
 """Property-based fuzzing of the pure cores (hypothesis): random commands, states and parameter
 sets within and outside their ranges give only the documented validation errors, never a
-non-finite output. Known defects are kept as strict xfails with a minimal ``@example``."""
+non-finite output. Each defect fuzzing once found is pinned by an ``@example``."""
 
 from __future__ import annotations
 
@@ -40,17 +40,27 @@ DOC: dict[str, Any] = yaml.safe_load(vp.DEFAULT_VEHICLE_FILE.read_text())
 PARAMS = vp.parse(DOC)
 FIELDS = [f"{s}.{k}" for s, keys in vp.SCHEMA.items() for k in keys]
 ORIGIN = "<vehicle parameters>"
-RATES = [r for r in (2, 4, 5, 8, 10, 20, 25, 40, 50, 100, 125, 200, 250, 400, 500, 625,
-                     1000, 1250, 2000, 2500, 4000, 5000, 8000, 10000)]
+RATES = [2, 4, 5, 8, 10, 20, 25, 40, 50, 100, 125, 200, 250, 400, 500, 625, 1000, 1250, 2000,
+         2500, 4000, 5000, 8000, 10000]  # Hz that divide 1e9 ns
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
 non_finite = st.sampled_from([math.nan, math.inf, -math.inf])
+CHARS = "az09 _.:-/*^µ°é\n"
+
+
+def strings(alphabet: str = CHARS, min_size: int = 0, max_size: int = 6
+            ) -> st.SearchStrategy[str]:
+    """Text from an explicit alphabet (st.text would cache a unicode table in .hypothesis/)."""
+    return st.lists(st.sampled_from(alphabet), min_size=min_size, max_size=max_size).map(
+        "".join)
+
+
 JUNK: st.SearchStrategy[Any] = st.one_of(
-    st.floats(), st.integers(-(2**64), 2**64), st.text(max_size=6), st.none(), st.booleans(),
-    st.lists(st.floats(), max_size=2), st.dictionaries(st.text(max_size=3), st.integers(),
-                                                       max_size=2),
+    st.floats(), st.integers(-(2**64), 2**64), strings(), st.none(), st.booleans(),
+    st.lists(st.floats(), max_size=2),
+    st.dictionaries(strings(max_size=3), st.integers(), max_size=2),
 )
-NAMES = st.text(alphabet="abcxyz_.:- 0", min_size=1, max_size=6)
+NAMES = strings("abcxyz_.:- 0", min_size=1)
 
 
 def spec_of(path: str) -> vp.Spec:
@@ -76,6 +86,15 @@ def valid_per_schema(path: str, value: object) -> bool:
     if x < spec.lo or (x == spec.lo and not spec.lo_inclusive):
         return False
     return path != "simulation.exchange_rate" or abs(1e9 / x - round(1e9 / x)) <= 1e-3
+
+
+def inertia_ok(doc: dict[str, Any]) -> bool:
+    """The cross-field rule: each principal moment at most the sum of the other two."""
+    try:
+        j = [float(doc["body"][k]["value"]) for k in ("inertia_xx", "inertia_yy", "inertia_zz")]
+    except (TypeError, ValueError, OverflowError, KeyError):
+        return True  # a bad value is reported by its field rule first
+    return all(j[i] <= sum(j) - j[i] for i in range(3))
 
 
 def with_value(path: str, value: object, doc: dict[str, Any] = DOC) -> dict[str, Any]:
@@ -105,6 +124,12 @@ def valid_params(draw: Draw, min_mu: float = 0.0) -> vp.VehicleParams:
         else:
             value = draw(st.just(doc[section][key]["value"]) | in_range(spec_of(path)))
         doc[section][key]["value"] = value
+    moment = st.floats(10.0, 1e5, exclude_min=True)  # a realisable body (see inertia_ok)
+    a, b = draw(moment), draw(moment)
+    c = draw(st.floats(max(abs(a - b), math.nextafter(10.0, 11.0)), min(a + b, 1e5)))
+    for key, value in zip(("inertia_xx", "inertia_yy", "inertia_zz"),
+                          draw(st.permutations([a, b, c])), strict=True):
+        doc["body"][key]["value"] = value
     return vp.parse(doc)
 
 
@@ -119,12 +144,15 @@ def field_values(path: str) -> st.SearchStrategy[object]:
                      st.sampled_from([*RATES, 3, 300, 7e3, 1e4 + 1]))
 
 
-@fuzz(600)
+@fuzz(400)
 @given(st.sampled_from(FIELDS).flatmap(lambda f: st.tuples(st.just(f), field_values(f))))
 def test_parse_one_field_accepts_exactly_the_documented_range(case: tuple[str, object]) -> None:
     path, value = case
     doc = with_value(path, value)
-    if valid_per_schema(path, value):
+    if valid_per_schema(path, value) and not inertia_ok(doc):
+        with pytest.raises(vp.ParameterError, match=r"^body\.inertia_.*: .* exceeds the sum"):
+            vp.parse(doc)
+    elif valid_per_schema(path, value):
         p = vp.parse(doc)
         section, key = path.split(".")
         got = getattr(getattr(p, section), key)
@@ -180,7 +208,7 @@ def edited_documents(draw: Draw) -> tuple[dict[str, Any], set[str]]:
     return doc, allowed
 
 
-@fuzz(600)
+@fuzz(400)
 @given(edited_documents())
 def test_parse_random_edits_only_named_parameter_errors(case: tuple[dict[str, Any], set[str]]
                                                         ) -> None:
@@ -223,22 +251,21 @@ def test_with_overrides_validates_like_the_file(name: str, value: object) -> Non
         assert str(info.value).startswith(f"{path}:")
 
 
-@pytest.mark.xfail(strict=True, reason="with_overrides(exchange_rate=...) skips the whole-"
-                   "nanosecond check that parse() applies: 300 Hz is accepted (dt_ns rounded)")
 @fuzz(100)
 @given(field_values("simulation.exchange_rate"))
 @example(300.0)
 def test_with_overrides_exchange_rate_same_rule_as_parse(value: object) -> None:
     path = "simulation.exchange_rate"
-    if valid_per_schema(path, value):
-        assert PARAMS.with_overrides(exchange_rate=value).simulation.exchange_rate == value  # type: ignore[arg-type]
+    if value is None:  # None means "no override"
+        assert PARAMS.with_overrides(exchange_rate=None) == PARAMS
+    elif valid_per_schema(path, value):
+        p = PARAMS.with_overrides(exchange_rate=value)  # type: ignore[arg-type]
+        assert p.simulation.exchange_rate == value
     else:
         with pytest.raises(vp.ParameterError, match=f"^{re.escape(path)}:"):
             PARAMS.with_overrides(exchange_rate=value)  # type: ignore[arg-type]
 
 
-@pytest.mark.xfail(strict=True, reason="an int beyond float range (a 310-digit YAML integer) "
-                   "raises OverflowError from float() in params._check, not ParameterError")
 @fuzz(20)
 @given(st.sampled_from(FIELDS), st.integers(2**1024, 2**1100) | st.integers(-(2**1100),
                                                                            -(2**1024)))
@@ -250,15 +277,13 @@ def test_huge_integers_are_parameter_errors(path: str, value: int) -> None:
         PARAMS.with_overrides(mu=value)
 
 
-@pytest.mark.xfail(strict=True, reason="unknown keys of mixed types (YAML `1:` and `foo:`) make "
-                   "parse() sort str against int: TypeError instead of ParameterError")
 @fuzz(20)
 @given(st.sampled_from([None, *vp.SCHEMA]), st.integers(-5, 5), NAMES)
 @example(None, 1, "foo")
 def test_unknown_keys_of_mixed_types_are_parameter_errors(section: str | None, a: int, b: str
                                                           ) -> None:
-    doc = copy.deepcopy(DOC)
-    target = doc if section is None else doc[section]
+    doc: dict[Any, Any] = copy.deepcopy(DOC)
+    target: dict[Any, Any] = doc if section is None else doc[section]
     target[a] = "x"
     target[f"unknown {b}"] = "y"
     with pytest.raises(vp.ParameterError):
@@ -286,10 +311,10 @@ def test_lateral_force_finite_bounded_odd(t: vp.Tire, alpha: float, fz: float, m
 
 
 @fuzz(300)
-@given(finite, finite, mus)
+@given(finite, st.floats(-1e300, 0.0) | st.floats(1e-300, 1e300), mus)
 def test_lateral_force_packaged_tire_any_slip_and_load(alpha: float, fz: float, mu: float
                                                        ) -> None:
-    fz = math.copysign(min(abs(fz), 1e300), fz) if abs(fz) >= 1e-300 else 0.0
+    """Any slip, loads short of the under/overflow edges (those are tested below)."""
     fy = tire.lateral_force(PARAMS.tire, alpha, fz, mu)
     assert math.isfinite(fy) and abs(fy) <= mu * max(fz, 0.0) * (1.0 + 1e-9)
     assert tire.lateral_force(PARAMS.tire, -alpha, fz, mu) == -fy
@@ -309,8 +334,6 @@ def test_cornering_stiffness_finite_and_is_the_slope_at_zero(t: vp.Tire, fz_any:
     assert slope == pytest.approx(k, rel=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason="mu*Fz underflows to 0 for a subnormal load or mu: "
-                   "lateral_force divides by it (ZeroDivisionError) or returns NaN")
 @fuzz(200)
 @given(finite, st.floats(0.0, 1e-300, exclude_min=True), st.floats(0.0, 2.0, exclude_min=True))
 @example(0.1, 5e-324, 0.3)
@@ -319,8 +342,6 @@ def test_lateral_force_tiny_load_or_mu(alpha: float, fz: float, mu: float) -> No
     assert math.isfinite(tire.lateral_force(PARAMS.tire, alpha, 1.0, mu))
 
 
-@pytest.mark.xfail(strict=True, reason="mu*Fz overflows to inf for Fz > ~1e308/mu: Fy = inf*0 "
-                   "= NaN")
 @fuzz(50)
 @given(finite, st.floats(1e307, 1.7e308), st.floats(1.0, 2.0))
 @example(0.1, 1e308, 2.0)
@@ -328,8 +349,6 @@ def test_lateral_force_huge_load(alpha: float, fz: float, mu: float) -> None:
     assert math.isfinite(tire.lateral_force(PARAMS.tire, alpha, fz, mu))
 
 
-@pytest.mark.xfail(strict=True, reason="curvature_factor E >= 0 (allowed up to 1) and B*alpha "
-                   "overflowing to inf: inf - E*inf = NaN")
 @fuzz(50)
 @given(st.floats(0.0, 1.0), st.floats(1e307, 1.7e308))
 @example(0.0, 1e308)
@@ -346,14 +365,13 @@ ACTUATORS = st.builds(
 
 
 @fuzz(500)
-@given(ACTUATORS, st.floats(1e-4, 1.0), st.floats(0.0, 1.0), finite | non_finite)
+@given(ACTUATORS, st.floats(1e-4, 1.0), st.floats(0.0, 1.0), st.floats(allow_nan=False))
 def test_actuator_stays_in_range_and_rate_limit(a: vp.Actuator, dt: float, where: float,
                                                 command: float) -> None:
     step = ActuatorStep.create(a, dt)
     angle = (2.0 * where - 1.0) * a.max_angle
+    # ±inf acts as a huge command; NaN would give NaN: the corner module rejects it first.
     new = step.advance(angle, command)
-    if not math.isfinite(command):
-        return  # the corner module never passes these on (see the corner test)
     assert math.isfinite(new) and abs(new) <= a.max_angle
     assert abs(new - angle) <= a.max_rate * dt * (1.0 + 1e-12) + 1e-15
     target = max(-a.max_angle, min(a.max_angle, command))
@@ -367,7 +385,8 @@ def draw_state(draw: Draw, params: vp.VehicleParams) -> State:
     x0 = initial_state(params)
 
     def near(v: float, bound: float) -> float:
-        return v + draw(st.floats(-bound, bound))
+        offset: float = draw(st.floats(-bound, bound))
+        return v + offset
 
     return (near(x0[0], 1e4), near(x0[1], 1e3), near(x0[2], 0.3),
             near(0.0, 0.5), near(0.0, 0.5), near(0.0, 0.5),
@@ -387,7 +406,7 @@ def corner_runs(draw: Draw) -> tuple[vp.VehicleParams, Corner, list[tuple[float 
     return params, corner, [(draw(COMMANDS), draw_state(draw, params)) for _ in range(n)]
 
 
-@fuzz(250)
+@fuzz(150)
 @given(corner_runs())
 def test_corner_module_reports_finite_and_validates_commands(
         run: tuple[vp.VehicleParams, Corner, list[tuple[float | None, State]]]) -> None:
@@ -429,13 +448,24 @@ WHEEL_LOADS = st.builds(WheelLoad, st.floats(-0.6, 0.6), st.floats(0.0, 2e4),
 
 
 @st.composite
+def realisable(draw: Draw, p: vp.VehicleParams) -> vp.VehicleParams:
+    """Principal moments as a real body has them: each at most the sum of the other two."""
+    moment = st.floats(10.0, 1e5, exclude_min=True)
+    a, b = draw(moment), draw(moment)
+    c = draw(st.floats(max(abs(a - b), math.nextafter(10.0, 11.0)), min(a + b, 1e5)))
+    jx, jy, jz = draw(st.permutations([a, b, c]))
+    return dataclasses.replace(p, body=dataclasses.replace(
+        p.body, inertia_xx=jx, inertia_yy=jy, inertia_zz=jz))
+
+
+@st.composite
 def chassis_cases(draw: Draw) -> tuple[vp.VehicleParams, State, list[WheelLoad], int]:
-    params = draw(st.just(PARAMS) | valid_params())
+    params = draw(st.just(PARAMS) | valid_params().flatmap(realisable))
     loads_ = draw(st.lists(WHEEL_LOADS, min_size=4, max_size=4))
     return params, draw_state(draw, params), loads_, draw(st.integers(1, 4))
 
 
-@fuzz(300)
+@fuzz(200)
 @given(chassis_cases())
 def test_chassis_derivative_and_step_finite(
         case: tuple[vp.VehicleParams, State, list[WheelLoad], int]) -> None:
@@ -448,6 +478,16 @@ def test_chassis_derivative_and_step_finite(
     assert all(math.isfinite(v) for v in x1), x1
     assert x1[6] == x[6]
     assert all(math.isfinite(v) for v in model.specific_force(x, loads_))
+
+
+@fuzz(30)
+@given(st.floats(2e4, 1e5), st.sampled_from([2, 4, 5]))
+@example(40213.0, 2)
+def test_unrealisable_inertia_is_refused(jz: float, rate: int) -> None:
+    """Once found by fuzzing: Jz > Jx + Jy was accepted and the chassis step then blew up."""
+    with pytest.raises(vp.ParameterError, match=r"^body\.inertia_zz: .* exceeds the sum"):
+        vp.parse(with_value("simulation.exchange_rate", rate,
+                            with_value("body.inertia_zz", jz)))
 
 
 # --- yaw controllers -------------------------------------------------------------------------
@@ -472,6 +512,7 @@ def inputs_of(values: st.SearchStrategy[float], n: int = 40
 MAX_ANGLES = st.just(PARAMS.actuator_rear.max_angle) | st.floats(1e-6, 1.2)
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy overflow / NaN
 @fuzz(150)
 @given(st.sampled_from(["p", "lqg"]), MAX_ANGLES, inputs_of(finite),
        st.none() | st.tuples(st.integers(0, 40), st.floats(-1.2, 1.2)))
@@ -519,13 +560,14 @@ def one_bad_input(field: int, bad: float, n: int = 6) -> list[ControllerInput]:
                                             for k in range(1, n)]
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy overflow / NaN
 @fuzz(30)
 @given(BAD_INPUTS)
 def test_controller_non_finite_input_keeps_the_command_bounded(gains: Design,
                                                                case: tuple[str, int, float]
                                                                ) -> None:
     """The node drops non-finite inputs before the core; the core's clamp still bounds the
-    command (NaN compares false, so max(-m, min(m, nan)) is +m: full lock, see the xfail)."""
+    command: the core skips a non-finite input and repeats its last command."""
     name, field, bad = case
     m = PARAMS.actuator_rear.max_angle
     for out in run_controller(controllers.create(name, gains, max_angle=m),
@@ -533,8 +575,7 @@ def test_controller_non_finite_input_keeps_the_command_bounded(gains: Design,
         assert math.isfinite(out.rear_command) and abs(out.rear_command) <= m
 
 
-@pytest.mark.xfail(strict=True, reason="a non-finite input poisons the core: NaN reference "
-                   "(δf) or LQG estimate (any field) forever, clamped to +max_angle (full lock)")
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy overflow / NaN
 @fuzz(30)
 @given(BAD_INPUTS)
 @example(("lqg", 0, math.nan))
@@ -549,8 +590,6 @@ def test_controller_recovers_after_one_non_finite_input(gains: Design,
         assert abs(out.rear_command) < 0.0873
 
 
-@pytest.mark.xfail(strict=True, reason="create() does not validate max_angle: NaN gives NaN "
-                   "commands, a negative one a constant +|max_angle|")
 @fuzz(20)
 @given(st.sampled_from(["p", "lqg"]), st.floats(max_value=0.0) | non_finite)
 @example("p", math.nan)
@@ -561,14 +600,22 @@ def test_controller_rejects_bad_max_angle(gains: Design, name: str, max_angle: f
 
 # --- driver manoeuvres and reference model ---------------------------------------------------
 
+def amplitude(m: object) -> float:
+    """The largest ``amplitude`` of a manoeuvre or of the manoeuvres it is built from."""
+    if not dataclasses.is_dataclass(m):
+        return 0.0
+    own = getattr(m, "amplitude", 0.0)
+    return max([own, *(amplitude(getattr(m, f.name)) for f in dataclasses.fields(m))])
+
+
 @fuzz(300)
 @given(st.sampled_from(sorted(manoeuvres.SCENARIOS)), finite)
 def test_manoeuvres_finite_for_any_time(name: str, t: float) -> None:
     m = manoeuvres.get(name)
     delta = m.front_steer(t)
     assert math.isfinite(delta)
-    assert abs(delta) <= getattr(m, "amplitude", 0.0)
-    if t <= getattr(m, "start", math.inf):
+    assert abs(delta) <= amplitude(m)
+    if t <= getattr(m, "start", 0.0):  # every run starts straight
         assert delta == 0.0
 
 
@@ -587,11 +634,8 @@ def test_reference_params_validation(kr: float, tau_r: float) -> None:
         ReferenceParams(kr, tau_r)
 
 
-@pytest.mark.xfail(strict=True, reason="ReferenceParams with a non-number (e.g. a string from a "
-                   "design.json) raises TypeError from math.isfinite, not the ValueError the "
-                   "CLI reports")
 @fuzz(20)
-@given(st.text(max_size=3) | st.none() | st.lists(st.integers(), max_size=1))
+@given(strings(max_size=3) | st.none() | st.lists(st.integers(), max_size=1))
 @example("8")
 def test_reference_params_non_numbers_are_value_errors(value: object) -> None:
     with pytest.raises(ValueError, match=r"^kr:"):

@@ -180,7 +180,9 @@ class VehicleParams:
             sim = dataclasses.replace(
                 sim, exchange_rate=_check("simulation.exchange_rate", exchange_rate)
             )
-        return dataclasses.replace(self, environment=env, simulation=sim)
+        params = dataclasses.replace(self, environment=env, simulation=sim)
+        _check_consistency(params)
+        return params
 
 
 _SECTION_TYPES: dict[str, type[Any]] = {
@@ -204,7 +206,10 @@ def _check(path: str, value: object) -> float:
     spec = _spec(path)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"{path}: expected a number in {spec.describe()}, got {value!r}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
     if not math.isfinite(number):
         raise ParameterError(f"{path}: must be finite, allowed {spec.describe()}, got {value!r}")
     if spec.integer and number != int(number):
@@ -219,7 +224,7 @@ def parse(document: object, origin: str = "<vehicle parameters>") -> VehiclePara
     """Validate a parsed YAML document and build the typed parameters."""
     if not isinstance(document, Mapping):
         raise ParameterError(f"{origin}: expected a mapping of sections {sorted(SCHEMA)}")
-    unknown = sorted(set(document) - set(SCHEMA) - {"schema_version", "description"})
+    unknown = sorted(map(str, set(document) - set(SCHEMA) - {"schema_version", "description"}))
     if unknown:
         raise ParameterError(f"{unknown[0]}: unknown section; allowed: {', '.join(SCHEMA)}")
     if document.get("schema_version", 1) != 1:
@@ -230,7 +235,7 @@ def parse(document: object, origin: str = "<vehicle parameters>") -> VehiclePara
         raw = document.get(section)
         if not isinstance(raw, Mapping):
             raise ParameterError(f"{section}: missing section (keys: {', '.join(keys)})")
-        extra = sorted(set(raw) - set(keys))
+        extra = sorted(map(str, set(raw) - set(keys)))
         if extra:
             raise ParameterError(
                 f"{section}.{extra[0]}: unknown key; allowed: {', '.join(keys)}"
@@ -246,7 +251,7 @@ def parse(document: object, origin: str = "<vehicle parameters>") -> VehiclePara
                     f"{path}: expected {{value: ..., unit: {spec.unit}, source: ...}}, "
                     f"got {entry!r}"
                 )
-            extra_fields = sorted(set(entry) - {"value", "unit", "source"})
+            extra_fields = sorted(map(str, set(entry) - {"value", "unit", "source"}))
             if extra_fields:
                 raise ParameterError(f"{path}.{extra_fields[0]}: unknown field; "
                                      "allowed: value, unit, source")
@@ -263,6 +268,14 @@ def parse(document: object, origin: str = "<vehicle parameters>") -> VehiclePara
 
 def _check_consistency(params: VehicleParams) -> None:
     """Cross-field checks the per-field ranges cannot express."""
+    b = params.body
+    for name, j, others in (("inertia_xx", b.inertia_xx, b.inertia_yy + b.inertia_zz),
+                            ("inertia_yy", b.inertia_yy, b.inertia_xx + b.inertia_zz),
+                            ("inertia_zz", b.inertia_zz, b.inertia_xx + b.inertia_yy)):
+        if j > others:
+            raise ParameterError(
+                f"body.{name}: {j:g} kg*m^2 exceeds the sum of the other two principal "
+                f"moments ({others:g}); no rigid body has such an inertia")
     sim = params.simulation
     if abs(1e9 / sim.exchange_rate - sim.dt_ns) > 1e-3:
         raise ParameterError(

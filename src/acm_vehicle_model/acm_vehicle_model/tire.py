@@ -18,6 +18,8 @@ import math
 
 from .params import Tire
 
+_BA_LIMIT = 1e15
+
 
 def cornering_stiffness(tire: Tire, normal_force: float) -> float:
     """Cornering stiffness K = dFy/dα at α = 0 [N/rad]; degressive in load (understeer source)."""
@@ -33,13 +35,17 @@ def cornering_stiffness(tire: Tire, normal_force: float) -> float:
 
 def lateral_force(tire: Tire, slip_angle: float, normal_force: float, mu: float) -> float:
     """Lateral force [N] for slip angle [rad], normal force [N] and friction coefficient [-]."""
-    if normal_force <= 0.0:
-        return 0.0  # wheel lifted: no contact, no force
     peak = mu * normal_force
+    if not 0.0 < peak < math.inf:
+        return 0.0  # wheel lifted (or a load/μ outside any physical range): no force
+    if slip_angle == 0.0:
+        return 0.0
     c = tire.shape_factor
     b = cornering_stiffness(tire, normal_force) / (c * peak)
     e = tire.curvature_factor
-    ba = b * slip_angle
+    # Past |Bα| = 1e15 the curve is flat to double precision; the clamp keeps inf out of it
+    # (a subnormal μ·Fz makes B infinite, a huge α overflows Bα).
+    ba = max(-_BA_LIMIT, min(_BA_LIMIT, b * slip_angle))
     return peak * math.sin(c * math.atan(ba - e * (ba - math.atan(ba))))
 
 

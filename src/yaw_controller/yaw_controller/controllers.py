@@ -41,6 +41,8 @@ class YawController:
     def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1) -> None:
         if not (math.isfinite(handover_time) and handover_time >= 0.0):
             raise ValueError(f"handover_time: must be >= 0 s, got {handover_time!r}")
+        if not (math.isfinite(max_angle) and max_angle > 0.0):
+            raise ValueError(f"max_angle: must be > 0 rad, got {max_angle!r}")
         self.design = design
         self.reference = DesiredYawRate(design.reference, design.dt)
         self.max_angle = max_angle
@@ -48,11 +50,22 @@ class YawController:
         self._offset = 0.0
         self.last_raw = 0.0
         self.last: ControllerOutput | None = None
+        self.rejected_inputs = 0
 
     def _law(self, inp: ControllerInput, error: float) -> tuple[float, float | None]:
         raise NotImplementedError
 
     def step(self, inp: ControllerInput) -> ControllerOutput:
+        if not all(math.isfinite(v) for v in (inp.yaw_rate, inp.front_command, inp.rear_angle)):
+            # A non-finite input would poison the reference and the estimate for good: skip
+            # the step, keep the state, repeat the last command.
+            self.rejected_inputs += 1
+            last = self.last
+            self.last = ControllerOutput(
+                inp.step, 0.0 if last is None else last.rear_command,
+                self.reference.value, 0.0 if last is None else last.yaw_rate_error,
+                None if last is None else last.beta_estimate)
+            return self.last
         desired = self.reference.value
         error = inp.yaw_rate - desired
         raw, beta = self._law(inp, error)
@@ -66,7 +79,8 @@ class YawController:
 
     def handover(self, previous_command: float | None) -> None:
         """Becoming active: start from the command in force, fade to our own law."""
-        self._offset = 0.0 if previous_command is None else previous_command - self.last_raw
+        valid = previous_command is not None and math.isfinite(previous_command)
+        self._offset = previous_command - self.last_raw if valid else 0.0  # type: ignore[operator]
 
 
 class PController(YawController):

@@ -20,6 +20,10 @@ class ReferenceParams:
     tau_r: float = THESIS_TAU_R
 
     def __post_init__(self) -> None:
+        for name in ("kr", "tau_r"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name}: expected a number, got {value!r}")
         if not (math.isfinite(self.kr) and self.kr > 0.0):
             raise ValueError(f"kr: must be > 0 1/s, got {self.kr!r}")
         if not (math.isfinite(self.tau_r) and self.tau_r > 0.0):
