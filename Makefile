@@ -50,7 +50,9 @@ CORE_MODULES := $(filter-out %/ros_io.py,$(wildcard src/acm_vehicle_model/acm_ve
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py results.py inprocess.py \
 	calibrate.py launcher.py linear_sim.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py reference_model.py gains.py \
-	design.py controllers.py)
+	design.py controllers.py) \
+	$(addprefix bag_tools/bag_tools/,bag_writer.py scan.py salvage.py bag_reader.py topics.py \
+	analysis.py report.py cli.py)
 
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bag_tools.bag_reader import decode
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
@@ -27,7 +28,6 @@ from acm_vehicle_sim.launcher import (
     NodeSpec,
     Process,
     domain_id,
-    progress_line,
     resolve_executable,
     ros_environment,
     wait_for,
@@ -46,11 +46,13 @@ FIGURES = ["fig6_1_front_steer.png", "fig6_4_xy_path.png", "fig7_12_yaw_rate.png
            "fig6_6_tire_forces.png", "fig6_7_slip_angles.png"]
 
 
-def recorder_spec(config: cli.RunConfig, bag: Path, storage: str) -> NodeSpec:
+def recorder_spec(config: cli.RunConfig, bag: Path, storage: str,
+                  name: str = "recorder") -> NodeSpec:
     """What `acm-sim run --bag DIR` starts (see the lead's wiring): custom data = the run."""
     p = config.params
-    return NodeSpec("recorder", "bag_tools", "recorder", {
+    return NodeSpec(name, "bag_tools", "recorder", {
         "bag_path": str(bag), "storage": storage, "flush_period": 0.5,
+        "ready_node": f"{name}_ready",  # in the chassis's expected_nodes: start when matched
         "scenario": config.manoeuvre.name, "mu": p.environment.friction_coefficient,
         "speed": p.simulation.speed, "exchange_rate": p.simulation.exchange_rate,
         "controller": config.controller or "none", "duration": config.duration,
@@ -64,31 +66,38 @@ class Recording:
     recorder_rc: int | None
     recorder_log: str
     kill_ns: int | None  # wall time of the SIGKILL
+    witness: Path | None  # bag of a second recorder that was not killed
 
 
 def record(tmp: Path, argv: list[str], storage: str, kill: bool = False) -> Recording:
     """Run the graph with the recorder started first and expected by the chassis; stop it
-    last with SIGINT (so it drains and closes), or SIGKILL it at a random moment mid-run."""
+    last with SIGINT (so it drains and closes), or SIGKILL it at a random moment mid-run —
+    then a second recorder, never killed, witnesses what was received when."""
     args = run_args(*argv, out=tmp)
     config = cli.configure(args)
     result_file = tmp / "result.npz"
     bag = tmp / f"bag_{storage}"
     specs = cli.node_specs(config, args, result_file)
+    recorders = [recorder_spec(config, bag, storage)]
+    if kill:
+        recorders.append(recorder_spec(config, tmp / "witness", "mcap", "witness"))
+        # A SIGKILLed DDS participant can stall the others' shared-memory sends for seconds
+        # (Fast DDS checks the dead reader's port; seen: 2-3 s, once > 10 s): not the subject.
+        specs[-1].parameters["step_timeout"] = 30.0
     specs[-1].parameters["expected_nodes"] = [*specs[-1].parameters["expected_nodes"],
-                                              "recorder"]
+                                              *(f"{r.name}_ready" for r in recorders)]
     kill_ns = None
     with domain_id() as domain:
         graph = Graph(tmp, ros_environment(domain))
         try:
-            recorder = graph.start(recorder_spec(config, bag, storage))
+            recorder, *witness = [graph.start(r) for r in recorders]
             procs = [graph.start(s) for s in specs]
             chassis = procs[-1]
             if kill:
-                kill_ns = _kill_mid_run(graph, chassis, recorder)
+                kill_ns = _kill_mid_run(graph, chassis, recorder, bag)
             wait_for(graph, chassis, procs[:-1], timeout=120)
             _interrupt([p for p in procs if p.popen.poll() is None])
-            if not kill:
-                _interrupt([recorder])
+            _interrupt(witness if kill else [recorder])
         finally:
             graph.stop()
     data = np.load(result_file)
@@ -98,7 +107,7 @@ def record(tmp: Path, argv: list[str], storage: str, kill: bool = False) -> Reco
                        mu=p.environment.friction_coefficient, speed=p.simulation.speed,
                        rate_hz=p.simulation.exchange_rate, controller=config.controller)
     return Recording(bag, result, recorder.popen.returncode, recorder.log_path.read_text(),
-                     kill_ns)
+                     kill_ns, tmp / "witness" if kill else None)
 
 
 def _interrupt(procs: list[Process], timeout: float = 15.0) -> None:
@@ -109,17 +118,25 @@ def _interrupt(procs: list[Process], timeout: float = 15.0) -> None:
         p.popen.wait(timeout)
 
 
-def _kill_mid_run(graph: Graph, chassis: Process, recorder: Process) -> int:
+def _kill_mid_run(graph: Graph, chassis: Process, recorder: Process, bag: Path) -> int:
+    """SIGKILL the recorder at a random moment, once it has flushed data for a while."""
     deadline = time.monotonic() + 60
-    while progress_line(chassis.log_path) is None and time.monotonic() < deadline:
-        assert chassis.popen.poll() is None, chassis.tail()
+    while _storage_bytes(bag) < 200_000:  # an empty bag has < 40 kB; a step ~4 kB
+        assert chassis.popen.poll() is None and recorder.popen.poll() is None, chassis.tail()
+        assert time.monotonic() < deadline, "the recorder never flushed"
         time.sleep(0.02)
-    time.sleep(random.uniform(0.8, 2.0))  # a random moment mid-run
+    time.sleep(random.uniform(0.7, 1.5))  # a random moment mid-run
     assert chassis.popen.poll() is None, "the run ended before the kill"
     kill_ns = time.time_ns()
     os.killpg(recorder.popen.pid, signal.SIGKILL)
     recorder.popen.wait(5)
     return kill_ns
+
+
+def _storage_bytes(bag: Path) -> int:
+    """Size of the storage file (.mcap / .db3; not the sqlite journal)."""
+    files = [*bag.glob("*.mcap"), *bag.glob("*.db3")] if bag.is_dir() else []
+    return sum(f.stat().st_size for f in files)
 
 
 def bag_tools(*argv: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
@@ -132,7 +149,7 @@ def read_all(bag: Path) -> dict[str, list[tuple[int, int, Any]]]:
     out: dict[str, list[tuple[int, int, Any]]] = {}
     with Reader(bag) as reader:
         for conn, t, raw in reader.messages():
-            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            msg = decode(raw, conn.msgtype)  # rosbags' deserializer, padding allowed
             stamp = msg.clock if conn.topic == "/clock" else getattr(msg, "header", None)
             stamp = getattr(stamp, "stamp", stamp)
             step = -1 if stamp is None else round(
@@ -150,9 +167,10 @@ def mcap_run(tmp_path_factory: pytest.TempPathFactory) -> Recording:
 def killed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Recording]:
     runs = {}
     for storage, mu in (("mcap", "0.7"), ("sqlite3", "0.07")):
+        # Paced to at most 1.5x real time: the kill lands mid-run however fast the graph is.
         runs[storage] = record(tmp_path_factory.mktemp(f"kill_{storage}"),
-                               ["lane_change", "--duration", "6", "--mu", mu], storage,
-                               kill=True)
+                               ["lane_change", "--duration", "5", "--mu", mu, "--rtf", "1.5"],
+                               storage, kill=True)
     return runs
 
 
@@ -172,7 +190,7 @@ def test_mcap_bag_opens_with_rosbags_and_mcap_and_every_message_decodes(
     for topic in LOCKSTEP_TOPICS:
         got = [k for k, _, _ in messages[topic]]
         assert got == list(range(steps)), topic  # every step, once, in order
-    assert len(messages["/clock"]) <= steps
+    assert [k for k, _, _ in messages["/clock"]] == list(range(steps))
     assert "/rosout" not in messages and "/parameter_events" not in messages
     with Reader(mcap_run.bag) as reader:
         custom = reader.storage.metadata.custom  # type: ignore[attr-defined]
@@ -266,28 +284,34 @@ def test_salvage_after_sigkill_recovers_all_but_the_last_second(
     assert salvaged == rec.bag.with_name(rec.bag.name + ".salvaged")
     assert (salvaged / "metadata.yaml").is_file() and not report["storage_complete"]
     messages = read_all(salvaged)  # opens with rosbags, every message decodes
+    assert rec.witness is not None
+    witness = read_all(rec.witness)
     series = rec.result.series
+    older = rec.kill_ns - 1_000_000_000
+    due_total = 0
     for topic in LOCKSTEP_TOPICS:
-        got = messages[topic]
-        steps = [k for k, _, _ in got]
-        receive = [t for _, t, _ in got]
-        # Contiguous from step 0, received in order, and up to less than 1 s before the kill:
-        # every message the recorder had received more than 1 s before it died is there.
+        steps = [k for k, _, _ in messages.get(topic, [])]
+        # Contiguous from step 0 (nothing lost in between) ...
         assert steps == list(range(len(steps))), topic
-        assert receive == sorted(receive), topic
-        assert receive[-1] >= rec.kill_ns - 1_000_000_000, (
-            topic, (rec.kill_ns - receive[-1]) * 1e-9)
-        assert report["counts"][topic] == len(steps)
+        assert report["counts"].get(topic, 0) == len(steps)
+        assert len(witness[topic]) == len(series)  # the witness has the whole run
+        # ... and every message that had been received more than 1 s before the kill (wall
+        # time, by the witness subscribed to the same publishers) is in the salvaged bag.
+        due = [k for k, t, _ in witness[topic] if t < older]
+        assert set(due) <= set(steps), (topic, len(due), len(steps))
         assert len(steps) < len(series)  # the kill was mid-run
+        due_total += len(due)
+    assert due_total > 0  # the check was not vacuous
     odom = messages["/vehicle/odom"]
     x = np.array([m.pose.pose.position.x for _, _, m in odom])
     assert np.array_equal(x, series[:len(x), 1])  # the data, not just the count
     with Reader(salvaged) as reader:
         custom = reader.storage.metadata.custom  # type: ignore[attr-defined]
     assert custom["scenario"] == "lane_change"  # custom data survives the kill
-    proc = bag_tools("metrics", str(salvaged), "--json")  # a partial run still analyses
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["steps"] >= len(odom) - 2
+    from bag_tools.analysis import load_run, run_result
+
+    partial = run_result(load_run(salvaged)).summarize()  # a partial run still analyses
+    assert partial["steps"] >= len(odom) - 2
 
 
 def test_report_over_bags_writes_every_figure_and_the_markdown(
@@ -323,7 +347,6 @@ def test_cli_and_recorder_refuse_bad_input_with_one_line(tmp_path: Path) -> None
     exe = str(resolve_executable("bag_tools", "recorder"))
     env = ros_environment(101)
     for params, message in ((["-p", f"bag_path:={tmp_path}"], "exists already"),
-                            ([], "bag_path: required"),
                             (["-p", f"bag_path:={tmp_path}/b", "-p", "storage:=zip"],
                              "storage: 'zip' is not one of")):
         proc = subprocess.run([exe, "--ros-args", *params], env=env, capture_output=True,

@@ -31,7 +31,7 @@ from acm_vehicle_model.wire import ChassisState
 from acm_vehicle_sim.results import COL, COLUMNS, RunResult
 from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
-from .bag_reader import BagError, custom_data, open_reader, read_messages, stamp_ns
+from .bag_reader import BagError, custom_data, read_messages, stamp_ns, topic_names
 from .topics import CONTROLLER_NODES
 
 ODOM = contract.ODOM.name
@@ -157,8 +157,7 @@ def load_run(path: Path, overrides: Mapping[str, str] | None = None) -> BagRun:
     controller = custom.get("controller", "none")
     run = BagRun(path, custom, params, custom.get("scenario", ""),
                  None if controller in ("", "none") else controller, dt_ns)
-    with open_reader(path) as reader:
-        present = {c.topic for c in reader.connections}
+    present = set(topic_names(path))
     wanted = [t for t in (*REQUIRED, *OPTIONAL) if t in present]
     raw: dict[str, dict[int, tuple[tuple[float, ...], int, int]]] = {t: {} for t in wanted}
     for topic, receive_ns, msg in read_messages(path, wanted):

@@ -8,22 +8,23 @@ Messages are decoded with rosbags' Jazzy type store; analysis uses their header 
 from __future__ import annotations
 
 import contextlib
+import struct
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
 from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.rosbag2.metadata import dump_qos_v9
-from ruamel.yaml import YAML
 
 from .bag_writer import typestore
+from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
 
-
-class BagError(Exception):
-    """A bag that cannot be used as asked; the message is one line for the user."""
+__all__ = ["BagError", "custom_data", "metadata", "open_reader", "read_messages", "storage",
+           "summarize_bag", "topic_names"]
 
 
 def _check_bag(path: Path) -> None:
@@ -54,8 +55,9 @@ def open_reader(path: Path) -> Iterator[Reader]:
 def metadata(path: Path) -> dict[str, Any]:
     _check_bag(path)
     try:
-        data = YAML(typ="safe").load((path / "metadata.yaml").read_text())
-        info = data["rosbag2_bagfile_information"]
+        text = (path / "metadata.yaml").read_text()
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # ruamel: ~50x slower
+        info = yaml.load(text, Loader=loader)["rosbag2_bagfile_information"]
     except Exception as exc:
         raise BagError(f"{path}/metadata.yaml: not rosbag2 metadata: {exc}") from None
     if not isinstance(info, dict):
@@ -65,6 +67,34 @@ def metadata(path: Path) -> dict[str, Any]:
 
 def custom_data(path: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in (metadata(path).get("custom_data") or {}).items()}
+
+
+# rclpy's serialize_message() pads its buffer to 8 bytes, and nodes that publish such buffers
+# raw (ros_io.RawCodec) put that padding on the wire: rosbags' deserialize_cdr accepts at most
+# 3 trailing bytes, Fast CDR and mcap_ros2 ignore them. Accepted here: up to 8.
+MAX_TRAILING_BYTES = 8
+
+
+def decode(raw: bytes | memoryview, msgtype: str) -> Any:
+    """A CDR message decoded with the Jazzy type store (trailing padding ≤ 8 bytes allowed)."""
+    store = typestore()
+    if len(raw) < 4 or bytes(raw[:2]) not in (b"\x00\x00", b"\x00\x01"):
+        raise BagError(f"{msgtype}: invalid or unsupported CDR encapsulation")
+    msgdef = store.get_msgdef(msgtype)
+    func = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+    try:
+        message, pos = func(raw[4:], 0, msgdef.cls, store)
+    except (struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
+        raise BagError(f"{msgtype}: cannot decode a message: {exc}") from None
+    if len(raw) - 4 - pos > MAX_TRAILING_BYTES:
+        raise BagError(f"{msgtype}: {len(raw) - 4 - pos} bytes after the end of a message")
+    return message
+
+
+def topic_names(path: Path) -> list[str]:
+    """The bag's topics, from metadata.yaml."""
+    return [str(t["topic_metadata"]["name"])
+            for t in metadata(path).get("topics_with_message_count") or []]
 
 
 def stamp_ns(msg: Any) -> int | None:
@@ -161,8 +191,8 @@ def summarize_bag(path: Path) -> BagSummary:
             t = topics[name]
             if t.msgtype in store.fielddefs:
                 try:
-                    t.first_stamp_ns = stamp_ns(store.deserialize_cdr(first, t.msgtype))
-                    t.last_stamp_ns = stamp_ns(store.deserialize_cdr(last, t.msgtype))
+                    t.first_stamp_ns = stamp_ns(decode(first, t.msgtype))
+                    t.last_stamp_ns = stamp_ns(decode(last, t.msgtype))
                 except Exception:  # undecodable: no sim-time span
                     t.first_stamp_ns = t.last_stamp_ns = None
         counted = [t for t in topics.values() if t.count]
@@ -176,22 +206,38 @@ def summarize_bag(path: Path) -> BagSummary:
             custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()})
 
 
+def storage(path: Path, topics: Collection[str] | None = None) -> Recovered:
+    """The messages of a complete bag (only ``topics``, if given), read record by record."""
+    meta = metadata(path)
+    files = [path / Path(str(f)).name for f in meta.get("relative_file_paths", [])]
+    if len(files) != 1 or not files[0].is_file():
+        raise BagError(f"{path}: expected one storage file, metadata.yaml lists "
+                       f"{[f.name for f in files]}")
+    if meta.get("compression_mode"):
+        raise BagError(f"{path}: compressed bags are not supported")
+    kind = str(meta.get("storage_identifier", ""))
+    if kind == "mcap":
+        return scan_mcap(files[0], topics)
+    if kind == "sqlite3":
+        return scan_sqlite3(files[0], topics, recover=False)
+    raise BagError(f"{path}: storage {kind!r} is not supported (mcap, sqlite3)")
+
+
 def read_messages(path: Path, topics: Collection[str] | None = None
                   ) -> Iterator[tuple[str, int, Any]]:
-    """(topic, receive time [ns], decoded message) in bag order; ``topics`` filters."""
+    """(topic, receive time [ns], decoded message) in bag (receive) order; ``topics``
+    filters, and each must be in the bag."""
     store = typestore()
-    with open_reader(path) as reader:
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
-        if topics is not None:
-            missing = set(topics) - {c.topic for c in conns}
-            if missing:
-                raise BagError(f"{path}: no topic(s) {', '.join(sorted(missing))} in the bag "
-                               f"(has: {', '.join(sorted(c.topic for c in reader.connections))})")
-        for conn in conns:
-            if conn.msgtype not in store.fielddefs:
-                raise BagError(f"{path}: {conn.topic}: type {conn.msgtype} unknown to the "
-                               f"ROS 2 Jazzy type store")
-        if not conns:
-            return
-        for conn, timestamp, raw in reader.messages(connections=conns):
-            yield conn.topic, timestamp, store.deserialize_cdr(raw, conn.msgtype)
+    rec = storage(path, topics)
+    names = {t.name for t in rec.topics.values()}
+    if topics is not None and set(topics) - names:
+        raise BagError(f"{path}: no topic(s) {', '.join(sorted(set(topics) - names))} "
+                       f"in the bag (see `bag-tools info {path}`)")
+    for topic in rec.topics.values():
+        if topic.msgtype not in store.fielddefs:
+            raise BagError(f"{path}: {topic.name}: type {topic.msgtype} unknown to the "
+                           f"ROS 2 Jazzy type store")
+    by_id = {tid: (t.name, t.msgtype) for tid, t in rec.topics.items()}
+    for tid, timestamp, raw in rec.messages:
+        name, msgtype = by_id[tid]
+        yield name, timestamp, decode(raw, msgtype)

@@ -21,6 +21,8 @@ metadata.yaml.
 
 from __future__ import annotations
 
+import struct
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from io import BytesIO
@@ -52,7 +54,9 @@ from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
 STORAGES: dict[str, StoragePlugin] = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-CUSTOM_DATA_RECORD = "bag_tools"  # name of the MCAP metadata record with the custom data
+CUSTOM_DATA_RECORD = "bag_tools"
+# MCAP Message record: opcode, length, channel id, sequence, log time, publish time.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # name of the MCAP metadata record with the custom data
 BAG_VERSION: Literal[9] = 9
 # Topics of every ROS graph that say nothing about the run (recorded only on request).
 ROS_INTERNAL_TOPICS = frozenset({"/rosout", "/parameter_events"})
@@ -103,6 +107,27 @@ class FlushingMcapWriter(McapWriter):
         rec.write(_metadata_map(custom_data))
         write_record(self.bio, 0x0C, rec)
         self.bio.flush()
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        """As rosbags' ``write`` (same bytes), packing the record header in one call: the
+        recorder writes ~4000 messages/s next to the graph on two cores."""
+        cid = connection.id
+        chunk = self.chunk
+        if timestamp < self.message_start_time:
+            self.message_start_time = timestamp
+        if timestamp > self.message_end_time:
+            self.message_end_time = timestamp
+        if timestamp < chunk.message_start_time:
+            chunk.message_start_time = timestamp
+        if timestamp > chunk.message_end_time:
+            chunk.message_end_time = timestamp
+        self.channel_stats[cid] += 1
+        bio = chunk.bio
+        chunk.msgs[cid].append((timestamp, bio.tell()))
+        bio.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), cid, 0, timestamp, timestamp))
+        bio.write(data)
+        if bio.tell() > 2**20:
+            self.close_chunk()
 
     def flush(self) -> None:
         """Close the pending chunk if it holds a message, then hand the file to the OS."""
@@ -207,18 +232,24 @@ class TopicStats:
 
 class BagRecorder:
     """Everything the recorder node does with a bag, without ROS: add topics, write raw CDR
-    with a receive timestamp, flush periodically, close with per-topic counts."""
+    with a receive timestamp, flush when ``flush_period`` has passed, close with counts.
+
+    ``flush_if_due`` is called after every write and from a timer: with the EventsExecutor a
+    timer event waits in the same queue as the messages, so a timer alone would flush late
+    exactly when the recorder is busy; checking in the write path keeps the period."""
 
     def __init__(self, path: Path, storage: str = "mcap",
-                 custom_data: Mapping[str, str] | None = None) -> None:
+                 custom_data: Mapping[str, str] | None = None,
+                 flush_period: float = 0.5) -> None:
         if storage not in STORAGES:
             raise ValueError(f"storage: {storage!r} is not one of {', '.join(STORAGES)}")
         if path.exists():
             raise ValueError(f"bag_path: {path} exists already (a bag is never overwritten)")
-        if not path.parent.is_dir():
-            raise ValueError(f"bag_path: parent directory {path.parent} does not exist")
         self.path = path
         self.storage = storage
+        self.flush_period_ns = int(flush_period * 1e9)
+        self.next_flush_ns = time.monotonic_ns() + self.flush_period_ns
+        self.flushes = 0
         self.writer = CrashSafeWriter(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
         for key, value in (custom_data or {}).items():
             self.writer.set_custom_data(key, value)
@@ -264,6 +295,12 @@ class BagRecorder:
     def flush(self) -> None:
         if not self.closed:
             self.writer.flush()
+            self.flushes += 1
+        self.next_flush_ns = time.monotonic_ns() + self.flush_period_ns
+
+    def flush_if_due(self) -> None:
+        if time.monotonic_ns() >= self.next_flush_ns:
+            self.flush()
 
     def close(self) -> dict[str, int]:
         """Write the summary / commit and metadata.yaml; the per-topic message counts."""

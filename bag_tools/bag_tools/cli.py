@@ -126,9 +126,10 @@ def _export(args: argparse.Namespace) -> int:
     if args.format == "npz":
         if str(out) == "-":
             raise BagError("--out -: npz cannot go to stdout")
-        arrays = {name: table.rows[:, i] for i, name in enumerate(table.columns)}
-        with open(out, "wb") as f:
-            np.savez(f, **arrays)
+        arrays: dict[str, Any] = {name: table.rows[:, i]
+                                  for i, name in enumerate(table.columns)}
+        with open(out, "wb") as fb:
+            np.savez(fb, **arrays)
     else:
         def write(stream: Any) -> None:
             w = csv.writer(stream)

@@ -2,10 +2,13 @@
 
     ros2 run bag_tools recorder --ros-args -p bag_path:=out/bags/run1 [-p storage:=sqlite3]
 
-It polls the graph (``discovery_period``) and subscribes to each new topic that has a
-publisher — ``raw=True``, so the CDR bytes go to the bag untouched — with a QoS that matches
-every offering publisher: reliable and transient-local when they all offer it (so the history a
-lockstep publisher sent before the recorder matched still arrives), a keep-last depth of 1000.
+At start-up it subscribes to the graph's contract topics (``acm_vehicle_model.contract``, with
+their contract QoS; ``contract_topics:=false`` to skip), so its readers exist before the
+chassis starts stepping. It also polls the graph (``discovery_period``) and subscribes to each
+other topic that has a publisher. Subscriptions are ``raw=True`` (the CDR bytes go to the bag
+untouched), with a QoS that matches every offering publisher: reliable and transient-local
+when they all offer it (so the history a lockstep publisher sent before the recorder matched
+still arrives), keep-last 1000; a publisher that offers less makes it re-subscribe.
 /rosout and /parameter_events are skipped unless ``include_ros_internal`` is set.
 
 Bag timestamps are the receive time (wall clock, ns, taken in the callback: the EventsExecutor
@@ -17,6 +20,9 @@ at least that often, so a SIGKILL loses at most about that much.
 Stop: SIGINT or SIGTERM. The node then drains — it keeps writing until nothing has arrived for
 ``drain_idle`` s (at most ``drain_timeout`` s) — and closes the bag (summary, metadata.yaml);
 a second signal closes at once. Message counts per topic are printed at close.
+``ready_node`` (default empty): once the subscriptions of ``ready_topics`` (default: what chassis,
+corners and driver publish from step 0) have all matched a publisher, a node of that name is
+created — put it in the chassis's ``expected_nodes`` and the run starts only then.
 Custom data (``scenario``, ``mu``, ``speed``, ``exchange_rate``, ``controller``,
 ``vehicle_file``, ``duration``, and ``custom_data`` = ["key=value", ...]) are stored as strings.
 """
@@ -48,7 +54,7 @@ from .bag_writer import (
     make_qos,
     subscription_qos,
 )
-from .topics import contract_topics
+from .topics import contract_topics, startup_topics
 
 CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
                       "duration")
@@ -80,14 +86,24 @@ def _offered(profile: QoSProfile) -> Any:
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
+        self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
+        self.ignored: set[str] = set()
+        self.bag: BagRecorder | None = None
+        # First thing after the node exists (a chassis may wait for the node's name): the
+        # readers buffer from now on; callbacks run only once the bag is open and spinning.
+        if bool(self.declare_parameter("contract_topics", True).value):
+            self.subscribe_contract_topics()
         bag_path = str(self.declare_parameter("bag_path", "").value)
         storage = str(self.declare_parameter("storage", "mcap").value)
         self.flush_period = float(self.declare_parameter("flush_period", 0.5).value)
-        discovery = float(self.declare_parameter("discovery_period", 0.05).value)
+        discovery = float(self.declare_parameter("discovery_period", 0.1).value)
         self.include_internal = bool(self.declare_parameter("include_ros_internal", False).value)
-        with_contract = bool(self.declare_parameter("contract_topics", True).value)
         self.drain_idle = float(self.declare_parameter("drain_idle", 0.3).value)
         self.drain_timeout = float(self.declare_parameter("drain_timeout", 3.0).value)
+        self.ready_name = str(self.declare_parameter("ready_node", "").value)
+        self.ready_topics = [t for t in self.declare_parameter(
+            "ready_topics", startup_topics()).value if t]
+        self.ready_node: Node | None = None
         if not bag_path:
             raise ValueError("bag_path: required (a directory that does not exist yet)")
         if storage not in STORAGES:
@@ -109,22 +125,22 @@ class RecorderNode(Node):
                     raise ValueError(f"custom_data: expected 'key=value', got {item!r}")
                 custom[key] = value
 
-        self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
-        self.ignored: set[str] = set()
         self.publisher_count: dict[str, int] = {}
+        self.polls = 0
+        self.refresh_every = max(1, round(1.0 / discovery))
         self.last_message = time.monotonic()
         self.stop_requested: float | None = None
         self.finished = False
         self.exit_code = 0
         # Last: nothing below can fail, so an opened bag is always closed in destroy_node.
-        self.bag: BagRecorder | None = BagRecorder(Path(bag_path).absolute(), storage, custom)
+        self.bag = BagRecorder(Path(bag_path).absolute(), storage, custom, self.flush_period)
         self.get_logger().info(f"recording to {self.bag.path} ({storage}), custom data {custom}")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery, self.discover, clock=steady)
-        self.create_timer(self.flush_period, self.flush, clock=steady)
+        self.create_timer(min(0.1, self.flush_period), self.flush, clock=steady)
         self.create_timer(0.05, self.check_drain, clock=steady)
-        if with_contract:
-            self.subscribe_contract_topics()
+        if self.ready_name:
+            self.ready_timer = self.create_timer(0.02, self.check_ready, clock=steady)
         self.discover()
         # Drain before closing: replaces run_node's handlers (which would stop the loop at once);
         # ``finished`` then ends the loop, and run_node's destroy_node closes the bag.
@@ -167,9 +183,13 @@ class RecorderNode(Node):
         and re-subscribe if a publisher offers less than the reader asks (no match else)."""
         if self.bag is None or self.stop_requested is not None:
             return
+        self.polls += 1
+        refresh = self.polls % self.refresh_every == 0
         for topic, types in self.get_topic_names_and_types():
             if topic in self.ignored:
                 continue
+            if not refresh and topic in self.subs and topic in self.bag.connections:
+                continue  # settled: its publishers are re-checked about once a second
             if topic in ROS_INTERNAL_TOPICS and not self.include_internal:
                 self.ignored.add(topic)
                 continue
@@ -217,18 +237,35 @@ class RecorderNode(Node):
                                 [_offered(i.qos_profile) for i in infos],
                                 str(infos[0].topic_type_hash) if infos else "")
             self.bag.write(topic, receive_ns, data)
+            self.bag.flush_if_due()
             self.last_message = time.monotonic()
 
     # --- flushing and stopping --------------------------------------------------------------
     def flush(self) -> None:
         if self.bag is not None:
-            self.bag.flush()
+            self.bag.flush_if_due()
 
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
         if self.stop_requested is not None:
             self.finished = True  # second signal: close now
         else:
             self.stop_requested = time.monotonic()
+
+    def check_ready(self) -> None:
+        """Once every ``ready_topics`` subscription has matched a publisher, create the node
+        ``ready_node``: a launcher that lists it in the chassis's ``expected_nodes`` makes the
+        run start only when the recorder will get all of it (from step 0, /clock included)."""
+        if self.ready_node is not None:
+            return
+        for topic in self.ready_topics:
+            sub = self.subs.get(topic)
+            if sub is None or sub[0].get_publisher_count() < 1:
+                return
+        # Not remapped: `-r __node:=recorder` would otherwise rename it like this node.
+        self.ready_node = Node(self.ready_name, context=self.context, use_global_arguments=False)
+        self.destroy_timer(self.ready_timer)
+        self.get_logger().info(f"matched the publishers of {len(self.ready_topics)} topics; "
+                               f"node {self.ready_name!r} signals ready")
 
     def check_drain(self) -> None:
         if self.stop_requested is None:
@@ -239,6 +276,9 @@ class RecorderNode(Node):
             self.finished = True
 
     def destroy_node(self) -> None:
+        if self.ready_node is not None:
+            self.ready_node.destroy_node()
+            self.ready_node = None
         bag, self.bag = self.bag, None
         if bag is not None:
             counts = bag.close()

@@ -69,7 +69,7 @@ def _plot(runs: Sequence[Loaded], ylabel: str, title: str, series: Any, path: Pa
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.12, top=0.92)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -77,8 +77,8 @@ def _plot(runs: Sequence[Loaded], ylabel: str, title: str, series: Any, path: Pa
 
 def _per_wheel(runs: Sequence[Loaded], rows: Sequence[tuple[str, str, Any]], title: str,
                path: Path) -> Path:
-    fig, axes = plt.subplots(len(rows), 4, figsize=(14, 3.2 * len(rows)), sharex=True,
-                             squeeze=False)
+    height = 3.0 * len(rows) + 0.8
+    fig, axes = plt.subplots(len(rows), 4, figsize=(14, height), sharex=True, squeeze=False)
     for r, (ylabel, name, fn) in enumerate(rows):
         for c, corner in enumerate(CORNERS):
             ax = axes[r][c]
@@ -91,7 +91,8 @@ def _per_wheel(runs: Sequence[Loaded], rows: Sequence[tuple[str, str, Any]], tit
                 ax.set_xlabel("Time (s)")
     axes[0][0].legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.5 / height, top=1.0 - 0.75 / height,
+                        wspace=0.3, hspace=0.3)
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
@@ -103,19 +104,19 @@ def figures(runs: Sequence[Loaded], out: Path) -> list[tuple[str, Path]]:
 
     def front_cmd(ax: Any, lr: Loaded, color: str) -> None:
         sig = lr.run.signals.get("/driver/front_steer_cmd")
-        if sig is not None:
-            ax.plot(sig.stamps_ns * 1e-9, np.degrees(sig.values[:, 0]), ":", color=color,
-                    linewidth=1, label=f"{lr.label}: driver command")
+        if sig is not None and lr is runs[0]:  # the same manoeuvre in every run
+            ax.plot(sig.stamps_ns * 1e-9, np.degrees(sig.values[:, 0]), ":", color="k",
+                    linewidth=1, label=f"driver command ({lr.label})")
 
     def r_des(ax: Any, lr: Loaded, color: str) -> None:
         ax.plot(lr.t(), np.degrees(lr.r_des), "--", color=color, linewidth=1,
-                label=f"{lr.label}: Ψ̇des")
+                label=f"{lr.label}: " + r"$\dot\Psi_{des}$")
 
     def beta_hat(ax: Any, lr: Loaded, color: str) -> None:
         sig = lr.run.signals.get(beta_estimate_topic(f"yaw_{lr.run.controller}"))
         if sig is not None:
             ax.plot(sig.stamps_ns * 1e-9, np.degrees(sig.values[:, 0]), "--",
-                    color=color, linewidth=1, label=f"{lr.label}: LQG estimate β̂")
+                    color=color, linewidth=1, label=f"{lr.label}: LQG estimate " + r"$\hat\beta$")
 
     def front(lr: Loaded) -> Any:
         r = lr.result
@@ -128,32 +129,34 @@ def figures(runs: Sequence[Loaded], out: Path) -> list[tuple[str, Path]]:
     out.mkdir(parents=True, exist_ok=True)
     figs = [
         ("Front steer angle δf (Fig. 6.1)", _plot(
-            runs, "Angle (deg)", "Front wheel steer angle δf (mean of FL, FR)", front,
+            runs, "Angle (deg)", r"Front wheel steer angle $\delta_f$ (mean of FL, FR)", front,
             out / "fig6_1_front_steer.png", extra=front_cmd)),
         ("Path X–Y (Figs. 6.4, 7.15)", _plot(
             runs, "Y (m)", "Path of the centre of gravity", lambda lr: lr.result.column("Y"),
             out / "fig6_4_xy_path.png", xlabel="X (m)", x=lambda lr: lr.result.column("X"))),
         ("Yaw rate Ψ̇ and Ψ̇des (Fig. 7.12)", _plot(
-            runs, "Angular velocity (deg/s)", "Yaw rate Ψ̇ (solid) and Ψ̇des (dashed)",
+            runs, "Angular velocity (deg/s)",
+            r"Yaw rate $\dot\Psi$ (solid) and $\dot\Psi_{des}$ (dashed)",
             col("r"), out / "fig7_12_yaw_rate.png", extra=r_des)),
         ("Yaw-rate error ΔΨ̇ (Fig. 7.13)", _plot(
-            runs, "Angular velocity (deg/s)", "Yaw-rate error ΔΨ̇ = Ψ̇ − Ψ̇des",
+            runs, "Angular velocity (deg/s)",
+            r"Yaw-rate error $\Delta\dot\Psi = \dot\Psi - \dot\Psi_{des}$",
             lambda lr: np.degrees(lr.result.column("r") - lr.r_des),
             out / "fig7_13_yaw_rate_error.png")),
         ("Rear steer angle δr (Fig. 7.14)", _plot(
-            runs, "Angle (deg)", "Rear wheel steer angle δr (mean of RL, RR)", rear,
+            runs, "Angle (deg)", r"Rear wheel steer angle $\delta_r$ (mean of RL, RR)", rear,
             out / "fig7_14_rear_steer.png")),
         ("Body slip β (Fig. 7.20)", _plot(
-            runs, "Angle (deg)", "Body slip angle β", col("beta"),
+            runs, "Angle (deg)", r"Body slip angle $\beta$", col("beta"),
             out / "fig7_20_body_slip.png", extra=beta_hat)),
         ("Tire forces per wheel (Fig. 6.6)", _per_wheel(runs, [
-            ("Force (N)", "Lateral force F_y",
+            ("Force (N)", r"Lateral force $F_y$",
              lambda lr, c: lr.result.column(f"{c.label}_lateral_force")),
-            ("Force (N)", "Normal force F_N",
+            ("Force (N)", r"Normal force $F_N$",
              lambda lr, c: lr.result.column(f"{c.label}_normal_force")),
         ], "Lateral and normal tire force per wheel", out / "fig6_6_tire_forces.png")),
         ("Slip angle per wheel (Fig. 6.7)", _per_wheel(runs, [
-            ("Angle (deg)", "Slip angle α", lambda lr, c: np.degrees(lr.alpha[:, int(c)])),
+            ("Angle (deg)", r"Slip angle $\alpha$", lambda lr, c: np.degrees(lr.alpha[:, int(c)])),
         ], "Tire slip angle per wheel (recomputed with corner_forces)",
             out / "fig6_7_slip_angles.png")),
     ]

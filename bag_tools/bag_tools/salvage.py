@@ -1,13 +1,6 @@
-"""Repair a bag whose writer died (pure): read what the storage file holds, write a new bag.
-
-- MCAP: the records are read sequentially from the header: chunks (decompressed, CRC checked
-  when set), schemas, channels and messages inside or outside chunks, and the metadata records
-  (``bag_tools`` custom data, ``rosbag2``). Reading stops at the data end, the footer or the
-  first truncated or corrupt record — the chunk being written when the process died.
-- sqlite3: the database and its ``-journal`` / ``-wal`` are copied to a temporary directory
-  and opened there, so SQLite rolls the hot journal back (or replays the WAL) on the copy and
-  the original stays as it was; every committed message is read in insertion order.
-- Missing metadata.yaml only: the same path (the storage is read and rewritten).
+"""Repair a bag whose writer died (pure): read what the storage file holds (``scan``: MCAP
+records up to the truncation, or the committed sqlite3 rows after SQLite's journal recovery
+on a copy), write a new bag. A bag that only lacks metadata.yaml takes the same path.
 
 The output is a complete bag (summary, footer, metadata.yaml) written with the same writer as
 the recorder, with each topic's type, RIHS01 hash, offered QoS and the custom data. By default
@@ -18,23 +11,13 @@ and puts the repaired bag at ``BAG`` (nothing is ever deleted).
 from __future__ import annotations
 
 import shutil
-import sqlite3
-import struct
 import tempfile
-from binascii import crc32
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from io import BytesIO
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
-from rosbags.interfaces import Qos
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
-from ruamel.yaml import YAML
-
-from .bag_reader import BagError
-from .bag_writer import CUSTOM_DATA_RECORD, BagRecorder, typestore
+from .bag_writer import BagRecorder, typestore
+from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
 
 # --- the whole bag --------------------------------------------------------------------------
 
@@ -82,7 +65,7 @@ def write_recovered(rec: Recovered, out: Path) -> None:
             type_hash = topic.type_hash
             if not type_hash and topic.msgtype in store.fielddefs:
                 type_hash = store.hash_rihs01(topic.msgtype)
-            bag.add_topic(topic.name, topic.msgtype, topic.offered, type_hash)
+            bag.add_topic(topic.name, topic.msgtype, topic.offered(), type_hash)
             names[tid] = topic.name
         for tid, timestamp, data in rec.messages:
             bag.write(names[tid], timestamp, data)

@@ -50,7 +50,10 @@ class Topic:
     msgtype: str
     msgdef: str = ""
     type_hash: str = ""
-    offered: list[Qos] = field(default_factory=list)
+    qos_yaml: str = ""  # offered QoS profiles as stored (rosbag2 YAML)
+
+    def offered(self) -> list[Qos]:
+        return parse_qos(self.qos_yaml) if self.qos_yaml else []
 
 
 @dataclass
@@ -109,8 +112,9 @@ def _records(bio: BinaryIO, end: int) -> Iterator[tuple[int, bytes]]:
 
 
 class _McapScan:
-    def __init__(self, out: Recovered) -> None:
+    def __init__(self, out: Recovered, topics: Collection[str] | None) -> None:
         self.out = out
+        self.topics = topics
         self.schemas: dict[int, tuple[str, str]] = {}  # id -> (name, data)
         self.metadata_yaml: dict[str, Any] | None = None
 
@@ -126,10 +130,10 @@ class _McapScan:
             topic, _encoding = _string(bio), _string(bio)
             meta = _string_map(bio)
             name, data = self.schemas.get(sid, ("", ""))
-            offered = parse_qos(meta.get("offered_qos_profiles", "")) if meta.get(
-                "offered_qos_profiles") else []
-            self.out.topics.setdefault(cid, Topic(topic, name, data,
-                                                  meta.get("topic_type_hash", ""), offered))
+            if self.topics is None or topic in self.topics:
+                self.out.topics.setdefault(cid, Topic(topic, name, data,
+                                                      meta.get("topic_type_hash", ""),
+                                                      meta.get("offered_qos_profiles", "")))
         elif op == _OP_MESSAGE:
             cid, _seq, log_time, _pub = struct.unpack("<HIQQ", bio.read(22))
             if cid in self.out.topics:
@@ -155,9 +159,10 @@ class _McapScan:
         return True
 
 
-def scan_mcap(path: Path) -> Recovered:
+def scan_mcap(path: Path, topics: Collection[str] | None = None) -> Recovered:
+    """Everything readable in an MCAP file (only the ``topics`` given, if any)."""
     out = Recovered("mcap")
-    scan = _McapScan(out)
+    scan = _McapScan(out, topics)
     size = path.stat().st_size
     with path.open("rb") as bio:
         if bio.read(8) != MCAP_MAGIC:
@@ -190,28 +195,34 @@ def scan_mcap(path: Path) -> Recovered:
 
 # --- sqlite3 --------------------------------------------------------------------------------
 
-def scan_sqlite3(path: Path) -> Recovered:
+def scan_sqlite3(path: Path, topics: Collection[str] | None = None,
+                 recover: bool = True) -> Recovered:
+    """Every committed message of a sqlite3 bag (only the ``topics`` given, if any);
+    ``recover``: work on a copy with the journal / WAL, else open the file read-only."""
     out = Recovered("sqlite3")
     with tempfile.TemporaryDirectory(prefix="bag-tools-salvage-") as tmp:
         copy = Path(tmp) / path.name
-        for suffix in ("", "-journal", "-wal", "-shm"):
+        for suffix in ("", "-journal", "-wal", "-shm") if recover else ():
             src = path.with_name(path.name + suffix)
             if src.exists():
                 shutil.copy2(src, copy.with_name(copy.name + suffix))
                 if suffix:
                     out.note = f"{suffix[1:]} file found (the writer did not close the database)"
         try:
-            conn = sqlite3.connect(str(copy))
+            conn = (sqlite3.connect(str(copy)) if recover
+                    else sqlite3.connect(f"file:{path}?mode=ro", uri=True))
             try:
                 rows = conn.execute("SELECT id, name, type, offered_qos_profiles, "
                                     "type_description_hash FROM topics").fetchall()
                 defs = {t: d for t, d in conn.execute(
                     "SELECT topic_type, encoded_message_definition FROM message_definitions")}
                 for tid, name, msgtype, qos, type_hash in rows:
-                    out.topics[int(tid)] = Topic(name, msgtype, defs.get(msgtype, ""),
-                                                 type_hash or "", parse_qos(qos) if qos else [])
+                    if topics is None or name in topics:
+                        out.topics[int(tid)] = Topic(name, msgtype, defs.get(msgtype, ""),
+                                                     type_hash or "", qos or "")
+                wanted = out.topics
                 out.messages = [(int(t), int(ts), bytes(d)) for t, ts, d in conn.execute(
-                    "SELECT topic_id, timestamp, data FROM messages ORDER BY id")]
+                    "SELECT topic_id, timestamp, data FROM messages ORDER BY id") if t in wanted]
                 for (text,) in conn.execute("SELECT metadata FROM metadata ORDER BY id"):
                     info = YAML(typ="safe").load(text) or {}
                     out.custom_data.update({str(k): str(v) for k, v in

@@ -32,3 +32,14 @@ def contract_topics() -> list[KnownTopic]:
     topics.append(contract.controller_beta_estimate("yaw_lqg"))
     out += [KnownTopic(t.name, t.type, lockstep) for t in topics]
     return out
+
+
+def startup_topics() -> list[str]:
+    """What chassis, corners and driver publish from the first exchange step on: a recorder
+    that has matched their publishers on all of these misses nothing of a run."""
+    names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
+             contract.BODY_SLIP.name, contract.FRONT_STEER_CMD.name]
+    for c in CORNERS:
+        names += [contract.corner_steer_state(c.label).name,
+                  contract.corner_tire_wrench(c.label).name]
+    return names

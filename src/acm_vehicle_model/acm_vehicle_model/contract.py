@@ -84,9 +84,13 @@ class QosSpec:
 
 
 # Lockstep traffic must not be lost: reliable; transient-local so that a subscriber that
-# matches late (discovery race at start-up) still receives what was sent before it matched.
-LOCKSTEP_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
+# matches late (discovery race at start-up) still receives what was sent before it matched;
+# 1000 samples (5 s at 200 Hz) of history, so that a reader outside the lockstep (the bag
+# recorder) may fall that far behind without losing a message.
+LOCKSTEP_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)
 # Last value for late joiners (which controller is active).
 LATCHED_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 # /clock as rclpy's time source expects it (best-effort subscribers are compatible).
-CLOCK_QOS = QosSpec(reliable=True, transient_local=False, depth=10)
+# Transient-local: a node that subscribes late (the driver at start-up) still gets the
+# step it must answer; the lockstep cannot move on without that answer.
+CLOCK_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)

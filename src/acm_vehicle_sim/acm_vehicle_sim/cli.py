@@ -95,6 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output root (logs, results)")
     run.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    run.add_argument("--bag", type=Path,
+                     help="record every topic to this rosbag2 directory (default: the run's "
+                          "directory/bag)")
+    run.add_argument("--no-bag", action="store_true", help="do not record")
+    run.add_argument("--bag-storage", choices=("mcap", "sqlite3"), default="mcap")
     run.add_argument("--rtf", type=_positive("--rtf"),
                      help="pace the graph to at most RTF x real time (default: flat out)")
     run.add_argument("--kill-at", type=_event("--kill-at", need_name=False), action="append",
@@ -214,6 +219,22 @@ def _fault_param(fault: Fault | None) -> str:
     return f"{fault.kind.value}{value}@{fault.start!r}"
 
 
+def recorder_spec(config: RunConfig, args: argparse.Namespace, bag: Path) -> NodeSpec:
+    """The bag recorder; it creates the node ``recorder_ready`` once it has matched every
+    publisher of step 0, and the chassis waits for that before it starts."""
+    p = config.params
+    parameters: dict[str, object] = {
+        "bag_path": str(bag), "storage": getattr(args, "bag_storage", "mcap"),
+        "ready_node": "recorder_ready", "scenario": config.manoeuvre.name,
+        "mu": p.environment.friction_coefficient, "speed": p.simulation.speed,
+        "exchange_rate": p.simulation.exchange_rate,
+        "controller": config.controller or "none", "duration": config.duration,
+    }
+    if getattr(args, "vehicle", None) is not None:
+        parameters["vehicle_file"] = str(args.vehicle.resolve())
+    return NodeSpec("recorder", "bag_tools", "recorder", parameters)
+
+
 def controller_spec(name: str, config: RunConfig, args: argparse.Namespace,
                     common: dict[str, object], initial_state: str) -> NodeSpec:
     parameters: dict[str, object] = {**common, "controller": name,
@@ -243,6 +264,11 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
         (config.design or compute_design(config.params)).save(design_file)
     args = argparse.Namespace(**{**vars(args), "design": design_file})
     specs = node_specs(config, args, result_file.resolve())
+    bag = None
+    if not getattr(args, "no_bag", True):
+        bag = (args.bag or run_dir / "bag").resolve()
+        specs.insert(0, recorder_spec(config, args, bag))
+        specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     script = Script.from_args(config, args)
     with domain_id(args.domain_id) as domain:
         env = ros_environment(domain)
@@ -257,6 +283,8 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                 supervisor = Supervisor(config.params.simulation.dt_ns)
             processes = [graph.start(s) for s in specs]
             chassis = processes[-1]
+            if bag is not None:
+                print(f"acm-sim: recording to {bag}", file=sys.stderr, flush=True)
             def tick() -> None:
                 if supervisor is not None:
                     script.tick(supervisor, graph, config, args)

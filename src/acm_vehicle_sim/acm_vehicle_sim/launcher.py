@@ -163,22 +163,30 @@ class Graph:
     def dead(self) -> list[Process]:
         return [p for p in self.processes if p.popen.poll() is not None]
 
-    def stop(self, timeout: float = 5.0) -> None:
-        """SIGINT every node, then SIGTERM, then SIGKILL: nothing is left running."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-            alive = [p for p in self.processes if p.popen.poll() is None]
-            if not alive:
-                break
-            for p in alive:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(p.popen.pid, sig)
-            deadline = time.monotonic() + wait
-            for p in alive:
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    p.popen.wait(max(0.0, deadline - time.monotonic()))
+    def stop(self, timeout: float = 5.0, last: Collection[str] = ("recorder",)) -> None:
+        """SIGINT every node, then SIGTERM, then SIGKILL: nothing is left running. The nodes
+        named in ``last`` (the recorder) are stopped after all others, so they get every
+        message the others sent."""
+        first = [p for p in self.processes if p.spec.name not in last]
+        for group in (first, [p for p in self.processes if p.spec.name in last]):
+            _stop(group, timeout)
         for p in self.processes:
             p.log.close()
         remove_orphan_shm(self.started_at)
+
+
+def _stop(processes: Sequence[Process], timeout: float) -> None:
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        alive = [p for p in processes if p.popen.poll() is None]
+        if not alive:
+            break
+        for p in alive:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.popen.pid, sig)
+        deadline = time.monotonic() + wait
+        for p in alive:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.popen.wait(max(0.0, deadline - time.monotonic()))
 
 
 SHM_DIR = Path("/dev/shm")
