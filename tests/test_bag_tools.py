@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from bag_tools.bag_reader import decode
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
@@ -33,6 +32,7 @@ from acm_vehicle_sim.launcher import (
     wait_for,
 )
 from acm_vehicle_sim.results import RunResult
+from bag_tools.bag_reader import decode
 
 from .conftest import run_args
 
@@ -249,10 +249,9 @@ def test_metrics_from_the_bag_equal_the_runs_summary(mcap_run: Recording) -> Non
 def test_slip_angles_from_the_bag_reproduce_the_corners_forces(mcap_run: Recording) -> None:
     """The report's slip angles come from corner_forces on the recorded odometry; the force
     that code gives is bit-identical to what each corner published."""
-    from bag_tools.analysis import ODOM, load_run, slip_angles, steer_topic, wrench_topic
-
     from acm_vehicle_model.corners import corner_forces, corner_geometry
     from acm_vehicle_model.wire import ChassisState
+    from bag_tools.analysis import ODOM, load_run, slip_angles, steer_topic, wrench_topic
 
     run = load_run(mcap_run.bag)
     alpha = slip_angles(run)

@@ -307,7 +307,8 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                      mu=config.params.environment.friction_coefficient,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
-                     controller=config.controller, events=script.log, rear_commands=rear)
+                     controller=config.controller, events=script.log, rear_commands=rear,
+                     bag=bag)
 
 
 @dataclass
@@ -472,17 +473,31 @@ def calibrate() -> int:
 
 def demo(args: argparse.Namespace) -> int:
     summaries = []
+    bags = []
     for mu in (0.7, 0.07):
         run_args = build_parser().parse_args(
             ["run", "lane_change", "--mu", str(mu), "--out", str(args.out)])
         config = configure(run_args)
         print(f"== lane change at 90 km/h, mu = {mu:g}, through the node graph ==", flush=True)
-        summary = run_graph(config, run_args).summarize()
+        result = run_graph(config, run_args)
+        summary = result.summarize()
         print_summary(summary, as_json=False)
         summaries.append(summary)
+        bags.append(result.bag)
+    report = write_bag_report([b for b in bags if b is not None], args.out / "demo_report")
     if args.json:
         print(json.dumps(summaries))
+    print(f"report: {report}")
     return 0
+
+
+def write_bag_report(bags: list[Path], out: Path) -> Path:
+    """The thesis's figures and the metrics table from the runs' bags (bag_tools)."""
+    from bag_tools.report import write_report
+
+    out.mkdir(parents=True, exist_ok=True)
+    markdown, _ = write_report(bags, out)
+    return markdown
 
 
 if __name__ == "__main__":

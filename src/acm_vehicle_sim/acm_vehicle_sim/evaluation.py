@@ -95,7 +95,12 @@ def evaluate(args: argparse.Namespace) -> int:
         linear.append({"mu": mu, "controller": controller or "none", "mode": "linear",
                        **_linear_row(lin_run, lin_results[0] if lin_results[:-1] else None,
                                      gains.reference, front_cmd)})
-    report = {"nonlinear": nonlinear, "linear": linear,
+    bags = [r.bag for r in nl_results if r.bag is not None]
+    report_path = None
+    if bags:
+        from .cli import write_bag_report
+        report_path = str(write_bag_report(bags, args.out / "evaluation_report"))
+    report = {"nonlinear": nonlinear, "linear": linear, "report": report_path,
               "rms_cut_p": 1.0 - nonlinear[2]["yaw_rate_error_rms_deg_s"]
               / nonlinear[1]["yaw_rate_error_rms_deg_s"],
               "rms_cut_lqg": 1.0 - nonlinear[3]["yaw_rate_error_rms_deg_s"]
@@ -122,6 +127,8 @@ def print_table(report: dict[str, Any]) -> None:
                   + " ".join(f"{row[k]:>12.4f}" for k, _ in COLUMNS))
     print(f"RMS ΔΨ̇ cut on ice: P {100 * report['rms_cut_p']:.1f} %, "
           f"LQG {100 * report['rms_cut_lqg']:.1f} %")
+    if report["report"]:
+        print(f"report: {report['report']}")
 
 
 def write_design(params: VehicleParams, out: Path) -> list[str]:

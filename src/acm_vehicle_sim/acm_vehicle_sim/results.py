@@ -45,6 +45,7 @@ class RunResult:
     control: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     events: list[dict[str, Any]] = field(default_factory=list)  # scripted swaps, kills, starts
     rear_commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # step, δr
+    bag: Path | None = None  # the run's rosbag2 recording (graph runs)
 
     def column(self, name: str) -> np.ndarray:
         return self.series[:, COL[name]]
