@@ -13,7 +13,7 @@ def test_short_soak_memory_flat_and_rate_steady(tmp_path: Path) -> None:
                           check=True)
     report = json.loads(proc.stdout)
     assert report["steps"] == 5000
-    assert len(report["memory"]) == 7  # 4 corners, driver, controller, chassis
+    assert len(report["memory"]) == 8  # 4 corners, driver, controller, chassis, recorder
     assert report["max_growth_pct"] < 10.0
     rate = report["steps_per_s"]
     assert rate["p5"] > 0.3 * rate["mean"]  # no stalls: the slowest windows are not far off
