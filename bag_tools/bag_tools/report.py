@@ -51,6 +51,15 @@ class Loaded:
         return self.result.column("t")
 
 
+
+def _style(i: int) -> Any:
+    """Nearly equal runs (P and LQG) overlap: later runs dashed and thinner, so all show."""
+    return ("-", "--", (0, (4, 2, 1, 2)), ":")[i % 4]
+
+
+def _width(i: int) -> float:
+    return 2.2 - 0.4 * (i % 4)
+
 def _labels(runs: Sequence[BagRun]) -> list[str]:
     labels = [r.label for r in runs]
     return [f"{lab} ({r.path.name})" if labels.count(lab) > 1 else lab
@@ -63,7 +72,8 @@ def _plot(runs: Sequence[Loaded], ylabel: str, title: str, series: Any, path: Pa
     for i, lr in enumerate(runs):
         color = f"C{i}"
         xs = lr.t() if x is None else x(lr)
-        ax.plot(xs, series(lr), color=color, label=lr.label)
+        ax.plot(xs, series(lr), color=color, label=lr.label, linestyle=_style(i),
+                linewidth=_width(i))
         if extra is not None:
             extra(ax, lr, color)
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
@@ -83,7 +93,8 @@ def _per_wheel(runs: Sequence[Loaded], rows: Sequence[tuple[str, str, Any]], tit
         for c, corner in enumerate(CORNERS):
             ax = axes[r][c]
             for i, lr in enumerate(runs):
-                ax.plot(lr.t(), fn(lr, corner), color=f"C{i}", label=lr.label)
+                ax.plot(lr.t(), fn(lr, corner), color=f"C{i}", label=lr.label,
+                        linestyle=_style(i), linewidth=_width(i))
             ax.set_title(f"{name}, {WHEELS[corner.label]}", fontsize=9)
             ax.set_ylabel(ylabel)
             ax.grid(True, alpha=0.3)
