@@ -38,6 +38,8 @@ EXECUTABLES = [
      "cannot read vehicle parameter file"),
     ("yaw_controller", "yaw_controller", ["-p", "initial_state:=running"],
      "initial_state: 'running' is not one of"),
+    ("bag_tools", "recorder", ["-p", "bag_path:=/tmp/acm-never-created", "-p", "storage:=zip"],
+     "storage: 'zip' is not one of mcap, sqlite3"),
 ]
 
 
