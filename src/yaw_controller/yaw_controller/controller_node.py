@@ -13,9 +13,11 @@ step unanswered, answers it at once, so a swap never leaves the rear corners wai
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 from geometry_msgs.msg import Vector3Stamped
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
 from sensor_msgs.msg import Imu, JointState
@@ -29,6 +31,7 @@ from .controllers import ControllerInput, ControllerOutput, YawController, creat
 from .gains import Design
 
 INITIAL_STATES = ("unconfigured", "inactive", "active")
+JOIN_SETTLE_TIME = 0.3  # s wall, see try_step
 
 
 class YawControllerNode(LifecycleNode):
@@ -53,6 +56,7 @@ class YawControllerNode(LifecycleNode):
         self.idle = ros_io.IdleWatch(self)
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
+        self.first_input: float | None = None
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
 
@@ -87,6 +91,8 @@ class YawControllerNode(LifecycleNode):
             self.create_subscription(
                 JointState, contract.corner_steer_state(corner).name,
                 lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True)
+        self.create_timer(0.05, self.try_step,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))  # JOIN_SETTLE_TIME
         self.get_logger().info(f"configured: {self.core.name} controller, "
                                f"dt = {self.params.simulation.dt:g} s")
         return TransitionCallbackReturn.SUCCESS
@@ -155,13 +161,25 @@ class YawControllerNode(LifecycleNode):
             self.last_command_seen = cmd
 
     def try_step(self) -> None:
+        if self.next_step is None:
+            # A controller that joins a running graph first receives the topics' history
+            # (transient-local): let it arrive, then start at the newest step instead of
+            # replaying seconds of the past. At the start of a run only step 0 exists.
+            if self.first_input is None:
+                self.first_input = time.monotonic()
+            if time.monotonic() - self.first_input < JOIN_SETTLE_TIME:
+                return
+            complete = [s for s, v in self.inputs.items() if len(v) == 4]
+            if not complete:
+                return
+            self.next_step = max(complete)
         while True:
             complete = [s for s, v in self.inputs.items() if len(v) == 4]
             if not complete:
                 return
-            if self.next_step is None or self.next_step not in self.inputs:
+            if self.next_step not in self.inputs:
                 first = min(complete)
-                if self.next_step is not None and first > self.next_step:
+                if first > self.next_step:
                     self.get_logger().warning(
                         f"inputs of steps {self.next_step}..{first - 1} missing; resuming")
                 self.next_step = first
