@@ -55,10 +55,12 @@ def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
 
 
 def test_replacing_a_killed_controller(tmp_path: Path) -> None:
-    args = run_args("lane_change", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
-                    "--start-at", "4:lqg", "--rtf", "1", out=tmp_path)
+    """Step steer on ice: the controllers hold a steady rear angle, so it shows whether the
+    new one steers whatever its start-up takes (≈ 1-4 s wall, depending on the load)."""
+    args = run_args("step_steer", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
+                    "--start-at", "4:lqg", "--rtf", "1", "--duration", "14", out=tmp_path)
     result = cli.run_graph(cli.configure(args), args)
-    assert result.summarize()["steps"] == 2000
+    assert result.summarize()["steps"] == 2800
     run_dir = next((tmp_path / "runs").iterdir())
     corner_log = (run_dir / "corner_rl.log").read_text()
     assert "rear to neutral" in corner_log
@@ -70,7 +72,7 @@ def test_replacing_a_killed_controller(tmp_path: Path) -> None:
     assert len(neutral) > 20, "rear did not go to neutral after the kill"
     first_neutral = t[neutral[0]]
     assert first_neutral < 3.3  # one command timeout + the actuator's decay, in sim time
-    assert np.max(rear[t > first_neutral + 0.5]) > 1e-5  # then the new controller steers
+    assert np.min(rear[t > 13.0]) > 2e-4  # then the new controller steers (≈ 4e-4 rad)
 
 
 def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:
