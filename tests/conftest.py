@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -26,25 +25,6 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             yield g
         finally:
             g.stop()
-
-
-def descendants(pid: int) -> list[int]:
-    """pid and all its descendants (the ROS wheels re-launch python once)."""
-    children: dict[int, list[int]] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            children.setdefault(ppid, []).append(int(entry))
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        out.append(p)
-        todo += children.get(p, [])
-    return out
 
 
 def specs_for(config: cli.RunConfig, args: argparse.Namespace, result: Path) -> list[NodeSpec]:

@@ -19,11 +19,12 @@ from acm_vehicle_sim.launcher import (
     Graph,
     LaunchError,
     _shm_in_use,
+    descendants,
     resolve_executable,
     wait_for,
 )
 
-from .conftest import descendants, run_args
+from .conftest import run_args
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),

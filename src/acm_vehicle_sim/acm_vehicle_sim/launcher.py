@@ -189,6 +189,24 @@ def _stop(processes: Sequence[Process], timeout: float) -> None:
                 p.popen.wait(max(0.0, deadline - time.monotonic()))
 
 
+def descendants(pid: int) -> list[int]:
+    """``pid`` and all its descendants (the ROS wheels re-launch Python once per process)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            children.setdefault(int(stat.rsplit(")", 1)[1].split()[1]), []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
 SHM_DIR = Path("/dev/shm")
 
 
