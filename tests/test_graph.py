@@ -24,7 +24,7 @@ from acm_vehicle_sim.launcher import (
     wait_for,
 )
 
-from .conftest import run_args
+from .conftest import assert_bag_sane, run_args
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
@@ -221,10 +221,11 @@ def test_stopping_acm_sim_stops_every_node(sig: signal.Signals, tmp_path: Path) 
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     nodes: list[int] = []
-    while time.monotonic() < deadline and len(nodes) < 6:
-        nodes = [p for p in descendants(proc.pid) if p != proc.pid]
+    while time.monotonic() < deadline and not list(tmp_path.glob("runs/*/bag")):
         time.sleep(0.2)
-    time.sleep(2.0)
+    while time.monotonic() < deadline and not any(
+            "progress" in p.read_text() for p in tmp_path.glob("runs/*/chassis.log")):
+        time.sleep(0.2)  # the graph is driving
     nodes = [p for p in descendants(proc.pid) if p != proc.pid]
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
@@ -233,3 +234,5 @@ def test_stopping_acm_sim_stops_every_node(sig: signal.Signals, tmp_path: Path) 
     alive = [p for p in nodes if Path(f"/proc/{p}").exists()
              and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
     assert not alive, f"processes left: {alive}"
+    (bag,) = (tmp_path / "runs").glob("*/bag")
+    assert_bag_sane(bag)  # closed completely although the run was interrupted

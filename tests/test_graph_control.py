@@ -13,7 +13,7 @@ from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.results import COL
 
-from .conftest import run_args
+from .conftest import assert_bag_sane, run_args
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,7 @@ def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
     # every step got exactly one command stream, with no gap
     steps = result.command_series()[:, 0]
     assert np.array_equal(steps, np.arange(steps[0], steps[-1] + 1))
+    assert result.bag is not None and assert_bag_sane(result.bag) > 30_000
 
 
 def test_replacing_a_killed_controller(tmp_path: Path) -> None:
@@ -73,6 +74,7 @@ def test_replacing_a_killed_controller(tmp_path: Path) -> None:
     first_neutral = t[neutral[0]]
     assert first_neutral < 3.3  # one command timeout + the actuator's decay, in sim time
     assert np.min(rear[t > 13.0]) > 2e-4  # then the new controller steers (≈ 4e-4 rad)
+    assert result.bag is not None and assert_bag_sane(result.bag) > 30_000
 
 
 def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:
