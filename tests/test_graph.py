@@ -164,6 +164,8 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
     config = cli.configure(args)
     specs = cli.node_specs(config, args, tmp_path / "r.npz")
     specs[-1].parameters["step_timeout"] = 2.0
+    specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+    specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     procs = [graph.start(s) for s in specs]
     chassis, victim = procs[-1], graph.find("corner_rl")
     deadline = time.monotonic() + 60
@@ -176,6 +178,8 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
     assert time.monotonic() - t_kill < 10
     assert "corner module(s) corner_rl did not answer step" in str(info.value)
     graph.stop()
+    assert (tmp_path / "bag" / "metadata.yaml").exists()  # the recorder closed its bag
+    assert_bag_sane(tmp_path / "bag")
     leftovers = [p.name for p in Path("/dev/shm").glob("*fastrtps_*")
                  if p.stat().st_mtime >= graph.started_at - 1.0]
     in_use = _shm_in_use(Path("/dev/shm"))
