@@ -188,7 +188,10 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
 
 def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path) -> None:
     args = run_args("lane_change", "--duration", "60", "--rtf", "1", out=tmp_path)
-    specs = cli.node_specs(cli.configure(args), args, tmp_path / "r.npz")
+    config = cli.configure(args)
+    specs = cli.node_specs(config, args, tmp_path / "r.npz")
+    specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+    specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     for spec in specs[:-1]:
         spec.parameters["idle_timeout"] = 2.0
     procs = [graph.start(s) for s in specs]
@@ -202,7 +205,9 @@ def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path)
         p.popen.wait(timeout=20)
     assert time.monotonic() - t_kill < 10  # idle timeout 2 s + shutdown
     assert all(p.popen.returncode == 4 for p in procs[:-1]), [p.popen.returncode for p in procs]
-    assert "the chassis is gone" in procs[0].tail()
+    assert "the chassis is gone" in graph.find("corner_fl").tail()
+    assert "the graph is gone" in graph.find("recorder").tail()
+    assert_bag_sane(tmp_path / "bag")  # closed by the recorder itself
 
 
 def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,

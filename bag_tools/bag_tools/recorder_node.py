@@ -100,6 +100,11 @@ class RecorderNode(Node):
         self.include_internal = bool(self.declare_parameter("include_ros_internal", False).value)
         self.drain_idle = float(self.declare_parameter("drain_idle", 0.3).value)
         self.drain_timeout = float(self.declare_parameter("drain_timeout", 3.0).value)
+        # No message for this long after the first: the graph is gone; close the bag, exit 4.
+        self.idle_timeout = float(self.declare_parameter("idle_timeout", 30.0).value)
+        if not (math.isfinite(self.idle_timeout) and self.idle_timeout > 0.0):
+            raise ValueError(
+                f"idle_timeout: must be a finite number > 0, got {self.idle_timeout!r}")
         self.ready_name = str(self.declare_parameter("ready_node", "").value)
         self.ready_topics = [t for t in self.declare_parameter(
             "ready_topics", startup_topics()).value if t]
@@ -129,6 +134,7 @@ class RecorderNode(Node):
         self.polls = 0
         self.refresh_every = max(1, round(1.0 / discovery))
         self.last_message = time.monotonic()
+        self.received = False
         self.stop_requested: float | None = None
         self.finished = False
         self.exit_code = 0
@@ -239,6 +245,7 @@ class RecorderNode(Node):
             self.bag.write(topic, receive_ns, data)
             self.bag.flush_if_due()
             self.last_message = time.monotonic()
+            self.received = True
 
     # --- flushing and stopping --------------------------------------------------------------
     def flush(self) -> None:
@@ -268,9 +275,14 @@ class RecorderNode(Node):
                                f"node {self.ready_name!r} signals ready")
 
     def check_drain(self) -> None:
-        if self.stop_requested is None:
-            return
         now = time.monotonic()
+        if self.stop_requested is None:
+            if self.received and now - self.last_message > self.idle_timeout:
+                self.get_logger().error(f"no message for {self.idle_timeout:g} s: the graph "
+                                        "is gone; closing the bag and exiting")
+                self.exit_code = 4
+                self.finished = True
+            return
         if (now - self.last_message >= self.drain_idle
                 or now - self.stop_requested >= self.drain_timeout):
             self.finished = True
