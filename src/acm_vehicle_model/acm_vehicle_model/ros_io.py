@@ -164,24 +164,6 @@ def corner_msgs(corner: str, report: CornerReport, dt_ns: int) -> tuple[JointSta
     return joint, wrench
 
 
-def corner_report(joint: JointState, wrench: WrenchStamped, dt_ns: int) -> CornerReport:
-    return CornerReport(
-        step=step_of(joint.header.stamp, dt_ns),
-        steer_angle=float(joint.position[0]),
-        steer_rate=float(joint.velocity[0]),
-        normal_force=wrench.wrench.force.z,
-        lateral_force=wrench.wrench.force.y,
-    )
-
-
-def body_slip_msg(beta: float, ns: int) -> Vector3Stamped:
-    msg = Vector3Stamped()
-    msg.header.stamp = stamp(ns)
-    msg.header.frame_id = contract.BASE_FRAME
-    msg.vector.x = beta
-    return msg
-
-
 # --- process entry -----------------------------------------------------------------------------
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:

@@ -29,6 +29,7 @@ from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
 from .inprocess import RunConfig, simulate
 from .linear_sim import LinearRun, simulate_linear
+from .results import path_deviation
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
                                               (0.07, "lqg"))
@@ -37,11 +38,7 @@ RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, 
 def metrics(t: np.ndarray, r: np.ndarray, r_des: np.ndarray, beta: np.ndarray,
             rear: np.ndarray, x: np.ndarray, y: np.ndarray,
             reference: tuple[np.ndarray, np.ndarray] | None) -> dict[str, float]:
-    deviation = 0.0
-    if reference is not None:
-        x_ref, y_ref = reference
-        inside = (x >= x_ref[0]) & (x <= x_ref[-1])
-        deviation = float(np.max(np.abs(y[inside] - np.interp(x[inside], x_ref, y_ref))))
+    deviation = 0.0 if reference is None else path_deviation(x, y, *reference)
     return {
         "yaw_rate_peak_deg_s": math.degrees(float(np.max(np.abs(r)))),
         "yaw_rate_error_rms_deg_s": math.degrees(float(np.sqrt(np.mean((r - r_des) ** 2)))),

@@ -171,9 +171,7 @@ def linear_demand(result: RunResult) -> dict[str, float]:
     return out
 
 
-def path_deviation(run: RunResult, reference: RunResult) -> float:
-    """Largest lateral distance [m] between the two paths, compared at the same X."""
-    x_ref, y_ref = reference.column("X"), reference.column("Y")
-    x, y = run.column("X"), run.column("Y")
+def path_deviation(x: np.ndarray, y: np.ndarray, x_ref: np.ndarray, y_ref: np.ndarray) -> float:
+    """Largest lateral distance [m] between a path and a reference path, at the same X."""
     inside = (x >= x_ref[0]) & (x <= x_ref[-1])
     return float(np.max(np.abs(y[inside] - np.interp(x[inside], x_ref, y_ref))))
