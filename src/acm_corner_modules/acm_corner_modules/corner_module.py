@@ -25,11 +25,12 @@ rate limit by a factor in (0, 1].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import Enum
 
-from acm_vehicle_model.actuator import ActuatorStep
-from acm_vehicle_model.corners import Corner, corner_forces, corner_geometry
+from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
+from acm_vehicle_model.corners import Corner, contact_forces, corner_geometry, corner_params
+from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.wire import ChassisState, CornerReport
 
@@ -40,6 +41,33 @@ class FaultKind(Enum):
     FREE = "free"
     OFFSET = "offset"
     REDUCED_RATE = "reduced_rate"
+
+    @property
+    def code(self) -> int:
+        """The kind as ``actuate`` takes it."""
+        return _FAULT_CODES[self]
+
+
+_FAULT_CODES = {kind: i for i, kind in enumerate(FaultKind)}
+F_NONE, F_STUCK, F_FREE, F_OFFSET, F_REDUCED_RATE = range(len(FaultKind))
+
+
+@kernel
+def actuate(angle: float, target: float, fault: int, fault_value: float, stuck_angle: float,
+            gain: float, max_step: float, max_angle: float) -> tuple[float, float]:
+    """(new angle, stuck angle) after one step towards ``target`` with an active ``fault``
+    (F_NONE if none); ``stuck_angle`` is NaN until a stuck fault has frozen the wheel."""
+    if fault == F_STUCK:
+        if math.isnan(stuck_angle):
+            stuck_angle = angle
+        return stuck_angle, stuck_angle
+    if fault == F_FREE:
+        return advance(angle, 0.0, gain, max_step, max_angle), stuck_angle
+    if fault == F_OFFSET:
+        return advance(angle, target + fault_value, gain, max_step, max_angle), stuck_angle
+    if fault == F_REDUCED_RATE:
+        return advance(angle, target, gain, max_step * fault_value, max_angle), stuck_angle
+    return advance(angle, target, gain, max_step, max_angle), stuck_angle
 
 
 @dataclass(frozen=True)
@@ -97,9 +125,10 @@ class CornerModule:
         self.params = params
         self.corner = corner
         self.geometry = corner_geometry(params, corner)
+        self.packed = corner_params(params, self.geometry)
         actuator = params.actuator_front if corner.is_front else params.actuator_rear
         self._dt = params.simulation.dt
-        self._actuator = ActuatorStep.create(actuator, self._dt)
+        self.actuator = ActuatorStep.create(actuator, self._dt)
         self._max_angle = actuator.max_angle
         # Ages are counted in whole steps: deterministic, no float comparisons of times.
         self._max_age_steps = round(command_max_age / self._dt)
@@ -111,9 +140,9 @@ class CornerModule:
         self.saturated_commands = 0
         self.missed_commands = 0
         self.fault = NO_FAULT
-        self._fault_step = 0
+        self.fault_step = 0
         self.fallback = ""
-        self._stuck_angle: float | None = None
+        self._stuck_angle = math.nan  # set when a stuck fault freezes the wheel
         self._last_step: int | None = None
 
     def set_command(self, angle: float, step: int | None = None) -> None:
@@ -123,14 +152,13 @@ class CornerModule:
             return
         if abs(angle) > self._max_angle:
             self.saturated_commands += 1
-            angle = math.copysign(self._max_angle, angle)
-        self.command = angle
+        self.command = saturate_command(angle, self._max_angle)
         self.command_step = step
 
     def set_fault(self, fault: Fault) -> None:
         self.fault = fault
-        self._fault_step = math.ceil(fault.start / self._dt - 1e-9)  # first step it acts in
-        self._stuck_angle = None
+        self.fault_step = math.ceil(fault.start / self._dt - 1e-9)  # first step it acts in
+        self._stuck_angle = math.nan
 
     def command_age_steps(self, step: int) -> float:
         """Steps between the command in force and the one step k-1 should have brought."""
@@ -157,29 +185,20 @@ class CornerModule:
         previous = self.angle
         if self._last_step is not None:
             target = self._target(state.step)
-            fault = self.fault
-            active = fault.kind is not FaultKind.NONE and state.step >= self._fault_step
-            if not active:
-                self.angle = self._actuator.advance(self.angle, target)
-            elif fault.kind is FaultKind.STUCK:
-                if self._stuck_angle is None:
-                    self._stuck_angle = self.angle
-                self.angle = self._stuck_angle
-            elif fault.kind is FaultKind.FREE:
-                self.angle = self._actuator.advance(self.angle, 0.0)
-            elif fault.kind is FaultKind.OFFSET:
-                self.angle = self._actuator.advance(self.angle, target + fault.value)
-            else:
-                slow = replace(self._actuator, max_step=self._actuator.max_step * fault.value)
-                self.angle = slow.advance(self.angle, target)
+            fault = self.fault.kind.code if state.step >= self.fault_step else F_NONE
+            act = self.actuator
+            self.angle, self._stuck_angle = actuate(
+                self.angle, target, fault, self.fault.value, self._stuck_angle, act.gain,
+                act.max_step, act.max_angle)
         self._last_step = state.step
-        forces = corner_forces(self.params, self.geometry, state, self.angle)
+        fn, fy, _ = contact_forces(self.packed, state.position, state.orientation,
+                                   state.linear_velocity, state.angular_velocity, self.angle)
         return CornerReport(
             step=state.step,
             steer_angle=self.angle,
             steer_rate=(self.angle - previous) / self._dt,
-            normal_force=forces.normal_force,
-            lateral_force=forces.lateral_force,
+            normal_force=fn,
+            lateral_force=fy,
         )
 
     def status(self, step: int) -> CornerStatus:

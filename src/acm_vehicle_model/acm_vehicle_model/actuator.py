@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .jit import kernel
 from .params import Actuator
 
 
@@ -29,19 +30,30 @@ class ActuatorStep:
 
     def advance(self, angle: float, command: float) -> float:
         """Angle after one step from ``angle`` with ``command`` held over the step."""
-        step = self.gain * (command - angle)
-        if step > self.max_step:
-            step = self.max_step
-        elif step < -self.max_step:
-            step = -self.max_step
-        new = angle + step
-        if new > self.max_angle:
-            return self.max_angle
-        if new < -self.max_angle:
-            return -self.max_angle
-        return new
+        return float(advance(float(angle), float(command), self.gain, self.max_step,
+                             self.max_angle))
 
 
-def saturate(command: float, actuator: Actuator) -> float:
-    """Clamp a command to the actuator's angle range."""
-    return max(-actuator.max_angle, min(actuator.max_angle, command))
+@kernel
+def advance(angle: float, command: float, gain: float, max_step: float,
+            max_angle: float) -> float:
+    """One actuator step: lag towards ``command``, then the rate and the angle limit."""
+    step = gain * (command - angle)
+    if step > max_step:
+        step = max_step
+    elif step < -max_step:
+        step = -max_step
+    new = angle + step
+    if new > max_angle:
+        return max_angle
+    if new < -max_angle:
+        return -max_angle
+    return new
+
+
+@kernel
+def saturate_command(command: float, max_angle: float) -> float:
+    """A finite command clamped to ±max_angle (what the corner module accepts) [rad]."""
+    if abs(command) > max_angle:
+        return math.copysign(max_angle, command)
+    return command

@@ -21,8 +21,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+import numpy.typing as npt
+
 from .corners import CORNERS, CornerGeometry, corner_geometry
 from .geometry import euler_to_quaternion
+from .jit import kernel
 from .params import VehicleParams
 from .wire import ChassisState
 
@@ -31,6 +35,7 @@ STATE_NAMES: tuple[str, ...] = (
 )
 N_STATES = len(STATE_NAMES)
 State = tuple[float, ...]
+Array = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,110 +53,162 @@ def initial_state(params: VehicleParams) -> State:
             params.simulation.speed, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
+# The chassis constants as the compiled kernels take them (float64 vector, these indices),
+# followed by the four contact points (x, y, z) relative to the CG, FL..RR.
+P_MASS, P_JX, P_JY, P_JZ, P_WEIGHT, P_GRAVITY = range(6)
+P_CONTACTS = 6
+N_CHASSIS_PARAMS = P_CONTACTS + 12
+# One row per corner: (δ, F_N, F_y), the corner's report as the chassis integrates it.
+L_STEER, L_NORMAL, L_LATERAL = range(3)
+
+
+@kernel
+def derivative(cp: Array, x: Array, loads: Array) -> Array:
+    """ẋ for the state ``x``, the chassis constants ``cp`` and the (4, 3) corner loads."""
+    roll, pitch, yaw = x[3], x[4], x[5]
+    vx, vy, vz, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
+    cphi, sphi = math.cos(roll), math.sin(roll)
+    cth, sth = math.cos(pitch), math.sin(pitch)
+    cpsi, spsi = math.cos(yaw), math.sin(yaw)
+
+    fx = fy = fz = 0.0
+    mx = my = mz = 0.0
+    for i in range(4):
+        # Road-frame force (x along the heading, z up) -> body frame: Rx(Φ)ᵀ Ry(Θ)ᵀ.
+        delta, f_normal, f_lateral = loads[i, L_STEER], loads[i, L_NORMAL], loads[i, L_LATERAL]
+        cd, sd = math.cos(delta), math.sin(delta)
+        rx_, ry_, rz_ = -f_lateral * sd, f_lateral * cd, f_normal
+        gx = cth * rx_ - sth * rz_
+        gz = sth * rx_ + cth * rz_
+        bx = gx
+        by = cphi * ry_ + sphi * gz
+        bz = -sphi * ry_ + cphi * gz
+        j = P_CONTACTS + 3 * i
+        px, py, pz = cp[j], cp[j + 1], cp[j + 2]
+        fx += bx
+        fy += by
+        fz += bz
+        mx += py * bz - pz * by
+        my += pz * bx - px * bz
+        mz += px * by - py * bx
+
+    # Gravity in body axes: Rx(Φ)ᵀ Ry(Θ)ᵀ (0, 0, −m g).
+    w = cp[P_WEIGHT]
+    fx += w * sth
+    fy += -w * cth * sphi
+    fz += -w * cth * cphi
+
+    m = cp[P_MASS]
+    vy_dot = fy / m - (r * vx - p * vz)
+    vz_dot = fz / m - (p * vy - q * vx)
+    jx, jy, jz = cp[P_JX], cp[P_JY], cp[P_JZ]
+    p_dot = (mx - (jz - jy) * q * r) / jx
+    q_dot = (my - (jx - jz) * r * p) / jy
+    r_dot = (mz - (jy - jx) * p * q) / jz
+
+    # Euler-angle kinematics (Z-Y-X) and earth-frame velocity v_XYZ = R v_xyz (eq. 5.3).
+    tth = sth / cth
+    out = np.empty(N_STATES)
+    r00, r01, r02 = cpsi * cth, cpsi * sth * sphi - spsi * cphi, cpsi * sth * cphi + spsi * sphi
+    r10, r11, r12 = spsi * cth, spsi * sth * sphi + cpsi * cphi, spsi * sth * cphi - cpsi * sphi
+    r20, r21, r22 = -sth, cth * sphi, cth * cphi
+    out[0] = r00 * vx + r01 * vy + r02 * vz
+    out[1] = r10 * vx + r11 * vy + r12 * vz
+    out[2] = r20 * vx + r21 * vy + r22 * vz
+    out[3] = p + (q * sphi + r * cphi) * tth
+    out[4] = q * cphi - r * sphi
+    out[5] = (q * sphi + r * cphi) / cth
+    out[6] = 0.0
+    out[7] = vy_dot
+    out[8] = vz_dot
+    out[9] = p_dot
+    out[10] = q_dot
+    out[11] = r_dot
+    return out
+
+
+@kernel
+def rk4_step(cp: Array, x: Array, loads: Array, dt: float, substeps: int) -> Array:
+    """Advance ``dt`` with classical RK4 in ``substeps`` steps, corner loads held (ZOH)."""
+    h = dt / substeps
+    x = x.copy()
+    for _ in range(substeps):
+        k1 = derivative(cp, x, loads)
+        k2 = derivative(cp, x + (0.5 * h) * k1, loads)
+        k3 = derivative(cp, x + (0.5 * h) * k2, loads)
+        k4 = derivative(cp, x + h * k3, loads)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+@kernel
+def specific_force(cp: Array, x: Array, loads: Array) -> tuple[float, float, float]:
+    """What an accelerometer at the CG reads: (ΣF_i)/m in body axes (gravity excluded)."""
+    xdot = derivative(cp, x, loads)
+    roll, pitch = x[3], x[4]
+    vx, vy, vz, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
+    g = cp[P_GRAVITY]
+    cth = math.cos(pitch)
+    # Specific force = a − g_body with a = v̇ + ω × v, g_body = (g sΘ, −g cΘ sΦ, −g cΘ cΦ).
+    ax = xdot[6] + (q * vz - r * vy)
+    ay = xdot[7] + (r * vx - p * vz)
+    az = xdot[8] + (p * vy - q * vx)
+    return (ax - g * math.sin(pitch), ay + g * cth * math.sin(roll),
+            az + g * cth * math.cos(roll))
+
+
+def chassis_params(params: VehicleParams) -> Array:
+    body = params.body
+    contacts = [v for c in CORNERS for v in corner_geometry(params, c).position]
+    return np.array([body.mass, body.inertia_xx, body.inertia_yy, body.inertia_zz,
+                     body.mass * params.environment.gravity, params.environment.gravity,
+                     *contacts])
+
+
+def pack_loads(loads: Sequence[WheelLoad]) -> Array:
+    if len(loads) != 4:
+        raise ValueError(f"loads: expected one per corner (4), got {len(loads)}")
+    return np.array([(w.steer_angle, w.normal_force, w.lateral_force) for w in loads],
+                    dtype=np.float64)
+
+
 class ChassisModel:
-    """The body equations for one parameter set; geometry is precomputed once."""
+    """The body equations for one parameter set (constants packed once for the kernels)."""
 
     def __init__(self, params: VehicleParams) -> None:
         self.params = params
         self.geometry: tuple[CornerGeometry, ...] = tuple(
             corner_geometry(params, c) for c in CORNERS
         )
-        body = params.body
-        self._mass = body.mass
-        self._j = (body.inertia_xx, body.inertia_yy, body.inertia_zz)
-        self._weight = body.mass * params.environment.gravity
+        self.packed = chassis_params(params)
 
-    def derivative(self, x: State, loads: Sequence[WheelLoad]) -> State:
+    def derivative(self, x: Sequence[float], loads: Sequence[WheelLoad]) -> State:
         """ẋ for the state ``x`` and the four corners' forces."""
-        _, _, _, roll, pitch, yaw, vx, vy, vz, p, q, r = x
-        cphi, sphi = math.cos(roll), math.sin(roll)
-        cth, sth = math.cos(pitch), math.sin(pitch)
-        cpsi, spsi = math.cos(yaw), math.sin(yaw)
+        return tuple(derivative(self.packed, _state(x), pack_loads(loads)).tolist())
 
-        fx = fy = fz = 0.0
-        mx = my = mz = 0.0
-        for geom, load in zip(self.geometry, loads, strict=True):
-            # Road-frame force (x along the heading, z up) -> body frame: Rx(Φ)ᵀ Ry(Θ)ᵀ.
-            cd, sd = math.cos(load.steer_angle), math.sin(load.steer_angle)
-            rx_, ry_, rz_ = -load.lateral_force * sd, load.lateral_force * cd, load.normal_force
-            gx = cth * rx_ - sth * rz_
-            gz = sth * rx_ + cth * rz_
-            bx = gx
-            by = cphi * ry_ + sphi * gz
-            bz = -sphi * ry_ + cphi * gz
-            px, py, pz = geom.position
-            fx += bx
-            fy += by
-            fz += bz
-            mx += py * bz - pz * by
-            my += pz * bx - px * bz
-            mz += px * by - py * bx
-
-        # Gravity in body axes: Rx(Φ)ᵀ Ry(Θ)ᵀ (0, 0, −m g).
-        w = self._weight
-        fx += w * sth
-        fy += -w * cth * sphi
-        fz += -w * cth * cphi
-
-        m = self._mass
-        vy_dot = fy / m - (r * vx - p * vz)
-        vz_dot = fz / m - (p * vy - q * vx)
-        jx, jy, jz = self._j
-        p_dot = (mx - (jz - jy) * q * r) / jx
-        q_dot = (my - (jx - jz) * r * p) / jy
-        r_dot = (mz - (jy - jx) * p * q) / jz
-
-        # Euler-angle kinematics (Z-Y-X) and earth-frame velocity v_XYZ = R v_xyz (eq. 5.3).
-        tth = sth / cth
-        roll_dot = p + (q * sphi + r * cphi) * tth
-        pitch_dot = q * cphi - r * sphi
-        yaw_dot = (q * sphi + r * cphi) / cth
-        r00, r01, r02 = cpsi * cth, cpsi * sth * sphi - spsi * cphi, cpsi * sth * cphi + spsi * sphi
-        r10, r11, r12 = spsi * cth, spsi * sth * sphi + cpsi * cphi, spsi * sth * cphi - cpsi * sphi
-        r20, r21, r22 = -sth, cth * sphi, cth * cphi
-        return (
-            r00 * vx + r01 * vy + r02 * vz,
-            r10 * vx + r11 * vy + r12 * vz,
-            r20 * vx + r21 * vy + r22 * vz,
-            roll_dot, pitch_dot, yaw_dot,
-            0.0, vy_dot, vz_dot,
-            p_dot, q_dot, r_dot,
-        )
-
-    def step(self, x: State, loads: Sequence[WheelLoad], dt: float, substeps: int) -> State:
+    def step(self, x: Sequence[float], loads: Sequence[WheelLoad], dt: float,
+             substeps: int) -> State:
         """Advance ``dt`` with classical RK4 in ``substeps`` steps, corner forces held (ZOH)."""
-        h = dt / substeps
-        for _ in range(substeps):
-            k1 = self.derivative(x, loads)
-            k2 = self.derivative(_axpy(0.5 * h, k1, x), loads)
-            k3 = self.derivative(_axpy(0.5 * h, k2, x), loads)
-            k4 = self.derivative(_axpy(h, k3, x), loads)
-            x = tuple(
-                xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
-                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-            )
-        return x
+        return tuple(rk4_step(self.packed, _state(x), pack_loads(loads), float(dt),
+                              int(substeps)).tolist())
 
-    def specific_force(self, x: State, loads: Sequence[WheelLoad]) -> tuple[float, float, float]:
+    def specific_force(self, x: Sequence[float],
+                       loads: Sequence[WheelLoad]) -> tuple[float, float, float]:
         """What an accelerometer at the CG reads: (ΣF_i)/m in body axes (gravity excluded)."""
-        xdot = self.derivative(x, loads)
-        _, _, _, roll, pitch, _, vx, vy, vz, p, q, r = x
-        g = self.params.environment.gravity
-        cth = math.cos(pitch)
-        # Specific force = a − g_body with a = v̇ + ω × v, g_body = (g sΘ, −g cΘ sΦ, −g cΘ cΦ).
-        ax = xdot[6] + (q * vz - r * vy)
-        ay = xdot[7] + (r * vx - p * vz)
-        az = xdot[8] + (p * vy - q * vx)
-        return (ax - g * math.sin(pitch), ay + g * cth * math.sin(roll),
-                az + g * cth * math.cos(roll))
+        return specific_force(self.packed, _state(x), pack_loads(loads))
 
 
-def _axpy(a: float, dx: State, x: State) -> State:
-    return tuple(xi + a * di for xi, di in zip(x, dx, strict=True))
+def _state(x: Sequence[float]) -> Array:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.shape != (N_STATES,):
+        raise ValueError(f"state: expected {N_STATES} values, got shape {arr.shape}")
+    return arr
 
 
-def to_wire(step: int, x: State) -> ChassisState:
+def to_wire(step: int, x: Sequence[float] | Array) -> ChassisState:
     """The chassis state as published (nav_msgs/Odometry fields)."""
+    if isinstance(x, np.ndarray):
+        x = x.tolist()  # Python floats on the wire, whatever the caller integrates with
     return ChassisState(
         step=step,
         position=(x[0], x[1], x[2]),
@@ -161,6 +218,6 @@ def to_wire(step: int, x: State) -> ChassisState:
     )
 
 
-def body_slip(x: State) -> float:
+def body_slip(x: Sequence[float]) -> float:
     """β = atan(vy / vx) (thesis eq. 6.1) [rad]."""
     return math.atan2(x[7], x[6])

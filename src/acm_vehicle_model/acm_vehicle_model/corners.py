@@ -15,9 +15,15 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from . import suspension, tire
-from .geometry import Vec3, cross, mat_vec, quaternion_to_matrix
+import numpy as np
+import numpy.typing as npt
+
+from . import tire
+from .geometry import Quat, Vec3, cross, mat_vec, quaternion_to_matrix
+from .jit import kernel
 from .params import VehicleParams
+from .suspension import spring_damper_force
+from .tire import mf_lateral_force
 from .wire import ChassisState
 
 
@@ -83,26 +89,53 @@ class CornerForces:
     slip_angle: float
 
 
-def corner_forces(
-    params: VehicleParams, geom: CornerGeometry, state: ChassisState, steer_angle: float
-) -> CornerForces:
-    """Normal force, lateral force and slip angle of one corner for a chassis state."""
-    rot = quaternion_to_matrix(state.orientation)
-    v_point = cross(state.angular_velocity, geom.position)
-    v_body = (
-        state.linear_velocity[0] + v_point[0],
-        state.linear_velocity[1] + v_point[1],
-        state.linear_velocity[2] + v_point[2],
-    )
-    v_earth = mat_vec(rot, v_body)
-    height = state.position[2] + mat_vec(rot, geom.position)[2]
+# One corner's constants as the compiled kernel takes them (float64 vector, these indices).
+P_X, P_Y, P_Z, P_STATIC_LOAD, P_STIFFNESS, P_DAMPING, P_MU = range(7)
+P_TIRE = 7  # five Magic-Formula coefficients from here: C, E, p_Ky1, p_Ky2, Fz0
+N_CORNER_PARAMS = P_TIRE + 5
+
+
+def corner_params(params: VehicleParams, geom: CornerGeometry) -> npt.NDArray[np.float64]:
     susp = params.suspension_front if geom.corner.is_front else params.suspension_rear
-    fn = suspension.normal_force(susp, geom.static_load, height, v_earth[2])
+    return np.array([*geom.position, geom.static_load, susp.stiffness, susp.damping,
+                     params.environment.friction_coefficient, *tire.coefficients(params.tire)])
+
+
+@kernel
+def contact_forces(cp: npt.NDArray[np.float64], position: Vec3, orientation: Quat,
+                   linear_velocity: Vec3, angular_velocity: Vec3,
+                   steer_angle: float) -> tuple[float, float, float]:
+    """(F_N, F_y, α) of the corner with constants ``cp`` for a chassis state (wire form)."""
+    rot = quaternion_to_matrix(orientation)
+    r_i = (cp[P_X], cp[P_Y], cp[P_Z])
+    v_point = cross(angular_velocity, r_i)
+    v_body = (linear_velocity[0] + v_point[0], linear_velocity[1] + v_point[1],
+              linear_velocity[2] + v_point[2])
+    v_earth = mat_vec(rot, v_body)
+    height = position[2] + mat_vec(rot, r_i)[2]
+    fn = spring_damper_force(cp[P_STATIC_LOAD], cp[P_STIFFNESS], cp[P_DAMPING], height,
+                             v_earth[2])
     # Slip angle in the road plane: the contact velocity in the heading (yaw-only) frame.
     yaw = math.atan2(rot[1][0], rot[0][0])
     cy, sy = math.cos(yaw), math.sin(yaw)
     vh_x = cy * v_earth[0] + sy * v_earth[1]
     vh_y = -sy * v_earth[0] + cy * v_earth[1]
     alpha = steer_angle - math.atan2(vh_y, vh_x)
-    fy = tire.lateral_force(params.tire, alpha, fn, params.environment.friction_coefficient)
+    t = P_TIRE
+    fy = mf_lateral_force(alpha, fn, cp[P_MU], cp[t], cp[t + 1], cp[t + 2], cp[t + 3],
+                          cp[t + 4])
+    return fn, fy, alpha
+
+
+def corner_forces(
+    params: VehicleParams, geom: CornerGeometry, state: ChassisState, steer_angle: float,
+    cp: npt.NDArray[np.float64] | None = None,
+) -> CornerForces:
+    """Normal force, lateral force and slip angle of one corner for a chassis state
+    (``cp``: the corner's packed constants, if the caller keeps them)."""
+    if cp is None:
+        cp = corner_params(params, geom)
+    fn, fy, alpha = contact_forces(cp, state.position, state.orientation,
+                                   state.linear_velocity, state.angular_velocity,
+                                   float(steer_angle))
     return CornerForces(fn, fy, alpha)

@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import math
 
+from .jit import kernel
+
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
 Quat = tuple[float, float, float, float]  # (x, y, z, w), geometry_msgs order
 
 
+@kernel
 def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> Quat:
     cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
     cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
@@ -25,6 +28,7 @@ def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> Quat:
     )
 
 
+@kernel
 def quaternion_to_matrix(q: Quat) -> Mat3:
     """Body-to-earth rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = q
@@ -35,6 +39,7 @@ def quaternion_to_matrix(q: Quat) -> Mat3:
     )
 
 
+@kernel
 def quaternion_to_euler(q: Quat) -> Vec3:
     """(roll, pitch, yaw) of a unit quaternion, Z-Y-X convention."""
     x, y, z, w = q
@@ -45,6 +50,7 @@ def quaternion_to_euler(q: Quat) -> Vec3:
     return roll, pitch, yaw
 
 
+@kernel
 def mat_vec(m: Mat3, v: Vec3) -> Vec3:
     return (
         m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
@@ -53,6 +59,7 @@ def mat_vec(m: Mat3, v: Vec3) -> Vec3:
     )
 
 
+@kernel
 def cross(a: Vec3, b: Vec3) -> Vec3:
     return (
         a[1] * b[2] - a[2] * b[1],

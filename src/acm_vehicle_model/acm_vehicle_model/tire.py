@@ -16,37 +16,52 @@ from __future__ import annotations
 
 import math
 
+from .jit import kernel
 from .params import Tire
 
 _BA_LIMIT = 1e15
 
 
-def cornering_stiffness(tire: Tire, normal_force: float) -> float:
-    """Cornering stiffness K = dFy/dα at α = 0 [N/rad]; degressive in load (understeer source)."""
+@kernel
+def mf_cornering_stiffness(normal_force: float, ky1: float, ky2: float, fz0: float) -> float:
+    """K = p_Ky1 · Fz0 · sin(2 atan(Fz / (p_Ky2 · Fz0))) [N/rad]; 0 for a lifted wheel."""
     if normal_force <= 0.0:
         return 0.0
-    fz0 = tire.nominal_load
-    return (
-        tire.cornering_stiffness_factor
-        * fz0
-        * math.sin(2.0 * math.atan(normal_force / (tire.cornering_stiffness_load_factor * fz0)))
-    )
+    return ky1 * fz0 * math.sin(2.0 * math.atan(normal_force / (ky2 * fz0)))
 
 
-def lateral_force(tire: Tire, slip_angle: float, normal_force: float, mu: float) -> float:
-    """Lateral force [N] for slip angle [rad], normal force [N] and friction coefficient [-]."""
+@kernel
+def mf_lateral_force(slip_angle: float, normal_force: float, mu: float, c: float, e: float,
+                     ky1: float, ky2: float, fz0: float) -> float:
+    """Fy [N] from the Magic-Formula coefficients (C, E, p_Ky1, p_Ky2, Fz0) as plain floats."""
     peak = mu * normal_force
     if not 0.0 < peak < math.inf:
         return 0.0  # wheel lifted (or a load/μ outside any physical range): no force
     if slip_angle == 0.0:
         return 0.0
-    c = tire.shape_factor
-    b = cornering_stiffness(tire, normal_force) / (c * peak)
-    e = tire.curvature_factor
+    b = mf_cornering_stiffness(normal_force, ky1, ky2, fz0) / (c * peak)
     # Past |Bα| = 1e15 the curve is flat to double precision; the clamp keeps inf out of it
     # (a subnormal μ·Fz makes B infinite, a huge α overflows Bα).
     ba = max(-_BA_LIMIT, min(_BA_LIMIT, b * slip_angle))
     return peak * math.sin(c * math.atan(ba - e * (ba - math.atan(ba))))
+
+
+def coefficients(tire: Tire) -> tuple[float, float, float, float, float]:
+    """(C, E, p_Ky1, p_Ky2, Fz0): the tire as ``mf_lateral_force`` takes it."""
+    return (tire.shape_factor, tire.curvature_factor, tire.cornering_stiffness_factor,
+            tire.cornering_stiffness_load_factor, tire.nominal_load)
+
+
+def cornering_stiffness(tire: Tire, normal_force: float) -> float:
+    """Cornering stiffness K = dFy/dα at α = 0 [N/rad]; degressive in load (understeer source)."""
+    return float(mf_cornering_stiffness(float(normal_force), tire.cornering_stiffness_factor,
+                                        tire.cornering_stiffness_load_factor, tire.nominal_load))
+
+
+def lateral_force(tire: Tire, slip_angle: float, normal_force: float, mu: float) -> float:
+    """Lateral force [N] for slip angle [rad], normal force [N] and friction coefficient [-]."""
+    return float(mf_lateral_force(float(slip_angle), float(normal_force), float(mu),
+                                  *coefficients(tire)))
 
 
 def peak_slip_angle(tire: Tire, normal_force: float, mu: float) -> float:

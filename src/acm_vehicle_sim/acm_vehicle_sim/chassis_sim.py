@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import math
 import random
-import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,16 +17,14 @@ import numpy as np
 
 from acm_vehicle_model.chassis import (
     N_STATES,
-    ChassisModel,
-    WheelLoad,
-    body_slip,
+    chassis_params,
     initial_state,
+    rk4_step,
+    specific_force,
     to_wire,
 )
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.wire import ChassisState, CornerReport
-
-_STATE_PACK = struct.Struct(f"<{N_STATES}d")
 
 # Recorded per step: time, 12 states, β, then per corner (δ, F_N, F_y).
 CORNER_FIELDS = ("steer_angle", "normal_force", "lateral_force")
@@ -41,25 +38,40 @@ class ImuSample:
     linear_acceleration: tuple[float, float, float]  # specific force, body frame [m/s²]
 
 
+class GyroNoise:
+    """White noise on the three gyro axes, seeded: the same sequence in every path."""
+
+    def __init__(self, std: float, seed: int) -> None:
+        if not math.isfinite(std) or std < 0.0:
+            raise ValueError(f"gyro_noise_std: must be >= 0 rad/s, got {std!r}")
+        self.std = std
+        self._rng = random.Random(seed)
+
+    def sample(self) -> tuple[float, float, float]:
+        """Noise (p, q, r) of the next step [rad/s]; all zero (no draw) for std = 0."""
+        if self.std == 0.0:
+            return (0.0, 0.0, 0.0)
+        g = self._rng.gauss
+        return (g(0.0, self.std), g(0.0, self.std), g(0.0, self.std))
+
+
 class ChassisSim:
     def __init__(self, params: VehicleParams, *, steps: int, gyro_noise_std: float = 0.0,
                  noise_seed: int = 0) -> None:
-        if not math.isfinite(gyro_noise_std) or gyro_noise_std < 0.0:
-            raise ValueError(f"gyro_noise_std: must be >= 0 rad/s, got {gyro_noise_std!r}")
+        self.noise = GyroNoise(gyro_noise_std, noise_seed)
         self.params = params
-        self.model = ChassisModel(params)
+        self._packed = chassis_params(params)
         self.dt = params.simulation.dt
         self.dt_ns = params.simulation.dt_ns
         self.substeps = params.simulation.physics_substeps
-        self.x = initial_state(params)
+        self.x = np.array(initial_state(params))  # float64, little-endian like the digest
         self.step = 0
-        self._noise_std = gyro_noise_std
-        self._rng = random.Random(noise_seed)
         self._hash = hashlib.sha256()
         # Preallocated: recording an hour-long run does not grow the process.
         self._series = np.full((steps + 1, N_COLUMNS), np.nan)
         self._recorded = 0
-        self._last_loads: tuple[WheelLoad, ...] | None = None
+        self._loads = np.zeros((4, 3))  # per corner (δ, F_N, F_y) of the step integrated last
+        self._has_loads = False
 
     @property
     def time_ns(self) -> int:
@@ -69,19 +81,18 @@ class ChassisSim:
         return to_wire(self.step, self.x)
 
     def beta(self) -> float:
-        return body_slip(self.x)
+        return math.atan2(self.x[7], self.x[6])  # β = atan(vy / vx), thesis eq. 6.1
 
     def imu(self) -> ImuSample:
         """Gyro and accelerometer for the current step (specific force from the last loads)."""
-        p, q, r = self.x[9], self.x[10], self.x[11]
-        if self._noise_std > 0.0:
-            p += self._rng.gauss(0.0, self._noise_std)
-            q += self._rng.gauss(0.0, self._noise_std)
-            r += self._rng.gauss(0.0, self._noise_std)
-        if self._last_loads is None:
+        p, q, r = self.x[9:12].tolist()
+        if self.noise.std > 0.0:
+            n_p, n_q, n_r = self.noise.sample()
+            p, q, r = p + n_p, q + n_q, r + n_r
+        if not self._has_loads:
             accel = (0.0, 0.0, self.params.environment.gravity)
         else:
-            accel = self.model.specific_force(self.x, self._last_loads)
+            accel = specific_force(self._packed, self.x, self._loads)
         return ImuSample(self.step, (p, q, r), accel)
 
     def record(self, reports: Sequence[CornerReport]) -> None:
@@ -92,18 +103,22 @@ class ChassisSim:
         if self._recorded >= len(self._series):
             raise ValueError(f"step {self.step}: beyond the {len(self._series) - 1} steps "
                              "this run was sized for")
-        self._hash.update(_STATE_PACK.pack(*self.x))
-        row: list[float] = [self.time_ns * 1e-9, *self.x, self.beta()]
-        for rep in reports:
-            row += (rep.steer_angle, rep.normal_force, rep.lateral_force)
-        self._series[self._recorded] = row
+        self._hash.update(self.x.astype("<f8", copy=False).data)
+        row = self._series[self._recorded]
+        row[0] = self.time_ns * 1e-9
+        row[1:1 + N_STATES] = self.x
+        row[1 + N_STATES] = self.beta()
+        row[2 + N_STATES:] = [v for rep in reports
+                              for v in (rep.steer_angle, rep.normal_force, rep.lateral_force)]
         self._recorded += 1
 
     def advance(self, reports: Sequence[CornerReport]) -> None:
         """Integrate from step k to k+1 with the corner forces of step k held (ZOH)."""
-        loads = tuple(WheelLoad(r.steer_angle, r.normal_force, r.lateral_force) for r in reports)
-        self.x = self.model.step(self.x, loads, self.dt, self.substeps)
-        self._last_loads = loads
+        loads = self._loads
+        for i, r in enumerate(reports):
+            loads[i, 0], loads[i, 1], loads[i, 2] = r.steer_angle, r.normal_force, r.lateral_force
+        self._has_loads = True
+        self.x = rk4_step(self._packed, self.x, loads, self.dt, self.substeps)
         self.step += 1
 
     @property

@@ -1,5 +1,6 @@
 """In-process simulation: the same corner, chassis, driver and controller cores as the node
-graph, called in the order of the lockstep exchange, with the same one-step actuation delay.
+graph, called in the order of the lockstep exchange, with the same one-step actuation delay
+(compiled, in ``engine``; the constants come from the very objects the nodes build).
 
 Step k:  chassis publishes state k  ->  driver answers with δf(t_k)  ->  each corner advances
 its actuator with the command of step k-1 and answers with its forces for state k  ->  the
@@ -9,6 +10,7 @@ the chassis integrates to k+1 with the corner forces held.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -16,13 +18,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
+from acm_vehicle_model.chassis import N_STATES, chassis_params, initial_state
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import VehicleParams
 from driver_scenarios.manoeuvres import Manoeuvre
-from yaw_controller.controllers import ControllerInput, YawController, create
+from yaw_controller.controllers import YawController, create
 from yaw_controller.gains import Design
 
-from .chassis_sim import ChassisSim
+from . import engine
+from .chassis_sim import GyroNoise
+from .engine import Batch, Vehicle, pad_stack
 from .results import RunResult
 
 
@@ -73,54 +78,74 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
             for name in config.controllers}
 
 
+def vehicle(config: RunConfig, controllers: dict[str, YawController]) -> Vehicle:
+    """The engine's inputs for one run, taken from the very objects the nodes use."""
+    params = config.params
+    steps, dt_ns = config.steps, params.simulation.dt_ns
+    corners = [CornerModule(params, c) for c in CORNERS]
+    for which, fault in config.faults:
+        corners[which].set_fault(fault)
+    noise = GyroNoise(config.gyro_noise_std, config.noise_seed)
+    names = list(controllers)
+    cores = list(controllers.values())
+    n = max((c.ad.shape[0] for c in cores), default=0)
+
+    return Vehicle(
+        chassis=chassis_params(params),
+        corners=np.array([c.packed for c in corners]),
+        actuators=np.array([(c.actuator.gain, c.actuator.max_step, c.actuator.max_angle)
+                            for c in corners]),
+        x0=np.array(initial_state(params)),
+        front=np.array([config.manoeuvre.front_steer(k * dt_ns * 1e-9)
+                        for k in range(steps + 1)]),
+        yaw_noise=np.array([noise.sample()[2] for _ in range(steps + 1)]),
+        fault_kind=np.array([c.fault.kind.code for c in corners]),
+        fault_value=np.array([c.fault.value for c in corners]),
+        fault_step=np.array([c.fault_step for c in corners]),
+        law=np.array([c.law for c in cores], dtype=np.int64),
+        n_estimate=np.array([c.ad.shape[0] for c in cores], dtype=np.int64),
+        p_gain=np.array([c.design.p_gain for c in cores]),
+        ad=pad_stack([c.ad for c in cores], shape=(n, n)),
+        bd=pad_stack([c.bd for c in cores], shape=(n, 2)),
+        lq=pad_stack([c.lq for c in cores], shape=(n,)),
+        beta_row=pad_stack([c.beta_row for c in cores], shape=(n,)),
+        ref=np.array([(c.ref_a, c.design.reference.kr, c.decay, c.max_angle) for c in cores
+                      ]).reshape(-1, 4),
+        handovers=np.array(handovers(config, names, dt_ns), dtype=np.int64).reshape(-1, 3),
+        dt_ns=dt_ns,
+        substeps=params.simulation.physics_substeps,
+    )
+
+
+def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int, int, int]]:
+    """(step, controller, previous) of every activation, in order: the initial controller
+    at step 0, then each swap at the first step with t >= its time."""
+    events: list[tuple[int, int, int]] = []
+    active = -1
+    if config.controller is not None:
+        active = names.index(config.controller)
+        events.append((0, active, -1))
+    for swap in sorted(config.swaps, key=lambda s: s.time):
+        step = next((k for k in range(config.steps + 1) if k * dt_ns * 1e-9 >= swap.time), None)
+        if step is None:
+            break
+        new = names.index(swap.controller)
+        events.append((step, new, active))
+        active = new
+    return events
+
+
 def simulate(config: RunConfig) -> RunResult:
     params = config.params
     controllers = make_controllers(config)
     start = time.perf_counter()
-    chassis = ChassisSim(params, steps=config.steps, gyro_noise_std=config.gyro_noise_std,
-                         noise_seed=config.noise_seed)
-    corners = [CornerModule(params, c) for c in CORNERS]
-    for which, fault in config.faults:
-        corners[which].set_fault(fault)
-    dt_ns = params.simulation.dt_ns
-    active = config.controller
-    swaps = sorted(config.swaps, key=lambda s: s.time)
-    control_rows: list[tuple[float, ...]] = []
-    for k in range(config.steps + 1):
-        t = k * dt_ns * 1e-9
-        state = chassis.wire_state()
-        imu = chassis.imu()
-        front = config.manoeuvre.front_steer(t)
-        reports = [corner.step(state) for corner in corners]
-        chassis.record(reports)
-        rear_command: float | None = None
-        if controllers:
-            while swaps and t >= swaps[0].time:
-                new = swaps.pop(0).controller
-                previous = controllers[active].last if active is not None else None
-                controllers[new].handover(None if previous is None else previous.rear_command)
-                active = new
-            rear = 0.5 * (reports[Corner.RL].steer_angle + reports[Corner.RR].steer_angle)
-            inp = ControllerInput(k, imu.angular_velocity[2], front, rear)
-            outputs = {name: c.step(inp) for name, c in controllers.items()}
-            if active is not None:
-                out = outputs[active]
-                rear_command = out.rear_command
-                beta = out.beta_estimate
-                control_rows.append((t, list(controllers).index(active), out.rear_command,
-                                     out.yaw_rate_desired, out.yaw_rate_error,
-                                     np.nan if beta is None else beta))
-        if k == config.steps:
-            break
-        chassis.advance(reports)
-        for corner in corners:
-            if corner.corner.is_front:
-                corner.set_command(front, k)
-            elif rear_command is not None:
-                corner.set_command(rear_command, k)
+    series, control = engine.run(Batch.stack([vehicle(config, controllers)]))
+    series, control = series[0], control[0]
+    active = control[:, 0] >= 0
+    states = np.ascontiguousarray(series[:, 1:1 + N_STATES], dtype="<f8")
     return RunResult(
-        series=chassis.series(),
-        digest=chassis.digest,
+        series=series,
+        digest=hashlib.sha256(states.data).hexdigest(),
         wall_time_s=time.perf_counter() - start,
         scenario=config.manoeuvre.name,
         mode="inprocess",
@@ -129,5 +154,5 @@ def simulate(config: RunConfig) -> RunResult:
         speed=params.simulation.speed,
         rate_hz=params.simulation.exchange_rate,
         controller=config.controller,
-        control=np.asarray(control_rows, dtype=np.float64).reshape(-1, 6),
+        control=np.column_stack([series[active, 0], control[active]]),
     )

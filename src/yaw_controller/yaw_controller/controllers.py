@@ -11,9 +11,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
+
+from acm_vehicle_model.jit import kernel
 
 from .gains import Design
-from .reference_model import DesiredYawRate
+from .reference_model import reference_update
+
+Array = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,10 +38,55 @@ class ControllerOutput:
     beta_estimate: float | None  # β̂ [rad] (LQG only)
 
 
+# Control laws as the kernel selects them.
+P_LAW, LQG_LAW = 0, 1
+# Controller memory besides the LQG estimate (float64 vector, these indices).
+S_DESIRED, S_OFFSET, S_RAW = range(3)
+
+
+@kernel
+def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_row: Array,
+                 z: Array, s: Array, ref_a: float, ref_kr: float, decay: float,
+                 max_angle: float, yaw_rate: float, front_command: float,
+                 rear_angle: float) -> tuple[float, float, float, float]:
+    """One step of either law: (δr, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place.
+
+    P: δr = P·ΔΨ̇. LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇).
+    Both add the fading handover offset and saturate at ±max_angle; β̂ is NaN for P.
+    """
+    desired = s[S_DESIRED]
+    error = yaw_rate - desired
+    if law == LQG_LAW:
+        n = z.shape[0]
+        raw = 0.0
+        beta = 0.0
+        for i in range(n):
+            raw -= lq[i] * z[i]
+            beta += beta_row[i] * z[i]
+        z_next = np.empty(n)
+        for i in range(n):
+            acc = bd[i, 0] * rear_angle + bd[i, 1] * error
+            for j in range(n):
+                acc += ad[i, j] * z[j]
+            z_next[i] = acc
+        z[:] = z_next
+    else:
+        raw = p_gain * error
+        beta = math.nan
+    s[S_DESIRED] = reference_update(ref_a, ref_kr, desired, front_command)
+    s[S_RAW] = raw
+    command = raw + s[S_OFFSET]
+    s[S_OFFSET] *= decay
+    command = max(-max_angle, min(max_angle, command))
+    return command, desired, error, beta
+
+
 class YawController:
-    """Common part: the desired yaw rate, saturation and bumpless handover."""
+    """One controller: its gains as the kernel takes them, its memory, input validation and
+    the bumpless handover. The subclasses only choose the law."""
 
     name = "base"
+    law = P_LAW
 
     def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1) -> None:
         if not (math.isfinite(handover_time) and handover_time >= 0.0):
@@ -44,16 +94,18 @@ class YawController:
         if not (math.isfinite(max_angle) and max_angle > 0.0):
             raise ValueError(f"max_angle: must be > 0 rad, got {max_angle!r}")
         self.design = design
-        self.reference = DesiredYawRate(design.reference, design.dt)
         self.max_angle = max_angle
-        self._decay = math.exp(-design.dt / handover_time) if handover_time > 0.0 else 0.0
-        self._offset = 0.0
-        self.last_raw = 0.0
+        self.ref_a = math.exp(-design.dt / design.reference.tau_r)
+        self.decay = math.exp(-design.dt / handover_time) if handover_time > 0.0 else 0.0
+        lqg = self.law == LQG_LAW
+        self.ad = np.array(design.estimator_a if lqg else np.zeros((0, 0)), dtype=np.float64)
+        self.bd = np.array(design.estimator_b if lqg else np.zeros((0, 2)), dtype=np.float64)
+        self.lq = np.array(design.lq_gain if lqg else [], dtype=np.float64)
+        self.beta_row = np.array(design.beta_row if lqg else [], dtype=np.float64)
+        self.z = np.zeros(self.ad.shape[0])  # LQG estimate ẑ (empty for P)
+        self.s = np.zeros(3)  # Ψ̇des, handover offset, last raw command
         self.last: ControllerOutput | None = None
         self.rejected_inputs = 0
-
-    def _law(self, inp: ControllerInput, error: float) -> tuple[float, float | None]:
-        raise NotImplementedError
 
     def step(self, inp: ControllerInput) -> ControllerOutput:
         if not all(math.isfinite(v) for v in (inp.yaw_rate, inp.front_command, inp.rear_angle)):
@@ -63,54 +115,37 @@ class YawController:
             last = self.last
             self.last = ControllerOutput(
                 inp.step, 0.0 if last is None else last.rear_command,
-                self.reference.value, 0.0 if last is None else last.yaw_rate_error,
+                float(self.s[S_DESIRED]), 0.0 if last is None else last.yaw_rate_error,
                 None if last is None else last.beta_estimate)
             return self.last
-        desired = self.reference.value
-        error = inp.yaw_rate - desired
-        raw, beta = self._law(inp, error)
-        self.reference.update(inp.front_command)
-        self.last_raw = raw
-        command = raw + self._offset
-        self._offset *= self._decay
-        command = max(-self.max_angle, min(self.max_angle, command))
-        self.last = ControllerOutput(inp.step, command, desired, error, beta)
+        command, desired, error, beta = control_step(
+            self.law, self.design.p_gain, self.ad, self.bd, self.lq, self.beta_row, self.z,
+            self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
+            float(inp.yaw_rate), float(inp.front_command), float(inp.rear_angle))
+        self.last = ControllerOutput(inp.step, command, desired, error,
+                                     None if self.law == P_LAW else beta)
         return self.last
 
     def handover(self, previous_command: float | None) -> None:
         """Becoming active: start from the command in force, fade to our own law."""
-        valid = previous_command is not None and math.isfinite(previous_command)
-        self._offset = previous_command - self.last_raw if valid else 0.0  # type: ignore[operator]
+        if previous_command is not None and math.isfinite(previous_command):
+            self.s[S_OFFSET] = previous_command - self.s[S_RAW]
+        else:
+            self.s[S_OFFSET] = 0.0
 
 
 class PController(YawController):
     """δr = P·(Ψ̇ − Ψ̇des) (thesis 7.2; P = 1.3 s; thesis signs: δr = P·ΔΨ̇)."""
 
     name = "p"
-
-    def _law(self, inp: ControllerInput, error: float) -> tuple[float, float | None]:
-        return self.design.p_gain * error, None
+    law = P_LAW
 
 
 class LqgController(YawController):
     """Kalman estimate of the extended error state from ΔΨ̇ and δr; δr = −L ẑ (thesis 7.3)."""
 
     name = "lqg"
-
-    def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1) -> None:
-        super().__init__(design, max_angle=max_angle, handover_time=handover_time)
-        self._ad = np.array(design.estimator_a)
-        self._bd = np.array(design.estimator_b)
-        self._l = np.array(design.lq_gain)
-        self._beta = np.array(design.beta_row)
-        self.z = np.zeros(self._ad.shape[0])
-
-    def _law(self, inp: ControllerInput, error: float) -> tuple[float, float | None]:
-        z = self.z
-        command = -float(self._l @ z)
-        beta = float(self._beta @ z)
-        self.z = self._ad @ z + self._bd @ np.array([inp.rear_angle, error])
-        return command, beta
+    law = LQG_LAW
 
 
 CONTROLLERS: dict[str, type[YawController]] = {"p": PController, "lqg": LqgController}

@@ -10,6 +10,8 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from acm_vehicle_model.jit import kernel
+
 THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
 THESIS_TAU_R = 0.1  # s
 
@@ -30,15 +32,21 @@ class ReferenceParams:
             raise ValueError(f"tau_r: must be > 0 s, got {self.tau_r!r}")
 
 
+@kernel
+def reference_update(a: float, kr: float, value: float, front_steer: float) -> float:
+    """Ψ̇des of the next step from this step's Ψ̇des and front-steer command (a = e^(−dt/τr))."""
+    return a * value + (1.0 - a) * kr * front_steer
+
+
 class DesiredYawRate:
     def __init__(self, params: ReferenceParams, dt: float) -> None:
         self.params = params
-        self._a = math.exp(-dt / params.tau_r)
+        self.a = math.exp(-dt / params.tau_r)
         self.value = 0.0
 
     def update(self, front_steer: float) -> None:
         """Advance one step with the front-steer command of the step just answered."""
-        self.value = self._a * self.value + (1.0 - self._a) * self.params.kr * front_steer
+        self.value = reference_update(self.a, self.params.kr, self.value, float(front_steer))
 
 
 def desired_yaw_rate(
