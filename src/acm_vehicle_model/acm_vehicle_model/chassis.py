@@ -63,8 +63,21 @@ L_STEER, L_NORMAL, L_LATERAL = range(3)
 
 
 @kernel
-def derivative(cp: Array, x: Array, loads: Array) -> Array:
-    """ẋ for the state ``x``, the chassis constants ``cp`` and the (4, 3) corner loads."""
+def road_forces(loads: Array, out: Array) -> None:
+    """Each corner's force in the road frame (x along the heading, z up): the lateral force
+    F_y ⟂ to the wheel heading Ψ + δ, and F_N; (4, 3) ``out``. Held over a step (ZOH)."""
+    for i in range(4):
+        delta, f_lateral = loads[i, L_STEER], loads[i, L_LATERAL]
+        cd, sd = math.cos(delta), math.sin(delta)
+        out[i, 0] = -f_lateral * sd
+        out[i, 1] = f_lateral * cd
+        out[i, 2] = loads[i, L_NORMAL]
+
+
+@kernel
+def derivative_into(cp: Array, x: Array, forces: Array, out: Array) -> None:
+    """ẋ into ``out`` for the state ``x``, the chassis constants ``cp`` and the corners'
+    road-frame forces (``road_forces``)."""
     roll, pitch, yaw = x[3], x[4], x[5]
     vx, vy, vz, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
     cphi, sphi = math.cos(roll), math.sin(roll)
@@ -74,10 +87,8 @@ def derivative(cp: Array, x: Array, loads: Array) -> Array:
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
     for i in range(4):
-        # Road-frame force (x along the heading, z up) -> body frame: Rx(Φ)ᵀ Ry(Θ)ᵀ.
-        delta, f_normal, f_lateral = loads[i, L_STEER], loads[i, L_NORMAL], loads[i, L_LATERAL]
-        cd, sd = math.cos(delta), math.sin(delta)
-        rx_, ry_, rz_ = -f_lateral * sd, f_lateral * cd, f_normal
+        # Road frame -> body frame: Rx(Φ)ᵀ Ry(Θ)ᵀ.
+        rx_, ry_, rz_ = forces[i, 0], forces[i, 1], forces[i, 2]
         gx = cth * rx_ - sth * rz_
         gz = sth * rx_ + cth * rz_
         bx = gx
@@ -108,7 +119,6 @@ def derivative(cp: Array, x: Array, loads: Array) -> Array:
 
     # Euler-angle kinematics (Z-Y-X) and earth-frame velocity v_XYZ = R v_xyz (eq. 5.3).
     tth = sth / cth
-    out = np.empty(N_STATES)
     r00, r01, r02 = cpsi * cth, cpsi * sth * sphi - spsi * cphi, cpsi * sth * cphi + spsi * sphi
     r10, r11, r12 = spsi * cth, spsi * sth * sphi + cpsi * cphi, spsi * sth * cphi - cpsi * sphi
     r20, r21, r22 = -sth, cth * sphi, cth * cphi
@@ -124,21 +134,47 @@ def derivative(cp: Array, x: Array, loads: Array) -> Array:
     out[9] = p_dot
     out[10] = q_dot
     out[11] = r_dot
+
+
+@kernel
+def derivative(cp: Array, x: Array, loads: Array) -> Array:
+    """ẋ for the state ``x``, the chassis constants ``cp`` and the (4, 3) corner loads."""
+    forces = np.empty((4, 3))
+    road_forces(loads, forces)
+    out = np.empty(N_STATES)
+    derivative_into(cp, x, forces, out)
     return out
 
 
 @kernel
-def rk4_step(cp: Array, x: Array, loads: Array, dt: float, substeps: int) -> Array:
-    """Advance ``dt`` with classical RK4 in ``substeps`` steps, corner loads held (ZOH)."""
+def rk4_into(cp: Array, x: Array, loads: Array, dt: float, substeps: int, forces: Array,
+             scratch: Array) -> None:
+    """Advance ``x`` in place by ``dt`` with classical RK4 in ``substeps`` steps, corner
+    loads held (ZOH); work space: ``forces`` (4, 3) and ``scratch`` (5, 12)."""
     h = dt / substeps
-    x = x.copy()
+    k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    road_forces(loads, forces)
     for _ in range(substeps):
-        k1 = derivative(cp, x, loads)
-        k2 = derivative(cp, x + (0.5 * h) * k1, loads)
-        k3 = derivative(cp, x + (0.5 * h) * k2, loads)
-        k4 = derivative(cp, x + h * k3, loads)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+        derivative_into(cp, x, forces, k1)
+        for i in range(N_STATES):
+            tmp[i] = x[i] + (0.5 * h) * k1[i]
+        derivative_into(cp, tmp, forces, k2)
+        for i in range(N_STATES):
+            tmp[i] = x[i] + (0.5 * h) * k2[i]
+        derivative_into(cp, tmp, forces, k3)
+        for i in range(N_STATES):
+            tmp[i] = x[i] + h * k3[i]
+        derivative_into(cp, tmp, forces, k4)
+        for i in range(N_STATES):
+            x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@kernel
+def rk4_step(cp: Array, x: Array, loads: Array, dt: float, substeps: int) -> Array:
+    """``rk4_into`` on a copy of ``x``: the state after ``dt``."""
+    out = x.copy()
+    rk4_into(cp, out, loads, dt, substeps, np.empty((4, 3)), np.empty((5, N_STATES)))
+    return out
 
 
 @kernel

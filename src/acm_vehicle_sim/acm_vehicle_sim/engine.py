@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from acm_corner_modules.corner_module import F_NONE, actuate
 from acm_vehicle_model.actuator import saturate_command
-from acm_vehicle_model.chassis import N_STATES, rk4_step
+from acm_vehicle_model.chassis import N_STATES, rk4_into
 from acm_vehicle_model.corners import contact_forces
 from acm_vehicle_model.geometry import euler_to_quaternion
 from acm_vehicle_model.jit import kernel, parallel_kernel, prange
@@ -146,6 +146,8 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     commands = np.zeros(4)
     stuck = np.full(4, math.nan)
     loads = np.zeros((4, 3))
+    forces = np.empty((4, 3))
+    scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
     z = np.zeros((n_ctrl, ad.shape[1]))
     mem = np.zeros((n_ctrl, 3))
@@ -202,7 +204,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 control[k, 4] = beta
         if k == steps:
             break
-        x = rk4_step(chassis, x, loads, dt, substeps)
+        rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
         for i in range(2):
             commands[i] = saturate_command(front[k], actuators[i, 2])
         if active >= 0:

@@ -78,8 +78,10 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
             for name in config.controllers}
 
 
-def vehicle(config: RunConfig, controllers: dict[str, YawController]) -> Vehicle:
-    """The engine's inputs for one run, taken from the very objects the nodes use."""
+def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
+            front: np.ndarray | None = None) -> Vehicle:
+    """The engine's inputs for one run, taken from the very objects the nodes use
+    (``front``: the driver's δf per step, if the caller has evaluated it already)."""
     params = config.params
     steps, dt_ns = config.steps, params.simulation.dt_ns
     corners = [CornerModule(params, c) for c in CORNERS]
@@ -96,9 +98,10 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController]) -> Vehicle
         actuators=np.array([(c.actuator.gain, c.actuator.max_step, c.actuator.max_angle)
                             for c in corners]),
         x0=np.array(initial_state(params)),
-        front=np.array([config.manoeuvre.front_steer(k * dt_ns * 1e-9)
-                        for k in range(steps + 1)]),
-        yaw_noise=np.array([noise.sample()[2] for _ in range(steps + 1)]),
+        front=front if front is not None else np.array(
+            [config.manoeuvre.front_steer(k * dt_ns * 1e-9) for k in range(steps + 1)]),
+        yaw_noise=np.array([noise.sample()[2] for _ in range(steps + 1)]) if noise.std > 0.0
+        else np.zeros(steps + 1),
         fault_kind=np.array([c.fault.kind.code for c in corners]),
         fault_value=np.array([c.fault.value for c in corners]),
         fault_step=np.array([c.fault_step for c in corners]),

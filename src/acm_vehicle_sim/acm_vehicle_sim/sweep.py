@@ -1,0 +1,104 @@
+"""Batch sweeps: many in-process runs (μ × speed × controller) through the compiled engine at
+once, vehicles spread over the cores. Each vehicle is packed from its ``RunConfig`` exactly
+as ``simulate`` packs it, so vehicle i of a sweep computes the bits ``simulate`` computes for
+that configuration (tests compare the digests).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from acm_vehicle_model.chassis import N_STATES
+from acm_vehicle_model.params import VehicleParams
+from driver_scenarios.manoeuvres import Manoeuvre
+from yaw_controller.design import design
+from yaw_controller.gains import Design
+
+from . import engine
+from .engine import Batch
+from .inprocess import RunConfig, make_controllers, vehicle
+from .results import COL
+
+CONTROLLERS: tuple[str | None, ...] = (None, "p", "lqg")
+SPEEDS_KMH: tuple[float, ...] = (60.0, 75.0, 90.0, 105.0, 120.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    mu: float
+    speed: float  # [m/s]
+    controller: str | None
+
+
+def grid(n: int, *, mu_range: tuple[float, float] = (0.07, 1.0)) -> list[Scenario]:
+    """``n`` scenarios over controller × speed × μ: every controller at every speed, then μ
+    stepped evenly over ``mu_range`` until there are ``n``."""
+    if n < 1:
+        raise ValueError(f"n: need at least one scenario, got {n}")
+    cells = len(CONTROLLERS) * len(SPEEDS_KMH)
+    mus = np.linspace(*mu_range, max(1, math.ceil(n / cells)))
+    combos = itertools.product(mus, SPEEDS_KMH, CONTROLLERS)
+    return [Scenario(float(mu), kmh / 3.6, ctrl) for mu, kmh, ctrl in itertools.islice(combos, n)]
+
+
+@dataclass
+class SweepResult:
+    scenarios: list[Scenario]
+    series: np.ndarray  # (N, steps + 1, len(COLUMNS)), as RunResult.series
+    control: np.ndarray  # (N, steps + 1, engine.N_CONTROL); NaN where no controller acts
+    sim_time_s: float  # per scenario
+    pack_time_s: float  # building the inputs (designs excluded: see design_time_s)
+    run_time_s: float  # the compiled engine
+    design_time_s: float  # one controller design per speed
+
+    def digest(self, i: int) -> str:
+        states = np.ascontiguousarray(self.series[i, :, 1:1 + N_STATES], dtype="<f8")
+        return hashlib.sha256(states.data).hexdigest()
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        """Per scenario: peak |Ψ̇| [°/s], RMS ΔΨ̇ of the active controller [°/s] (NaN without
+        one), peak |δr| [°], final lateral offset [m]."""
+        r = self.series[:, :, COL["r"]]
+        err = self.control[:, :, 3]
+        with np.errstate(invalid="ignore"):
+            rms = np.sqrt(np.nanmean(err**2, axis=1))
+        rear = self.series[:, :, COL["rl_steer_angle"]]
+        return {
+            "yaw_rate_peak_deg_s": np.degrees(np.abs(r).max(axis=1)),
+            "yaw_rate_error_rms_deg_s": np.degrees(rms),
+            "rear_steer_peak_deg": np.degrees(np.abs(rear).max(axis=1)),
+            "lateral_offset_m": self.series[:, -1, COL["Y"]],
+        }
+
+
+def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scenario], *,
+          duration: float | None = None, designs: dict[float, Design] | None = None
+          ) -> SweepResult:
+    """Run every scenario (μ, speed and controller overriding ``params``) through the engine."""
+    duration = duration or manoeuvre.duration
+    designs = {} if designs is None else designs
+    t0 = time.perf_counter()
+    for s in scenarios:
+        if s.controller is not None and s.speed not in designs:
+            designs[s.speed] = design(params.with_overrides(speed=s.speed))
+    t1 = time.perf_counter()
+    configs = [RunConfig(params.with_overrides(mu=s.mu, speed=s.speed), manoeuvre, duration,
+                         controller=s.controller, design=designs.get(s.speed))
+               for s in scenarios]
+    # The driver's command depends on time only: evaluate it once for the whole batch.
+    dt_ns = configs[0].params.simulation.dt_ns
+    front = np.array([manoeuvre.front_steer(k * dt_ns * 1e-9)
+                      for k in range(configs[0].steps + 1)])
+    batch = Batch.stack([vehicle(c, make_controllers(c), front=front) for c in configs])
+    t2 = time.perf_counter()
+    series, control = engine.run(batch)
+    t3 = time.perf_counter()
+    return SweepResult(list(scenarios), series, control, configs[0].steps * dt_ns * 1e-9,
+                       pack_time_s=t2 - t1, run_time_s=t3 - t2, design_time_s=t1 - t0)
