@@ -36,6 +36,7 @@ $(VENV_STAMP): $(REQ_FILE) requirements.txt
 # Always (re)build: colcon of five pure-Python packages takes a few seconds.
 build: $(VENV_STAMP)
 	$(COLCON) build $(COLCON_BUILD_FLAGS)
+	$(PY_ENV) python -m acm_vehicle_sim.warmup
 
 test: setup lint
 	$(PY_ENV) python -m pytest tests -q

@@ -37,10 +37,8 @@ from bag_tools.bag_reader import decode
 from .conftest import run_args
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/vehicle/body_slip",
-                   "/driver/front_steer_cmd",
-                   *(f"/corner/{c.label}/{kind}" for c in CORNERS
-                     for kind in ("steer_state", "tire_wrench"))]
+LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/driver/front_steer_cmd",
+                   *(f"/corner/{c.label}/state" for c in CORNERS)]
 FIGURES = ["fig6_1_front_steer.png", "fig6_4_xy_path.png", "fig7_12_yaw_rate.png",
            "fig7_13_yaw_rate_error.png", "fig7_14_rear_steer.png", "fig7_20_body_slip.png",
            "fig6_6_tire_forces.png", "fig6_7_slip_angles.png"]
@@ -248,10 +246,18 @@ def test_metrics_from_the_bag_equal_the_runs_summary(mcap_run: Recording) -> Non
 
 def test_slip_angles_from_the_bag_reproduce_the_corners_forces(mcap_run: Recording) -> None:
     """The report's slip angles come from corner_forces on the recorded odometry; the force
-    that code gives is bit-identical to what each corner published."""
+    that code gives is what each corner published (to rounding: the corner used its exact
+    angle, the topic carries it as a rotation, δ within 2 ulp)."""
     from acm_vehicle_model.corners import corner_forces, corner_geometry
     from acm_vehicle_model.wire import ChassisState
-    from bag_tools.analysis import ODOM, load_run, slip_angles, steer_topic, wrench_topic
+    from bag_tools.analysis import (
+        CORNER_ANGLE,
+        CORNER_LATERAL,
+        ODOM,
+        corner_topic,
+        load_run,
+        slip_angles,
+    )
 
     run = load_run(mcap_run.bag)
     alpha = slip_angles(run)
@@ -261,9 +267,10 @@ def test_slip_angles_from_the_bag_reproduce_the_corners_forces(mcap_run: Recordi
         v = odom.values[k].tolist()
         state = ChassisState(k, tuple(v[0:3]), tuple(v[3:7]), tuple(v[7:10]), tuple(v[10:13]))
         for c in CORNERS:
-            delta = float(run.signals[steer_topic(c.label)].values[k, 0])
-            f = corner_forces(run.params, corner_geometry(run.params, c), state, delta)
-            assert f.lateral_force == run.signals[wrench_topic(c.label)].values[k, 0]
+            values = run.signals[corner_topic(c.label)].values[k]
+            f = corner_forces(run.params, corner_geometry(run.params, c), state,
+                              float(values[CORNER_ANGLE]))
+            assert f.lateral_force == pytest.approx(values[CORNER_LATERAL], rel=1e-12, abs=1e-9)
             assert f.slip_angle == alpha[k, int(c)]
 
 

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import pytest
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 
 from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 DT = 5_000_000
@@ -39,12 +41,18 @@ def test_command_report_imu_vector_and_clock() -> None:
     assert io.decode(serialize_message(foreign), DT) == SteerCommand(78, 0.5)
 
     report = CornerReport(9, 0.0035, 0.1, 3912.5, -240.25)
-    rio = ros_io.CornerReportIO("fl")
-    joint, wrench = rio.encode(report, DT)
-    ref_joint, ref_wrench = ros_io.corner_msgs("fl", report, DT)
-    assert joint == serialize_message(ref_joint) and wrench == serialize_message(ref_wrench)
-    assert rio.decode_joint(joint, DT) == (9, 0.0035, 0.1)
-    assert rio.decode_wrench(wrench, DT) == (9, -240.25, 3912.5)
+    contact = (1.3, 0.78, -0.55)
+    rio = ros_io.CornerStateIO("fl", contact)
+    state = rio.encode(report, DT)
+    assert state == serialize_message(ros_io.corner_msg("fl", report, DT, contact))
+    back = ros_io.CornerStateIO("rr").decode(state, DT)  # any reader: contact not checked
+    assert back == CornerReport(9, steer_angle_on_wire(0.0035), 0.1, 3912.5, -240.25)
+    assert back.steer_angle == pytest.approx(0.0035, rel=1e-15)
+    msg = deserialize_message(state, MultiDOFJointState)
+    assert msg.joint_names == ["fl_steer_joint"] and msg.header.frame_id == "base_link"
+    assert msg.transforms[0].translation.y == 0.78
+    msg.joint_names = ["another_joint"]  # another layout: general path, same values
+    assert rio.decode(serialize_message(msg), DT) == back
 
     imu = ros_io.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))
     msg = deserialize_message(imu, Imu)
@@ -57,4 +65,4 @@ def test_command_report_imu_vector_and_clock() -> None:
     clock = ros_io.ClockIO()
     assert deserialize_message(clock.encode(12_345_000_000), Clock).clock.sec == 12
     assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
-    assert deserialize_message(wrench, WrenchStamped).header.frame_id == "fl_wheel"
+

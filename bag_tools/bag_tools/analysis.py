@@ -4,9 +4,10 @@
 Every signal is keyed by its exchange step k = round(stamp / dt) from the header stamp (sim
 time), never by the bag's receive time; the first message of a step wins (a hot swap may
 publish a step twice). The series columns are ``acm_vehicle_sim.results.COLUMNS``: t from the
-odometry stamps, X..r from /vehicle/odom (Euler angles through ``quaternion_to_euler``), β
-from /vehicle/body_slip and per corner δ, F_N, F_y from /corner/<c>/steer_state and
-/corner/<c>/tire_wrench, one row per step present on all of them. The summary then comes from
+odometry stamps, X..r and β = atan2(vy, vx) from /vehicle/odom (Euler angles through
+``quaternion_to_euler``) and per corner δ, F_N, F_y from /corner/<c>/state (δ as every reader
+of the topic gets it, ``steer_angle`` of the joint rotation), one row per step present on all
+of them. The summary then comes from
 ``RunResult.summarize()`` — the code behind ``acm-sim run --json``. What cannot come back
 bit-exact: the Euler angles (quaternion round trip, ~1e-16 rad), hence not the digest either
 (``digest`` is None); ``wall_time_s`` is the odometry's receive-time span.
@@ -25,7 +26,7 @@ import numpy as np
 
 from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry
-from acm_vehicle_model.geometry import quaternion_to_euler
+from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.wire import ChassisState
 from acm_vehicle_sim.results import COL, COLUMNS, RunResult
@@ -35,32 +36,23 @@ from .bag_reader import BagError, custom_data, read_messages, stamp_ns, topic_na
 from .topics import CONTROLLER_NODES
 
 ODOM = contract.ODOM.name
-BODY_SLIP = contract.BODY_SLIP.name
 FRONT_CMD = contract.FRONT_STEER_CMD.name
 REAR_CMD = contract.REAR_STEER_CMD.name
 IMU = contract.IMU.name
 
 
-def steer_topic(c: str) -> str:
-    return contract.corner_steer_state(c).name
+def corner_topic(c: str) -> str:
+    return contract.corner_state(c).name
 
 
-def wrench_topic(c: str) -> str:
-    return contract.corner_tire_wrench(c).name
+def signals_topic(node: str) -> str:
+    return contract.controller_signals(node).name
 
 
-def yaw_error_topic(node: str) -> str:
-    return contract.controller_yaw_rate_error(node).name
-
-
-def beta_estimate_topic(node: str) -> str:
-    return contract.controller_beta_estimate(node).name
-
-
-REQUIRED = (ODOM, BODY_SLIP, *(steer_topic(c.label) for c in CORNERS),
-            *(wrench_topic(c.label) for c in CORNERS))
-OPTIONAL = (FRONT_CMD, REAR_CMD, IMU, *(yaw_error_topic(n) for n in CONTROLLER_NODES),
-            *(beta_estimate_topic(n) for n in CONTROLLER_NODES))
+REQUIRED = (ODOM, *(corner_topic(c.label) for c in CORNERS))
+OPTIONAL = (FRONT_CMD, REAR_CMD, IMU, *(signals_topic(n) for n in CONTROLLER_NODES))
+# Columns of a corner-state signal.
+CORNER_ANGLE, CORNER_RATE, CORNER_LATERAL, CORNER_NORMAL = range(4)
 
 
 def _values(topic: str, msg: Any) -> tuple[float, ...]:
@@ -69,15 +61,16 @@ def _values(topic: str, msg: Any) -> tuple[float, ...]:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         v, w = msg.twist.twist.linear, msg.twist.twist.angular
         return (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z)
-    if topic.endswith("/tire_wrench"):
-        return (msg.wrench.force.y, msg.wrench.force.z)
     if topic == IMU:
         return (msg.angular_velocity.z,)
+    if hasattr(msg, "transforms"):  # MultiDOFJointState of a corner: δ, δ̇, F_y, F_N
+        q, force = msg.transforms[0].rotation, msg.wrench[0].force
+        return (steer_angle((q.x, q.y, q.z, q.w)), msg.twist[0].angular.z, force.y, force.z)
     if hasattr(msg, "position"):  # JointState: angle (and rate)
         pos = [float(x) for x in msg.position]
         vel = [float(x) for x in msg.velocity]
         return (pos[0] if pos else math.nan, vel[0] if vel else math.nan)
-    return (msg.vector.x, msg.vector.y)  # Vector3Stamped
+    return (msg.vector.x, msg.vector.y, msg.vector.z)  # Vector3Stamped
 
 
 @dataclass
@@ -188,13 +181,12 @@ def series(run: BagRun) -> np.ndarray:
     out[:, COL["roll"]:COL["yaw"] + 1] = [quaternion_to_euler((q[0], q[1], q[2], q[3]))
                                           for q in o[:, 3:7].tolist()]
     out[:, COL["vx"]:COL["r"] + 1] = o[:, 7:13]
-    out[:, COL["beta"]] = run.signals[BODY_SLIP].at(steps)
+    out[:, COL["beta"]] = [math.atan2(vy, vx) for vx, vy in o[:, 7:9].tolist()]
     for c in CORNERS:
-        label = c.label
-        out[:, COL[f"{label}_steer_angle"]] = run.signals[steer_topic(label)].at(steps)
-        wrench = run.signals[wrench_topic(label)]
-        out[:, COL[f"{label}_lateral_force"]] = wrench.at(steps, 0)
-        out[:, COL[f"{label}_normal_force"]] = wrench.at(steps, 1)
+        label, corner = c.label, run.signals[corner_topic(c.label)]
+        out[:, COL[f"{label}_steer_angle"]] = corner.at(steps, CORNER_ANGLE)
+        out[:, COL[f"{label}_lateral_force"]] = corner.at(steps, CORNER_LATERAL)
+        out[:, COL[f"{label}_normal_force"]] = corner.at(steps, CORNER_NORMAL)
     return out
 
 
@@ -259,7 +251,7 @@ def yaw_rate_desired(run: BagRun, result: RunResult) -> tuple[np.ndarray, str]:
     steps = run.steps()
     nodes = [f"yaw_{run.controller}"] if run.controller else []
     for node in (*nodes, *CONTROLLER_NODES):
-        topic = yaw_error_topic(node)
+        topic = signals_topic(node)
         if topic in run.signals:
             values = run.signals[topic].at(steps, 0)
             if not np.isnan(values).any():
@@ -276,12 +268,12 @@ def yaw_rate_desired(run: BagRun, result: RunResult) -> tuple[np.ndarray, str]:
 def slip_angles(run: BagRun) -> np.ndarray:
     """α per row and corner (FL..RR) [rad] with the corner modules' own ``corner_forces``,
     from the odometry exactly as the corners received it (quaternion, not Euler angles) and
-    each corner's reported angle."""
+    each corner's published angle (within 2 ulp of the one the corner used)."""
     steps = run.steps()
     odom = run.signals[ODOM]
     o = odom.values[np.searchsorted(odom.steps, steps)].tolist()
     geoms = [corner_geometry(run.params, c) for c in CORNERS]
-    angles = [run.signals[steer_topic(c.label)].at(steps) for c in CORNERS]
+    angles = [run.signals[corner_topic(c.label)].at(steps, CORNER_ANGLE) for c in CORNERS]
     out = np.empty((len(steps), len(CORNERS)))
     for row, (k, v) in enumerate(zip(steps.tolist(), o, strict=True)):
         state = ChassisState(k, (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6]),

@@ -4,7 +4,7 @@ Figures (thesis numbering): front steer δf (6.1), XY path (6.4 / 7.15), Ψ̇ wi
 ΔΨ̇ = Ψ̇ − Ψ̇des (7.13), rear steer δr = mean of the rear corners' angles (7.14), body slip β
 (7.20, with the LQG's estimate β̂ dashed when recorded), lateral and normal force per wheel
 (6.6), slip angle per wheel (6.7, recomputed with the corner modules' ``corner_forces``).
-Ψ̇des comes from the controller's yaw_rate_error topic when the bag has it, else from the
+Ψ̇des comes from the controller's signals topic when the bag has it, else from the
 driver's /driver/front_steer_cmd through the reference model (eq. 7.2).
 """
 
@@ -26,10 +26,10 @@ from acm_vehicle_sim.results import RunResult
 
 from .analysis import (
     BagRun,
-    beta_estimate_topic,
     evaluation_metrics,
     load_run,
     run_result,
+    signals_topic,
     slip_angles,
     yaw_rate_desired,
 )
@@ -124,9 +124,9 @@ def figures(runs: Sequence[Loaded], out: Path) -> list[tuple[str, Path]]:
                 label=f"{lr.label}: " + r"$\dot\Psi_{des}$")
 
     def beta_hat(ax: Any, lr: Loaded, color: str) -> None:
-        sig = lr.run.signals.get(beta_estimate_topic(f"yaw_{lr.run.controller}"))
-        if sig is not None:
-            ax.plot(sig.stamps_ns * 1e-9, np.degrees(sig.values[:, 0]), "--",
+        sig = lr.run.signals.get(signals_topic(f"yaw_{lr.run.controller}"))
+        if sig is not None and lr.run.controller == "lqg":
+            ax.plot(sig.stamps_ns * 1e-9, np.degrees(sig.values[:, 2]), "--",
                     color=color, linewidth=1, label=f"{lr.label}: LQG estimate " + r"$\hat\beta$")
 
     def front(lr: Loaded) -> Any:

@@ -23,13 +23,9 @@ def contract_topics() -> list[KnownTopic]:
     out = [KnownTopic(contract.CLOCK.name, contract.CLOCK.type, contract.CLOCK_QOS),
            KnownTopic(contract.ACTIVE_CONTROLLER.name, contract.ACTIVE_CONTROLLER.type,
                       contract.LATCHED_QOS)]
-    topics = [contract.ODOM, contract.IMU, contract.BODY_SLIP, contract.FRONT_STEER_CMD,
-              contract.REAR_STEER_CMD]
-    for c in CORNERS:
-        topics += [contract.corner_steer_state(c.label), contract.corner_tire_wrench(c.label)]
-    for node in CONTROLLER_NODES:
-        topics.append(contract.controller_yaw_rate_error(node))
-    topics.append(contract.controller_beta_estimate("yaw_lqg"))
+    topics = [contract.ODOM, contract.IMU, contract.FRONT_STEER_CMD, contract.REAR_STEER_CMD]
+    topics += [contract.corner_state(c.label) for c in CORNERS]
+    topics += [contract.controller_signals(node) for node in CONTROLLER_NODES]
     out += [KnownTopic(t.name, t.type, lockstep) for t in topics]
     return out
 
@@ -38,8 +34,5 @@ def startup_topics() -> list[str]:
     """What chassis, corners and driver publish from the first exchange step on: a recorder
     that has matched their publishers on all of these misses nothing of a run."""
     names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
-             contract.BODY_SLIP.name, contract.FRONT_STEER_CMD.name]
-    for c in CORNERS:
-        names += [contract.corner_steer_state(c.label).name,
-                  contract.corner_tire_wrench(c.label).name]
-    return names
+             contract.FRONT_STEER_CMD.name]
+    return names + [contract.corner_state(c.label).name for c in CORNERS]

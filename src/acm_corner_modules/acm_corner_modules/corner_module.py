@@ -25,7 +25,7 @@ rate limit by a factor in (0, 1].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
@@ -211,3 +211,16 @@ class CornerModule:
             saturated_commands=self.saturated_commands,
             missed_commands=self.missed_commands,
         )
+
+
+def warm_up(params: VehicleParams) -> None:
+    """Step a throwaway module (every fault kind) so that its kernels are compiled/loaded."""
+    from acm_vehicle_model.chassis import initial_state, to_wire
+
+    state = to_wire(0, initial_state(params))
+    for kind in FaultKind:
+        module = CornerModule(params, Corner.RL)
+        module.set_fault(Fault(kind, 0.5))
+        module.set_command(0.01, 0)
+        module.step(state)
+        module.step(replace(state, step=1))

@@ -1,8 +1,9 @@
 """Corner-module node: one process per wheel (``-p corner:=fl|fr|rl|rr``).
 
-Subscribes to the chassis odometry and to its axle's steering command; publishes its steering
-joint state (sensor_msgs/JointState), its tire forces (geometry_msgs/WrenchStamped in its wheel
-frame) and its health (diagnostic_msgs/DiagnosticArray on /diagnostics).
+Subscribes to the chassis odometry and to its axle's steering command; publishes, once per
+step, its state (sensor_msgs/MultiDOFJointState: the steering joint's angle and rate with the
+tire's lateral and normal force) and its health (diagnostic_msgs/DiagnosticArray on
+/diagnostics).
 
 Lockstep: the state of step k is answered once the command of step k-1 has arrived (front:
 from the driver, always; rear: from the yaw controller when ``wait_for_rear_command`` is set),
@@ -24,13 +25,13 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 
 from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.corners import Corner
-from acm_vehicle_model.wire import ChassisState, SteerCommand
+from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
-from .corner_module import CornerModule, CornerStatus, Fault
+from .corner_module import CornerModule, CornerStatus, Fault, warm_up
 
 DIAGNOSTICS_PERIOD_STEPS = 200  # also on every change
 
@@ -51,6 +52,9 @@ class CornerNode(Node):
             command_max_age=float(self.declare_parameter("command_max_age", 0.05).value),
             front_hold_time=float(self.declare_parameter("front_hold_time", 1.0).value))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
+        warm_up(params)  # kernels loaded now, not at the first step of the lockstep
+        # noop: middleware ceiling (acm-sim bench), the same messages with constants.
+        self.noop = bool(self.declare_parameter("noop", False).value)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.command_lost = False
         self.finished = False
@@ -58,10 +62,8 @@ class CornerNode(Node):
 
         c = self.corner.label
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
-        self.joint_pub = self.create_publisher(
-            JointState, contract.corner_steer_state(c).name, lockstep)
-        self.wrench_pub = self.create_publisher(
-            ros_io.WrenchStamped, contract.corner_tire_wrench(c).name, lockstep)
+        self.state_pub = self.create_publisher(
+            MultiDOFJointState, contract.corner_state(c).name, lockstep)
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name, 10)
         cmd_topic = contract.FRONT_STEER_CMD if self.corner.is_front else contract.REAR_STEER_CMD
         self.command_source = cmd_topic.publisher
@@ -69,7 +71,7 @@ class CornerNode(Node):
         self.odom_io = ros_io.OdometryIO()
         self.command_io = ros_io.CommandIO(
             contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
-        self.report_io = ros_io.CornerReportIO(c)
+        self.report_io = ros_io.CornerStateIO(c, self.module.geometry.position)
         self.create_subscription(JointState, cmd_topic.name, self.on_command, lockstep, raw=True)
         self.create_subscription(Odometry, contract.ODOM.name, self.on_odom, lockstep, raw=True)
         self.commands: dict[int, SteerCommand] = {}
@@ -127,10 +129,9 @@ class CornerNode(Node):
             for old in [s for s in self.commands if s < state.step - 1]:
                 del self.commands[old]
         self.pending = None
-        report = self.module.step(state)
-        joint, wrench = self.report_io.encode(report, self.dt_ns)
-        self.joint_pub.publish(joint)
-        self.wrench_pub.publish(wrench)
+        report = (CornerReport(state.step, 0.0, 0.0, 0.0, 0.0) if self.noop
+                  else self.module.step(state))
+        self.state_pub.publish(self.report_io.encode(report, self.dt_ns))
         self.report_status(state.step)
 
     def report_status(self, step: int) -> None:

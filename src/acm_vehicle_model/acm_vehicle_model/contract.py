@@ -39,8 +39,6 @@ CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "s", "-", "chassis")
 ODOM = Topic("/vehicle/odom", "nav_msgs/msg/Odometry", "m, rad, m/s, rad/s",
              f"{ODOM_FRAME} -> {BASE_FRAME} (twist in {BASE_FRAME})", "chassis")
 IMU = Topic("/vehicle/imu", "sensor_msgs/msg/Imu", "rad/s, m/s^2", BASE_FRAME, "chassis")
-BODY_SLIP = Topic("/vehicle/body_slip", "geometry_msgs/msg/Vector3Stamped",
-                  "rad (vector.x = β)", BASE_FRAME, "chassis")
 FRONT_STEER_CMD = Topic("/driver/front_steer_cmd", "sensor_msgs/msg/JointState",
                         "rad (position[0] = δf)", "-", "driver")
 REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointState",
@@ -55,25 +53,19 @@ ACTIVE_CONTROLLER = Topic("/yaw_controller/active", "std_msgs/msg/String",
                           "yaw controllers")
 
 
-def controller_yaw_rate_error(node: str) -> Topic:
-    return Topic(f"/yaw_controller/{node}/yaw_rate_error", "geometry_msgs/msg/Vector3Stamped",
-                 "rad/s (vector.x = Ψ̇des, vector.y = ΔΨ̇ = Ψ̇ − Ψ̇des)", BASE_FRAME, node)
+def controller_signals(node: str) -> Topic:
+    return Topic(f"/yaw_controller/{node}/signals", "geometry_msgs/msg/Vector3Stamped",
+                 "rad/s, rad (vector.x = Ψ̇des, vector.y = ΔΨ̇ = Ψ̇ − Ψ̇des, vector.z = Kalman "
+                 "estimate β̂; 0 for P, which has no estimate)", BASE_FRAME, node)
 
 
-def controller_beta_estimate(node: str) -> Topic:
-    return Topic(f"/yaw_controller/{node}/body_slip_estimate",
-                 "geometry_msgs/msg/Vector3Stamped", "rad (vector.x = β̂)", BASE_FRAME, node)
-
-
-def corner_steer_state(corner: str) -> Topic:
-    return Topic(f"/corner/{corner}/steer_state", "sensor_msgs/msg/JointState",
-                 "rad, rad/s", steer_joint(corner), f"corner_{corner}")
-
-
-def corner_tire_wrench(corner: str) -> Topic:
-    return Topic(f"/corner/{corner}/tire_wrench", "geometry_msgs/msg/WrenchStamped",
-                 "N (force.y = lateral, force.z = normal)", wheel_frame(corner),
-                 f"corner_{corner}")
+def corner_state(corner: str) -> Topic:
+    """One message per corner and step: the wheel's steering joint with its tire wrench."""
+    return Topic(f"/corner/{corner}/state", "sensor_msgs/msg/MultiDOFJointState",
+                 "m, rad, rad/s, N (joint_names[0] = <c>_steer_joint; transforms[0]: "
+                 "translation = contact point, rotation = δ about z, δ = 2·atan2(q_z, q_w); "
+                 "twist[0].angular.z = δ̇; wrench[0].force.y = F_y, .z = F_N in <c>_wheel)",
+                 f"{BASE_FRAME} -> {wheel_frame(corner)}", f"corner_{corner}")
 
 
 @dataclass(frozen=True)

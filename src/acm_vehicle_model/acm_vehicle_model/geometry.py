@@ -66,3 +66,22 @@ def cross(a: Vec3, b: Vec3) -> Vec3:
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     )
+
+
+@kernel
+def steer_quaternion(angle: float) -> Quat:
+    """Rotation by ``angle`` about z (a steering angle as a joint transform carries it)."""
+    return (0.0, 0.0, math.sin(0.5 * angle), math.cos(0.5 * angle))
+
+
+@kernel
+def steer_angle(q: Quat) -> float:
+    """The angle of a rotation about z (``steer_quaternion``'s inverse, to within 2 ulp)."""
+    return 2.0 * math.atan2(q[2], q[3])
+
+
+@kernel
+def steer_angle_on_wire(angle: float) -> float:
+    """The steering angle every reader of a corner's state computes from the transform it
+    receives: in-process runs use it too, so that both paths read the same bits."""
+    return steer_angle(steer_quaternion(angle))

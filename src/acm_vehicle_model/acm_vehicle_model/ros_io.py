@@ -15,15 +15,16 @@ from pathlib import Path
 
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import Transform, Twist, Vector3Stamped, Wrench
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 
 from . import contract
+from .geometry import Vec3, steer_angle, steer_quaternion
 from .params import ParameterError, VehicleParams, load
 from .wire import ChassisState, CornerReport, SteerCommand
 
@@ -146,22 +147,32 @@ def steer_command(msg: JointState, dt_ns: int) -> SteerCommand:
     return SteerCommand(step_of(msg.header.stamp, dt_ns), angle)
 
 
-# --- corner report <-> JointState + WrenchStamped ---------------------------------------------
+# --- corner report <-> sensor_msgs/MultiDOFJointState -----------------------------------------
 
-def corner_msgs(corner: str, report: CornerReport, dt_ns: int) -> tuple[JointState, WrenchStamped]:
-    t = stamp(report.step * dt_ns)
-    joint = JointState()
-    joint.header.stamp = t
-    joint.header.frame_id = contract.BASE_FRAME
-    joint.name = [contract.steer_joint(corner)]
-    joint.position = [report.steer_angle]
-    joint.velocity = [report.steer_rate]
-    wrench = WrenchStamped()
-    wrench.header.stamp = t
-    wrench.header.frame_id = contract.wheel_frame(corner)
-    wrench.wrench.force.y = report.lateral_force
-    wrench.wrench.force.z = report.normal_force
-    return joint, wrench
+def corner_msg(corner: str, report: CornerReport, dt_ns: int,
+               contact: Vec3 = (0.0, 0.0, 0.0)) -> MultiDOFJointState:
+    """The corner's steering joint (contact point, δ about z, δ̇) with its tire wrench."""
+    msg = MultiDOFJointState()
+    msg.header.stamp = stamp(report.step * dt_ns)
+    msg.header.frame_id = contract.BASE_FRAME
+    msg.joint_names = [contract.steer_joint(corner)]
+    transform = Transform()
+    transform.translation.x, transform.translation.y, transform.translation.z = contact
+    q = transform.rotation
+    q.x, q.y, q.z, q.w = steer_quaternion(report.steer_angle)
+    twist = Twist()
+    twist.angular.z = report.steer_rate
+    wrench = Wrench()
+    wrench.force.y = report.lateral_force
+    wrench.force.z = report.normal_force
+    msg.transforms, msg.twist, msg.wrench = [transform], [twist], [wrench]
+    return msg
+
+
+def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
+    q, twist, force = msg.transforms[0].rotation, msg.twist[0], msg.wrench[0].force
+    return CornerReport(step_of(msg.header.stamp, dt_ns), steer_angle((q.x, q.y, q.z, q.w)),
+                        twist.angular.z, force.z, force.y)
 
 
 # --- process entry -----------------------------------------------------------------------------
@@ -352,41 +363,31 @@ class CommandIO:
         return SteerCommand(round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]))
 
 
-class CornerReportIO:
-    """CornerReport <-> serialised JointState (steering joint) + WrenchStamped (tire forces)."""
+class CornerStateIO:
+    """CornerReport <-> serialised MultiDOFJointState (``corner_msg``); the reader gets the
+    steering angle back as ``steer_angle_on_wire`` of the one sent."""
 
-    def __init__(self, corner: str) -> None:
-        joint = JointState(name=[contract.steer_joint(corner)], position=[0.0], velocity=[0.0])
-        joint.header.frame_id = contract.BASE_FRAME
-        self.joint = RawCodec(joint, [*_stamp_slots(), ("position.0", "d"), ("velocity.0", "d")])
-        wrench = WrenchStamped()
-        wrench.header.frame_id = contract.wheel_frame(corner)
-        self.wrench = RawCodec(wrench, [*_stamp_slots(), ("wrench.force.y", "d"),
-                                        ("wrench.force.z", "d")])
+    def __init__(self, corner: str, contact: Vec3 = (0.0, 0.0, 0.0)) -> None:
+        self.contact = contact
+        self.codec = RawCodec(corner_msg(corner, CornerReport(0, 0.0, 0.0, 0.0, 0.0), 1,
+                                         contact), [
+            *_stamp_slots(), *_xyz("transforms.0.translation"),
+            ("transforms.0.rotation.z", "d"), ("transforms.0.rotation.w", "d"),
+            ("twist.0.angular.z", "d"), ("wrench.0.force.y", "d"), ("wrench.0.force.z", "d")])
 
-    def encode(self, report: CornerReport, dt_ns: int) -> tuple[bytes, bytes]:
-        sec, nsec = _split(report.step * dt_ns)
-        return (self.joint.encode(sec, nsec, report.steer_angle, report.steer_rate),
-                self.wrench.encode(sec, nsec, report.lateral_force, report.normal_force))
+    def encode(self, report: CornerReport, dt_ns: int) -> bytes:
+        _, _, qz, qw = steer_quaternion(report.steer_angle)
+        return self.codec.encode(*_split(report.step * dt_ns), *self.contact, qz, qw,
+                                 report.steer_rate, report.lateral_force, report.normal_force)
 
-    def decode_joint(self, data: bytes, dt_ns: int) -> tuple[int, float, float]:
-        """(step, angle, rate)."""
-        v = self.joint.decode(data)
-        if v is None:
+    def decode(self, data: bytes, dt_ns: int) -> CornerReport:
+        v = self.codec.decode(data)
+        if v is None:  # another layout (e.g. a hand-made message): the general path
             from rclpy.serialization import deserialize_message
-            msg = deserialize_message(data, JointState)
-            return (step_of(msg.header.stamp, dt_ns), float(msg.position[0]),
-                    float(msg.velocity[0]) if len(msg.velocity) else 0.0)
-        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]), float(v[3])
-
-    def decode_wrench(self, data: bytes, dt_ns: int) -> tuple[int, float, float]:
-        """(step, lateral force, normal force)."""
-        v = self.wrench.decode(data)
-        if v is None:
-            from rclpy.serialization import deserialize_message
-            msg = deserialize_message(data, WrenchStamped)
-            return (step_of(msg.header.stamp, dt_ns), msg.wrench.force.y, msg.wrench.force.z)
-        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]), float(v[3])
+            return corner_report(deserialize_message(data, MultiDOFJointState), dt_ns)
+        step = round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns)
+        return CornerReport(step, steer_angle((0.0, 0.0, v[5], v[6])), float(v[7]),
+                            float(v[9]), float(v[8]))
 
 
 class ImuIO:
@@ -413,7 +414,7 @@ class ImuIO:
 
 
 class Vector3IO:
-    """Stamped 3-vector (β, controller signals) -> serialised geometry_msgs/Vector3Stamped."""
+    """Stamped 3-vector (the controller signals) -> serialised geometry_msgs/Vector3Stamped."""
 
     def __init__(self) -> None:
         msg = Vector3Stamped()

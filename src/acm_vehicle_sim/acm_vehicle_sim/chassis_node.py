@@ -1,7 +1,7 @@
 """Chassis node: the clock master of the lockstep exchange.
 
-Publishes /clock, odometry, the gyro (sensor_msgs/Imu) and body slip β for step k, waits for
-all four corner modules' answers of step k (bounded wall time, then an error naming the
+Publishes /clock, odometry and the gyro (sensor_msgs/Imu) for step k, waits for all four
+corner modules' answers of step k (bounded wall time, then an error naming the
 corner), integrates to step k+1 and repeats. At the end it writes the recorded time series
 and the digest to ``result_file`` and exits.
 """
@@ -12,18 +12,17 @@ import math
 import sys
 import time
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, MultiDOFJointState
 
 from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.wire import CornerReport
 
-from .chassis_sim import ChassisSim
+from .chassis_sim import ChassisSim, warm_up
 from .results import RunResult
 
 
@@ -49,6 +48,12 @@ class ChassisNode(Node):
         self.params = params
         self.steps = round(duration / params.simulation.dt)
         self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed)
+        warm_up(params)  # kernels loaded now, not at the first step of the lockstep
+        # noop: middleware ceiling (acm-sim bench), the same messages with constants (the state
+        # stays the initial one, nothing is integrated or recorded).
+        self.noop = bool(self.declare_parameter("noop", False).value)
+        self.noop_state = self.sim.wire_state()
+        self.noop_step = 0
         self.dt_ns = params.simulation.dt_ns
 
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
@@ -56,22 +61,16 @@ class ChassisNode(Node):
                                                ros_io.qos(contract.CLOCK_QOS))
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
         self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
-        self.beta_pub = self.create_publisher(Vector3Stamped, contract.BODY_SLIP.name, lockstep)
-        # Per step and corner: (angle, rate) from the JointState, (F_N, F_y) from the wrench.
-        self.joints: dict[int, dict[int, tuple[float, float]]] = {}
-        self.wrenches: dict[int, dict[int, tuple[float, float]]] = {}
+        # Per step: the corner reports received so far, by corner index.
+        self.reports: dict[int, dict[int, CornerReport]] = {}
         # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
-        self.report_io = [ros_io.CornerReportIO(c.label) for c in CORNERS]
+        self.report_io = ros_io.CornerStateIO("")
         for c in CORNERS:
             self.create_subscription(
-                JointState, contract.corner_steer_state(c.label).name,
-                lambda data, i=int(c): self.on_joint(i, data), lockstep, raw=True)
-            self.create_subscription(
-                WrenchStamped, contract.corner_tire_wrench(c.label).name,
-                lambda data, i=int(c): self.on_wrench(i, data), lockstep, raw=True)
+                MultiDOFJointState, contract.corner_state(c.label).name,
+                lambda data, i=int(c): self.on_report(i, data), lockstep, raw=True)
         self.odom_io = ros_io.OdometryIO()
         self.imu_io = ros_io.ImuIO()
-        self.beta_io = ros_io.Vector3IO()
         self.clock_io = ros_io.ClockIO()
         self.started = False
         self.finished = False
@@ -92,10 +91,9 @@ class ChassisNode(Node):
         names = {n for n, _ in self.get_node_names_and_namespaces()}
         missing += [f"node {n!r}" for n in self.expected_nodes if n not in names]
         for c in CORNERS:
-            label = c.label
-            for topic in (contract.corner_steer_state(label), contract.corner_tire_wrench(label)):
-                if self.count_publishers(topic.name) < 1:
-                    missing.append(f"publisher of {topic.name}")
+            topic = contract.corner_state(c.label).name
+            if self.count_publishers(topic) < 1:
+                missing.append(f"publisher of {topic}")
         if self.odom_pub.get_subscription_count() < len(CORNERS):
             missing.append(f"{len(CORNERS)} subscribers of {contract.ODOM.name}")
         return missing
@@ -115,15 +113,14 @@ class ChassisNode(Node):
         if self.finished:
             return
         if now - self.t_wait > self.step_timeout:
-            k = self.sim.step
-            joints, wrenches = self.joints.get(k, {}), self.wrenches.get(k, {})
-            silent = [f"corner_{c.label}" for c in CORNERS
-                      if int(c) not in joints or int(c) not in wrenches]
+            k = self.current_step
+            reports = self.reports.get(k, {})
+            silent = [f"corner_{c.label}" for c in CORNERS if int(c) not in reports]
             self.fail(f"corner module(s) {', '.join(silent)} did not answer step {k} "
                       f"(t = {k * self.dt_ns * 1e-9:.3f} s) within {self.step_timeout:g} s")
         elif now - self.last_progress >= 1.0:
             self.last_progress = now
-            sim_t = self.sim.time_ns * 1e-9
+            sim_t = self.current_step * self.dt_ns * 1e-9
             print(f"progress sim_t={sim_t:.3f} wall_t={now - self.t_run:.3f} "
                   f"end_t={self.steps * self.dt_ns * 1e-9:.3f}", flush=True)
 
@@ -136,35 +133,40 @@ class ChassisNode(Node):
     # --- the lockstep ----------------------------------------------------------------------
     def publish_step(self) -> None:
         sim = self.sim
-        ns = sim.time_ns
         self.t_wait = time.monotonic()
+        if self.noop:
+            ns = self.noop_step * self.dt_ns
+            self.clock_pub.publish(self.clock_io.encode(ns))
+            self.odom_pub.publish(self.odom_io.encode(self.noop_state, ns))
+            self.imu_pub.publish(self.imu_io.encode(ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+            return
+        ns = sim.time_ns
         self.clock_pub.publish(self.clock_io.encode(ns))
         self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
         imu = sim.imu()
         self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
-        self.beta_pub.publish(self.beta_io.encode(ns, sim.beta()))
 
-    def on_joint(self, index: int, data: bytes) -> None:
-        step, angle, rate = self.report_io[index].decode_joint(data, self.dt_ns)
-        self.joints.setdefault(step, {})[index] = (angle, rate)
-        self.try_advance()
-
-    def on_wrench(self, index: int, data: bytes) -> None:
-        step, lateral, normal = self.report_io[index].decode_wrench(data, self.dt_ns)
-        self.wrenches.setdefault(step, {})[index] = (normal, lateral)
+    def on_report(self, index: int, data: bytes) -> None:
+        report = self.report_io.decode(data, self.dt_ns)
+        self.reports.setdefault(report.step, {})[index] = report
         self.try_advance()
 
     def try_advance(self) -> None:
-        k = self.sim.step
-        joints, wrenches = self.joints.get(k, {}), self.wrenches.get(k, {})
-        if self.finished or len(joints) < len(CORNERS) or len(wrenches) < len(CORNERS):
+        k = self.current_step
+        received = self.reports.get(k, {})
+        if self.finished or len(received) < len(CORNERS):
             return
-        reports = [CornerReport(k, *joints[i], *wrenches[i]) for i in range(len(CORNERS))]
-        del self.joints[k], self.wrenches[k]
-        for old in [s for s in self.joints if s < k]:
-            del self.joints[old]
-        for old in [s for s in self.wrenches if s < k]:
-            del self.wrenches[old]
+        reports = [received[i] for i in range(len(CORNERS))]
+        del self.reports[k]
+        for old in [s for s in self.reports if s < k]:
+            del self.reports[old]
+        if self.noop:
+            self.noop_step += 1
+            if k >= self.steps:
+                self.finish()
+            else:
+                self.publish_step()
+            return
         self.sim.record(reports)
         if k >= self.steps:
             self.finish()
@@ -175,6 +177,10 @@ class ChassisNode(Node):
             self.publish_when_due()
         else:
             self.publish_step()
+
+    @property
+    def current_step(self) -> int:
+        return self.noop_step if self.noop else self.sim.step
 
     def publish_when_due(self) -> None:
         if not self.paced_step_due:

@@ -127,3 +127,12 @@ class ChassisSim:
 
     def series(self) -> np.ndarray:
         return self._series[: self._recorded].copy()
+
+
+def warm_up(params: VehicleParams) -> None:
+    """Step a throwaway chassis so that its kernels are compiled/loaded before a run."""
+    sim = ChassisSim(params, steps=1)
+    reports = [CornerReport(0, 0.0, 0.0, 4000.0, 0.0) for _ in range(4)]
+    sim.record(reports)
+    sim.advance(reports)
+    sim.imu()

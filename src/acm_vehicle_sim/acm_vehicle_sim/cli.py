@@ -100,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "directory/bag)")
     run.add_argument("--no-bag", action="store_true", help="do not record")
     run.add_argument("--bag-storage", choices=("mcap", "sqlite3"), default="mcap")
+    run.add_argument("--noop", action="store_true",
+                     help="middleware ceiling: every node sends its messages with the model "
+                          "and the control law replaced by constants (see acm-sim bench)")
     run.add_argument("--rtf", type=_positive("--rtf"),
                      help="pace the graph to at most RTF x real time (default: flat out)")
     run.add_argument("--kill-at", type=_event("--kill-at", need_name=False), action="append",
@@ -179,8 +182,10 @@ def configure(args: argparse.Namespace) -> RunConfig:
 
 def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
     p = config.params
+    # No use_sim_time: every node stamps from the exchange step, none reads its ROS clock, so
+    # none needs a /clock subscription (one delivery per node and step saved).
     common: dict[str, object] = {
-        "use_sim_time": True,
+        "noop": bool(getattr(args, "noop", False)),
         "mu": p.environment.friction_coefficient,
         "speed": p.simulation.speed,
         "exchange_rate": p.simulation.exchange_rate,
@@ -427,6 +432,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         config = configure(args)
         result = run_graph(config, args) if args.command == "run" else simulate(config)
+        if getattr(args, "noop", False):  # nothing was simulated: only the exchange rate
+            rate = config.steps / result.wall_time_s
+            print(json.dumps({"mode": "graph-noop", "steps": config.steps,
+                              "wall_time_s": result.wall_time_s, "steps_per_s": rate})
+                  if args.json else f"noop graph: {config.steps} steps in "
+                  f"{result.wall_time_s:.3f} s, {rate:.0f} steps/s")
+            return 0
         print_summary(result.summarize(), args.json)
         return 0
     except (ParameterError, ValueError, LaunchError) as exc:

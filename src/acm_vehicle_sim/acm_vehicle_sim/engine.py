@@ -30,7 +30,7 @@ from acm_corner_modules.corner_module import F_NONE, actuate
 from acm_vehicle_model.actuator import saturate_command
 from acm_vehicle_model.chassis import N_STATES, rk4_into
 from acm_vehicle_model.corners import contact_forces
-from acm_vehicle_model.geometry import euler_to_quaternion
+from acm_vehicle_model.geometry import euler_to_quaternion, steer_angle_on_wire
 from acm_vehicle_model.jit import kernel, parallel_kernel, prange
 from yaw_controller.controllers import S_OFFSET, S_RAW, control_step
 
@@ -169,7 +169,8 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                                               actuators[i, 2])
             fn, fy, _ = contact_forces(corners[i], position, orientation, velocity, omega,
                                        angles[i])
-            loads[i, 0], loads[i, 1], loads[i, 2] = angles[i], fn, fy
+            # The angle as the chassis and the controller read it off the corner's state.
+            loads[i, 0], loads[i, 1], loads[i, 2] = steer_angle_on_wire(angles[i]), fn, fy
         row = series[k]
         row[0] = (k * dt_ns) * 1e-9
         row[1:1 + N_STATES] = x
@@ -186,7 +187,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 mem[new, S_OFFSET] = 0.0
             active = new
             h += 1
-        rear_angle = 0.5 * (angles[2] + angles[3])
+        rear_angle = 0.5 * (loads[2, 0] + loads[3, 0])
         yaw_rate = x[11]
         if yaw_noise[k] != 0.0:  # as ChassisSim.imu: no noise, no addition (keeps -0.0)
             yaw_rate = yaw_rate + yaw_noise[k]

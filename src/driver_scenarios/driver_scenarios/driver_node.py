@@ -22,6 +22,8 @@ class DriverNode(Node):
         params = ros_io.declare_vehicle_params(self)
         scenario = str(self.declare_parameter("scenario", "lane_change").value)
         self.manoeuvre = manoeuvres.get(scenario)
+        # noop: middleware ceiling (acm-sim bench), the same messages with constants.
+        self.noop = bool(self.declare_parameter("noop", False).value)
         self.dt_ns = params.simulation.dt_ns
         self.last_step = -1
         self.finished = False
@@ -40,7 +42,7 @@ class DriverNode(Node):
         if step <= self.last_step:
             return
         self.last_step = step
-        angle = self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
+        angle = 0.0 if self.noop else self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
         self.pub.publish(self.command_io.encode(SteerCommand(step, angle), self.dt_ns))
 
 

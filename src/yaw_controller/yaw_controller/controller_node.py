@@ -5,7 +5,7 @@
 It answers exchange step k once it has the gyro (sensor_msgs/Imu), the driver's front-steer
 command and both rear corners' steering states of step k. Configured but inactive it keeps
 computing — the estimator tracks the rear angle actually applied — and publishes only its
-analysis topics; active, it also publishes the rear-steer command. On activation it takes
+signals (Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command. On activation it takes
 over from the command in force (bumpless) and, if the previous controller left the latest
 step unanswered, answers it at once, so a swap never leaves the rear corners waiting.
 """
@@ -20,14 +20,15 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
-from sensor_msgs.msg import Imu, JointState
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
 from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.wire import SteerCommand
 
-from .controllers import ControllerInput, ControllerOutput, YawController, create
+from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
 from .gains import Design
 
 INITIAL_STATES = ("unconfigured", "inactive", "active")
@@ -48,6 +49,8 @@ class YawControllerNode(LifecycleNode):
         self.tau_r = float(self.declare_parameter("tau_r", 0.1).value)
         self.handover_time = float(self.declare_parameter("handover_time", 0.1).value)
         self.params = ros_io.declare_vehicle_params(self)
+        # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
+        self.noop = bool(self.declare_parameter("noop", False).value)
         self.dt_ns = self.params.simulation.dt_ns
         self.core: YawController | None = None
         self.active = False
@@ -59,6 +62,7 @@ class YawControllerNode(LifecycleNode):
         self.first_input: float | None = None
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
+        self.command_sub: Subscription | None = None
 
     # --- lifecycle ---------------------------------------------------------------------------
     def on_configure(self, state: State) -> TransitionCallbackReturn:
@@ -70,32 +74,40 @@ class YawControllerNode(LifecycleNode):
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
         self.command_pub = self.create_lifecycle_publisher(
             JointState, contract.REAR_STEER_CMD.name, lockstep)
-        self.error_pub = self.create_publisher(
-            Vector3Stamped, contract.controller_yaw_rate_error(self.get_name()).name, lockstep)
-        self.beta_pub = None if self.kind != "lqg" else self.create_publisher(
-            Vector3Stamped, contract.controller_beta_estimate(self.get_name()).name, lockstep)
+        self.signal_pub = self.create_publisher(
+            Vector3Stamped, contract.controller_signals(self.get_name()).name, lockstep)
         self.active_pub = self.create_publisher(
             String, contract.ACTIVE_CONTROLLER.name, ros_io.qos(contract.LATCHED_QOS))
         # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
         self.imu_io = ros_io.ImuIO()
         self.front_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
         self.rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
-        self.corner_io = {c: ros_io.CornerReportIO(c) for c in ("rl", "rr")}
+        self.corner_io = ros_io.CornerStateIO("")
         self.signal_io = ros_io.Vector3IO()
         self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True)
         self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
                                  lockstep, raw=True)
-        self.create_subscription(JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
-                                 lockstep, raw=True)
+        self.watch_commands(True)
         for corner in ("rl", "rr"):
             self.create_subscription(
-                JointState, contract.corner_steer_state(corner).name,
+                MultiDOFJointState, contract.corner_state(corner).name,
                 lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True)
         self.create_timer(0.05, self.try_step,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))  # JOIN_SETTLE_TIME
         self.get_logger().info(f"configured: {self.core.name} controller, "
                                f"dt = {self.params.simulation.dt:g} s")
         return TransitionCallbackReturn.SUCCESS
+
+    def watch_commands(self, on: bool) -> None:
+        """Follow the rear-steer command in force while inactive (to take over from it); the
+        active controller knows its own, and leaves its messages undelivered to itself."""
+        if on and self.command_sub is None:
+            self.command_sub = self.create_subscription(
+                JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
+                ros_io.qos(contract.LOCKSTEP_QOS), raw=True)
+        elif not on and self.command_sub is not None:
+            self.destroy_subscription(self.command_sub)
+            self.command_sub = None
 
     def make_core(self) -> YawController:
         if self.design_file:
@@ -108,8 +120,10 @@ class YawControllerNode(LifecycleNode):
             from .reference_model import ReferenceParams
             gains = design(self.params, ref=ReferenceParams(self.kr, self.tau_r),
                            p_gain=self.p_gain)
-        return create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
+        core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
                       handover_time=self.handover_time)
+        warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step
+        return core
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None
@@ -117,6 +131,7 @@ class YawControllerNode(LifecycleNode):
         previous = self.last_command_seen
         self.core.handover(None if previous is None else previous.angle)
         self.active = True
+        self.watch_commands(False)
         self.announce(self.get_name())
         out = self.last_output
         if out is not None and (previous is None or previous.step < out.step):
@@ -125,6 +140,7 @@ class YawControllerNode(LifecycleNode):
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
+        self.watch_commands(True)
         self.announce("none")
         return super().on_deactivate(state)
 
@@ -152,8 +168,8 @@ class YawControllerNode(LifecycleNode):
         self.store(cmd.step, "front", cmd.angle)
 
     def on_rear_angle(self, corner: str, data: bytes) -> None:
-        step, angle, _ = self.corner_io[corner].decode_joint(data, self.dt_ns)
-        self.store(step, corner, angle)
+        report = self.corner_io.decode(data, self.dt_ns)
+        self.store(report.step, corner, report.steer_angle)
 
     def on_rear_command(self, data: bytes) -> None:
         cmd = self.rear_io.decode(data, self.dt_ns)
@@ -198,15 +214,14 @@ class YawControllerNode(LifecycleNode):
         if not all(math.isfinite(x) for x in v.values()):
             self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
             return
-        out = self.core.step(ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"])))
+        out = (ControllerOutput(step, 0.0, 0.0, 0.0, None) if self.noop else
+               self.core.step(ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"]))))
         self.last_output = out
         if self.active:
             self.publish_command(out)
-        ns = step * self.dt_ns
-        self.error_pub.publish(self.signal_io.encode(ns, out.yaw_rate_desired,
-                                                     out.yaw_rate_error))
-        if out.beta_estimate is not None and self.beta_pub is not None:
-            self.beta_pub.publish(self.signal_io.encode(ns, out.beta_estimate))
+        beta = 0.0 if out.beta_estimate is None else out.beta_estimate
+        self.signal_pub.publish(self.signal_io.encode(step * self.dt_ns, out.yaw_rate_desired,
+                                                      out.yaw_rate_error, beta))
 
     def publish_command(self, out: ControllerOutput) -> None:
         self.command_pub.publish(

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acm_vehicle_model.jit import kernel
+from acm_vehicle_model.params import VehicleParams
 
 from .gains import Design
 from .reference_model import reference_update
@@ -159,3 +160,10 @@ def create(name: str, design: Design, *, max_angle: float,
         raise ValueError(f"controller: unknown {name!r}; choose one of "
                          f"{', '.join(CONTROLLERS)}") from None
     return cls(design, max_angle=max_angle, handover_time=handover_time)
+
+
+def warm_up(name: str, design: Design, params: VehicleParams) -> None:
+    """Step a throwaway controller so that its kernel is compiled/loaded before a run."""
+    core = create(name, design, max_angle=params.actuator_rear.max_angle)
+    core.handover(0.0)
+    core.step(ControllerInput(0, 0.0, 0.0, 0.0))
