@@ -67,3 +67,27 @@ def test_step_steer_reference_gain() -> None:
     gain = np.mean(x[final, 11]) / np.mean(0.5 * (x[final, 12] + x[final, 13]))
     assert gain == pytest.approx(THESIS_KR, rel=0.01)
     assert math.isfinite(gain)
+
+
+def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
+    """Vehicle i of a sweep (other μ, speed and controller beside it, padded arrays) gives
+    the digest ``simulate`` gives for its configuration alone."""
+    from acm_vehicle_sim import sweep
+
+    m = LaneChange(duration=2.0)
+    scenarios = sweep.grid(20)  # all three controllers at five speeds, two μ
+    designs: dict[float, object] = {}
+    result = sweep.sweep(PARAMS, m, scenarios, designs=designs)  # type: ignore[arg-type]
+    assert result.series.shape == (20, 401, len(result.series[0, 0]))
+    for i in (0, 1, 2, 8, 19):
+        s = scenarios[i]
+        config = RunConfig(PARAMS.with_overrides(mu=s.mu, speed=s.speed), m, 2.0,
+                           controller=s.controller, design=designs.get(s.speed))  # type: ignore[arg-type]
+        single = simulate(config)
+        assert result.digest(i) == single.digest, s
+        assert np.array_equal(result.series[i], single.series, equal_nan=True)
+    metrics = result.metrics()
+    assert np.isnan(metrics["yaw_rate_error_rms_deg_s"][0])  # no controller
+    assert np.all(metrics["yaw_rate_peak_deg_s"] > 0.0)
+    with pytest.raises(ValueError, match="at least one"):
+        sweep.grid(0)

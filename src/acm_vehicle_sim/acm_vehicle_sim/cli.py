@@ -131,6 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     soak.add_argument("--controller", choices=("none", *CONTROLLERS), default="lqg")
     soak.add_argument("--out", type=Path, default=DEFAULT_OUT)
     soak.add_argument("--json", action="store_true")
+    bench = sub.add_parser("bench", help="performance: graph, ceiling, in-process, batch, "
+                                         "controller step (one invocation)")
+    bench.add_argument("--json", action="store_true")
+    bench.add_argument("--smoke", action="store_true",
+                       help="every part once at a tiny size (checks the command, not speed)")
+    bench.add_argument("--out", type=Path, default=DEFAULT_OUT / "bench")
     des = sub.add_parser("design", help="write the design figures and the design file")
     des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
     return parser
@@ -425,6 +431,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "soak":
             from .soak import soak
             return soak(args)
+        if args.command == "bench":
+            from .bench import bench
+            return bench(args)
         if args.command == "design":
             from .evaluation import write_design
             for line in write_design(load(), args.out):

@@ -1,0 +1,183 @@
+"""`acm-sim bench`: every performance figure of the project from one invocation.
+
+- graph: the full node graph (4 corners, chassis, driver, LQG controller, bag recorder) on the
+  10 s ice lane change at 100, 200, 500 and 1000 Hz exchange: lockstep steps/s, real-time
+  factor, and whether its digest equals the in-process run's;
+- ceiling: the same processes and messages with the model and the control law replaced by
+  constants (``acm-sim run --noop``), at the default rate; the full graph's share of it;
+- in-process: the same lane change through the compiled engine, and CommonRoad's multi-body
+  model (BMW 320i, RK4 at 1 kHz) on the same manoeuvre, as the peer baseline;
+- batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
+  and wall time per scenario;
+- controller: one step of P and LQG (Kalman update included) through the Python API the
+  node calls, median and 99th percentile.
+
+Timings are wall-clock on a machine that should be otherwise idle; ``--smoke`` runs every
+part once at a tiny size (for CI: it checks that the command works, not the figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from acm_vehicle_model.params import VehicleParams, load
+from driver_scenarios.manoeuvres import get
+from yaw_controller.controllers import ControllerInput, create
+from yaw_controller.design import design
+from yaw_controller.gains import Design
+
+from . import sweep
+from .inprocess import RunConfig, simulate
+
+ICE = 0.07
+RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
+BATCH_SIZES = (1, 10, 100, 1000)
+
+
+def machine() -> dict[str, Any]:
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "load_average_1min": os.getloadavg()[0]}
+
+
+def controller_steps(gains: Design, params: VehicleParams, n: int) -> dict[str, Any]:
+    """Per-call time of ``YawController.step`` [µs] on a realistic input sequence."""
+    out: dict[str, Any] = {}
+    rng = np.random.default_rng(0)
+    inputs = [ControllerInput(k, float(r), float(f), float(d)) for k, (r, f, d) in
+              enumerate(rng.normal(0.0, 0.01, size=(n, 3)).tolist())]
+    for kind in ("p", "lqg"):
+        core = create(kind, gains, max_angle=params.actuator_rear.max_angle)
+        core.step(inputs[0])
+        times = []
+        clock = time.perf_counter_ns
+        for inp in inputs:
+            t0 = clock()
+            core.step(inp)
+            times.append(clock() - t0)
+        us = np.asarray(times) * 1e-3
+        out[kind] = {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+                     "calls": n}
+    return out
+
+
+def inprocess(params: VehicleParams, gains: Design, duration: float, reps: int
+              ) -> dict[str, Any]:
+    config = RunConfig(params.with_overrides(mu=ICE), get("lane_change"), duration,
+                       controller="lqg", design=gains)
+    simulate(config)  # caches loaded
+    walls = [simulate(config).wall_time_s for _ in range(reps)]
+    wall = statistics.median(walls)
+    return {"scenario": "lane_change, μ = 0.07, LQG", "sim_time_s": duration,
+            "wall_time_s": wall, "real_time_factor": duration / wall, "repetitions": reps}
+
+
+def commonroad(duration: float) -> dict[str, Any]:
+    from .commonroad_mb import run_lane_change
+
+    run = run_lane_change(duration=duration)
+    return {"model": "CommonRoad MB (commonroad-vehicle-models, BMW 320i), RK4 1 kHz",
+            "sim_time_s": run.sim_time_s, "wall_time_s": run.wall_time_s,
+            "real_time_factor": run.real_time_factor, "yaw_rate_peak_deg_s":
+            run.yaw_rate_peak_deg_s}
+
+
+def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> list[dict[str, Any]]:
+    manoeuvre = get("lane_change")
+    designs: dict[float, Design] = {}
+    sweep.sweep(params, manoeuvre, sweep.grid(15), duration=duration, designs=designs)  # warm
+    rows = []
+    for n in sizes:
+        result = sweep.sweep(params, manoeuvre, sweep.grid(n), duration=duration,
+                             designs=designs)
+        wall = result.pack_time_s + result.run_time_s
+        rows.append({"scenarios": n, "wall_time_s": wall, "engine_time_s": result.run_time_s,
+                     "aggregate_real_time_factor": n * result.sim_time_s / wall,
+                     "ms_per_scenario": 1e3 * wall / n})
+    return rows
+
+
+def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, Any]:
+    from .cli import build_parser, configure, run_graph
+
+    argv = ["run", "lane_change", "--mu", str(ICE), "--controller", "lqg", "--rate", str(rate),
+            "--duration", str(duration), "--out", str(out), *(["--noop"] if noop else [])]
+    args = build_parser().parse_args(argv)
+    config = configure(args)
+    result = run_graph(config, args)
+    row: dict[str, Any] = {"rate_hz": rate, "steps": config.steps,
+                           "wall_time_s": result.wall_time_s,
+                           "steps_per_s": config.steps / result.wall_time_s,
+                           "real_time_factor": duration / result.wall_time_s}
+    if not noop:
+        row["bit_identical_to_inprocess"] = result.digest == simulate(config).digest
+    return row
+
+
+def bench(args: argparse.Namespace) -> int:
+    smoke = args.smoke
+    duration = 1.0 if smoke else 10.0
+    params = load(None)
+    gains = design(params)
+    report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
+    report["controller_step"] = controller_steps(gains, params, 200 if smoke else 20000)
+    report["inprocess"] = inprocess(params, gains, duration, 1 if smoke else 5)
+    report["commonroad_mb"] = commonroad(duration)
+    report["inprocess"]["speedup_vs_commonroad_mb"] = (
+        report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
+    report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
+    rates = (200.0,) if smoke else RATES_HZ
+    report["graph"] = [graph(r, duration, noop=False, out=args.out) for r in rates]
+    ceiling = graph(200.0, duration, noop=True, out=args.out)
+    full = next(g for g in report["graph"] if g["rate_hz"] == 200.0)
+    report["ceiling"] = {**ceiling, "full_over_ceiling": full["steps_per_s"]
+                         / ceiling["steps_per_s"]}
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print_report(report)
+    return 0
+
+
+def print_report(r: dict[str, Any]) -> None:
+    m = r["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
+          f"load {m['load_average_1min']:.2f}")
+    print("\ngraph (4 corners + chassis + driver + LQG + recorder), ice lane change:")
+    print(f"  {'rate Hz':>8} {'steps':>6} {'wall s':>7} {'steps/s':>8} {'RTF':>6}  bit-identical")
+    for g in r["graph"]:
+        print(f"  {g['rate_hz']:8.0f} {g['steps']:6d} {g['wall_time_s']:7.2f} "
+              f"{g['steps_per_s']:8.0f} {g['real_time_factor']:6.2f}  "
+              f"{g['bit_identical_to_inprocess']}")
+    c = r["ceiling"]
+    print(f"  ceiling (noop, 200 Hz): {c['steps_per_s']:.0f} steps/s; full / ceiling "
+          f"{c['full_over_ceiling']:.2f}")
+    i, cr = r["inprocess"], r["commonroad_mb"]
+    print(f"\nin-process lane change (engine): {i['real_time_factor']:.0f}x real time "
+          f"({i['wall_time_s'] * 1e3:.1f} ms for {i['sim_time_s']:g} s)")
+    print(f"CommonRoad MB, same manoeuvre: {cr['real_time_factor']:.1f}x real time; "
+          f"ours is {i['speedup_vs_commonroad_mb']:.0f}x faster")
+    print("\nbatch sweeps (μ × speed × controller):")
+    print(f"  {'N':>5} {'wall s':>8} {'aggregate RTF':>14} {'ms/scenario':>12}")
+    for b in r["batch"]:
+        print(f"  {b['scenarios']:5d} {b['wall_time_s']:8.3f} "
+              f"{b['aggregate_real_time_factor']:14.0f} {b['ms_per_scenario']:12.3f}")
+    print("\ncontroller step (YawController.step):")
+    for kind, s in r["controller_step"].items():
+        print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs")

@@ -1,0 +1,27 @@
+"""`acm-sim bench --smoke`: every part of the benchmark runs and reports finite figures (the
+figures themselves are measured by `acm-sim bench`, never asserted in a test)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+
+def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
+    out = subprocess.run(["acm-sim", "bench", "--smoke", "--json", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=420, check=True).stdout
+    report = json.loads(out)
+    assert report["smoke"] is True
+    assert set(report["controller_step"]) == {"p", "lqg"}
+    for figure in (report["inprocess"]["real_time_factor"],
+                   report["inprocess"]["speedup_vs_commonroad_mb"],
+                   report["commonroad_mb"]["real_time_factor"],
+                   report["controller_step"]["lqg"]["p99_us"],
+                   report["ceiling"]["steps_per_s"], report["ceiling"]["full_over_ceiling"],
+                   *(b["aggregate_real_time_factor"] for b in report["batch"]),
+                   *(g["steps_per_s"] for g in report["graph"])):
+        assert math.isfinite(figure) and figure > 0.0
+    assert [b["scenarios"] for b in report["batch"]] == [1, 10]
+    assert all(g["bit_identical_to_inprocess"] for g in report["graph"])
