@@ -1,4 +1,5 @@
-"""The raw-CDR codecs of the hot paths write exactly what rclpy would and read it back."""
+"""The raw-CDR codecs of the hot paths write what rclpy would (padding aside: zeros, where
+rclpy leaves whatever its fresh buffer held) and read it back whatever the padding holds."""
 
 from __future__ import annotations
 
@@ -14,6 +15,14 @@ from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 DT = 5_000_000
+
+
+def rclpy_bytes(msg: object, garbage: int = 0) -> bytes:
+    """rclpy's serialisation with the padding set to ``garbage`` (0: as our codecs send it)."""
+    data = bytearray(serialize_message(msg))
+    for at in ros_io.cdr_padding(msg, len(data)):
+        data[at] = garbage
+    return bytes(data)
 STATE = ChassisState(step=1234, position=(30.1, -0.2, 0.55),
                      orientation=(0.001, -0.002, 0.3, 0.95), linear_velocity=(25.0, 0.01, -1e-3),
                      angular_velocity=(1e-4, -2e-4, 0.028))
@@ -24,8 +33,9 @@ def test_odometry_bytes_equal_rclpy_serialisation() -> None:
     data = io.encode(STATE, STATE.step * DT)
     msg = Odometry()
     ros_io.fill_odometry(msg, STATE, STATE.step * DT)
-    assert data == serialize_message(msg)
+    assert data == rclpy_bytes(msg)
     assert io.decode(data, DT) == STATE
+    assert io.codec.decode(rclpy_bytes(msg, 0xA5)) is not None  # another process's padding
     msg.child_frame_id = "another_frame"  # another layout: general path, same values
     assert io.decode(serialize_message(msg), DT) == STATE
 
@@ -34,7 +44,9 @@ def test_command_report_imu_vector_and_clock() -> None:
     cmd = SteerCommand(77, -0.00123)
     io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
     data = io.encode(cmd, DT)
-    assert data == serialize_message(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
+    assert data == rclpy_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
+    assert io.decode(rclpy_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT), 0x5A),
+                     DT) == cmd
     assert io.decode(data, DT) == cmd
     foreign = JointState(name=["x", "y"], position=[0.5, 0.7])  # e.g. a hand-made command
     foreign.header.stamp = ros_io.stamp(78 * DT)
@@ -44,8 +56,11 @@ def test_command_report_imu_vector_and_clock() -> None:
     contact = (1.3, 0.78, -0.55)
     rio = ros_io.CornerStateIO("fl", contact)
     state = rio.encode(report, DT)
-    assert state == serialize_message(ros_io.corner_msg("fl", report, DT, contact))
-    back = ros_io.CornerStateIO("rr").decode(state, DT)  # any reader: contact not checked
+    assert state == rclpy_bytes(ros_io.corner_msg("fl", report, DT, contact))
+    reader = ros_io.CornerStateIO("fl")  # without the contact point: a slot, not checked
+    assert reader.codec.decode(state) is not None  # the raw path
+    assert reader.codec.decode(rclpy_bytes(ros_io.corner_msg("fl", report, DT), 0xFF))
+    back = reader.decode(state, DT)
     assert back == CornerReport(9, steer_angle_on_wire(0.0035), 0.1, 3912.5, -240.25)
     assert back.steer_angle == pytest.approx(0.0035, rel=1e-15)
     msg = deserialize_message(state, MultiDOFJointState)

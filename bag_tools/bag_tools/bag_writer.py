@@ -23,9 +23,12 @@ from __future__ import annotations
 
 import struct
 import time
-from collections.abc import Mapping, Sequence
+from collections import Counter, defaultdict
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from io import BytesIO
+from itertools import chain
+from operator import itemgetter
 from pathlib import Path
 from typing import Literal, cast
 
@@ -39,14 +42,18 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.storage_mcap import (
     Channel,
     McapWriter,
+    PendingChunk,
     write_channel,
     write_record,
     write_string,
+    write_uint16,
     write_uint32,
+    write_uint64,
 )
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import Stores, get_typestore
@@ -54,9 +61,17 @@ from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
 STORAGES: dict[str, StoragePlugin] = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-CUSTOM_DATA_RECORD = "bag_tools"
+CUSTOM_DATA_RECORD = "bag_tools"  # name of the MCAP metadata record with the custom data
 # MCAP Message record: opcode, length, channel id, sequence, log time, publish time.
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # name of the MCAP metadata record with the custom data
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size  # 31 bytes before the data
+# MCAP Chunk record up to the compression string: opcode, length, message start / end time,
+# uncompressed size, uncompressed CRC (0: none), compression string length.
+_CHUNK_HEAD = struct.Struct("<BQQQQII")
+_CHUNK_LIMIT = 2**20  # rosbags closes a chunk once it holds more than 1 MiB
+_SQLITE_INSERT = "INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)"
+# A received message as the recorder queues it: (topic, receive time ns, raw CDR).
+Pending = tuple[str, int, bytes]
 BAG_VERSION: Literal[9] = 9
 # Topics of every ROS graph that say nothing about the run (recorded only on request).
 ROS_INTERNAL_TOPICS = frozenset({"/rosout", "/parameter_events"})
@@ -129,6 +144,93 @@ class FlushingMcapWriter(McapWriter):
         if bio.tell() > 2**20:
             self.close_chunk()
 
+    def write_batch(self, pending: Sequence[Pending], ids: Mapping[str, int]) -> None:
+        """``write`` for each message of ``pending`` (topic -> channel id by ``ids``), in
+        order: the same bytes and chunks, without a call, a BytesIO write and several
+        attribute updates per message. ``channel_stats`` is left to the caller."""
+        chunk = self.chunk
+        msgs = chunk.msgs
+        lo, hi = chunk.message_start_time, chunk.message_end_time
+        pos = chunk.bio.tell()
+        parts: list[bytes] = []
+        append = parts.append
+        pack = _MESSAGE_HEAD.pack
+        for topic, timestamp, data in pending:
+            cid = ids[topic]
+            size = len(data)
+            msgs[cid].append((timestamp, pos))
+            append(pack(0x05, 22 + size, cid, 0, timestamp, timestamp))
+            append(data)
+            pos += _MESSAGE_HEAD_SIZE + size
+            if timestamp < lo:
+                lo = timestamp
+            if timestamp > hi:
+                hi = timestamp
+            if pos > _CHUNK_LIMIT:
+                self._end_batch(chunk, parts, lo, hi)
+                chunk = self.chunk
+                msgs = chunk.msgs
+                lo, hi = chunk.message_start_time, chunk.message_end_time
+                pos = chunk.bio.tell()
+                parts.clear()
+        if parts:
+            chunk.bio.write(b"".join(parts))
+            self._set_times(chunk, lo, hi)
+
+    def _end_batch(self, chunk: PendingChunk, parts: list[bytes], lo: int, hi: int) -> None:
+        chunk.bio.write(b"".join(parts))
+        self._set_times(chunk, lo, hi)
+        self.close_chunk()
+
+    def _set_times(self, chunk: PendingChunk, lo: int, hi: int) -> None:
+        chunk.message_start_time, chunk.message_end_time = lo, hi
+        if lo < self.message_start_time:
+            self.message_start_time = lo
+        if hi > self.message_end_time:
+            self.message_end_time = hi
+
+    def close_chunk(self) -> None:
+        """As rosbags' ``close_chunk`` (the same bytes), but each channel's Message Index
+        record is packed in one call instead of two writes per message, and the chunk's
+        records go to the file without another copy."""
+        chunk = self.chunk
+        bio = self.bio
+        records = chunk.bio.getvalue()
+        compressed = self.compressor(records)
+        compression = self.compression.encode()
+        chunk_start = bio.tell()
+        bio.write(_CHUNK_HEAD.pack(
+            0x06, 8 + 8 + 8 + 4 + 4 + len(compression) + 8 + len(compressed),
+            chunk.message_start_time, chunk.message_end_time, len(records), 0,
+            len(compression)))
+        bio.write(compression)
+        bio.write(struct.pack("<Q", len(compressed)))
+        bio.write(compressed)
+        chunk_end = bio.tell()
+
+        offsets: list[tuple[int, int]] = []
+        for cid, msgs in chunk.msgs.items():
+            offsets.append((cid, bio.tell()))
+            n = len(msgs)
+            bio.write(struct.pack(f"<BQHI{2 * n}Q", 0x07, 6 + 16 * n, cid, 16 * n,
+                                  *chain.from_iterable(msgs)))
+
+        rec = BytesIO()  # the Chunk Index record, written by ``close``
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
+        write_uint64(rec, chunk_start)
+        write_uint64(rec, chunk_end - chunk_start)
+        write_uint32(rec, len(offsets) * 10)
+        for cid, offset in offsets:
+            write_uint16(rec, cid)
+            write_uint64(rec, offset)
+        write_uint64(rec, bio.tell() - chunk_end)
+        write_string(rec, self.compression)
+        write_uint64(rec, len(compressed))
+        write_uint64(rec, len(records))
+        self.chunks.append(rec)
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
     def flush(self) -> None:
         """Close the pending chunk if it holds a message, then hand the file to the OS."""
         if self.chunk.msgs:
@@ -151,6 +253,11 @@ class CommittingSqlite3Writer(Sqlite3Writer):
                             (BAG_VERSION, stream.getvalue().decode()))
         self.conn.commit()
 
+    def write_batch(self, pending: Sequence[Pending], ids: Mapping[str, int]) -> None:
+        """``write`` for each message of ``pending``, in order: the same rows."""
+        self.cursor.executemany(_SQLITE_INSERT, [(ids[topic], timestamp, data)
+                                                 for topic, timestamp, data in pending])
+
     def flush(self) -> None:
         self.conn.commit()
 
@@ -172,6 +279,29 @@ class CrashSafeWriter(Writer):
         storage = self.storage
         if isinstance(storage, FlushingMcapWriter | CommittingSqlite3Writer):
             storage.write_custom_data(self.custom_data)
+
+    def write_batch(self, pending: Sequence[Pending], ids: Mapping[str, int]) -> None:
+        """``write`` for each message of ``pending`` (every topic registered, ``ids``: topic
+        -> connection id): the storage writes them in one go, the counts and the time span
+        are updated per topic / per batch instead of per message."""
+        storage = self.storage
+        if not pending:
+            return
+        if not isinstance(storage, FlushingMcapWriter | CommittingSqlite3Writer):
+            raise WriterError("Bag was not opened.")
+        if self.compression_mode != CompressionMode.NONE:
+            raise WriterError("write_batch: compressed bags are not supported")
+        storage.write_batch(pending, ids)
+        per_topic = Counter(map(itemgetter(0), pending))
+        stats = storage.channel_stats if isinstance(storage, FlushingMcapWriter) else None
+        for topic, count in per_topic.items():
+            cid = ids[topic]
+            self.counts[cid] += count
+            if stats is not None:
+                stats[cid] += count
+        times = list(map(itemgetter(1), pending))
+        self.min_timestamp = min(self.min_timestamp, min(times))
+        self.max_timestamp = max(self.max_timestamp, max(times))
 
 
 def make_qos(history: int, depth: int, reliability: int, durability: int, deadline_ns: int,
@@ -222,21 +352,56 @@ def subscription_qos(offered: Sequence[Qos], min_depth: int = 1000) -> Subscript
     return SubscriptionQos(reliable, latched, depth)
 
 
-@dataclass
-class TopicStats:
-    msgtype: str
-    count: int = 0
-    first_ns: int = 0
-    last_ns: int = 0
+class ReceiveQueue:
+    """The recorder's per-message hot path, kept to one clock read, one append and one
+    comparison: each subscription's callback (``callback(topic)``) queues ``(topic, receive
+    time, raw CDR)`` — the receive time is the wall clock (ns) in the callback, as before —
+    and calls ``on_due`` once that time reaches ``due[0]`` (the next flush, wall clock ns),
+    which writes the queue to the bag (``take``) and flushes it. The flush check in the
+    message path keeps the flush period when the recorder is busy (a timer event waits in
+    the executor's queue behind the messages); a timer covers the idle case."""
+
+    def __init__(self, on_due: Callable[[], None]) -> None:
+        self.pending: list[Pending] = []
+        self.due = [0]  # wall clock ns; a list so that the callbacks see updates
+        self.on_due = on_due
+        self.taken = 0
+
+    def callback(self, topic: str) -> Callable[[bytes], None]:
+        # Closure variables, not default arguments: rclpy reads a callback that binds two
+        # positional arguments as one that wants the message info.
+        append = self.pending.append
+        due = self.due
+        on_due = self.on_due
+        now = time.time_ns
+
+        def on_message(data: bytes) -> None:
+            t = now()
+            append((topic, t, data))
+            if t >= due[0]:
+                on_due()
+        return on_message
+
+    def take(self) -> list[Pending]:
+        """Everything queued, oldest first; the queue is then empty."""
+        pending = self.pending
+        batch = pending[:]
+        pending.clear()  # the same list: the callbacks hold its ``append``
+        self.taken += len(batch)
+        return batch
+
+    def received(self) -> int:
+        """Messages received so far (queued or taken)."""
+        return self.taken + len(self.pending)
 
 
 class BagRecorder:
     """Everything the recorder node does with a bag, without ROS: add topics, write raw CDR
-    with a receive timestamp, flush when ``flush_period`` has passed, close with counts.
+    with a receive timestamp (``write``, or ``write_batch`` for a queue of them), flush,
+    close with counts.
 
-    ``flush_if_due`` is called after every write and from a timer: with the EventsExecutor a
-    timer event waits in the same queue as the messages, so a timer alone would flush late
-    exactly when the recorder is busy; checking in the write path keeps the period."""
+    ``flush_due`` says when ``flush_period`` has passed since the last ``flush`` (steady
+    clock; the recorder's flush timer asks it); ``flush`` resets it."""
 
     def __init__(self, path: Path, storage: str = "mcap",
                  custom_data: Mapping[str, str] | None = None,
@@ -256,7 +421,7 @@ class BagRecorder:
         self.writer.open()
         self.writer.write_custom_data()
         self.connections: dict[str, Connection] = {}
-        self.stats: dict[str, TopicStats] = {}
+        self.ids: dict[str, int] = {}  # topic -> connection id
         self.hash_mismatches: dict[str, tuple[str, str]] = {}
         self.closed = False
 
@@ -272,10 +437,11 @@ class BagRecorder:
             msgdef, store_hash = "", ""
         if type_hash and store_hash and type_hash != store_hash:
             self.hash_mismatches[topic] = (type_hash, store_hash)
-        self.connections[topic] = self.writer.add_connection(
+        connection = self.writer.add_connection(
             topic, msgtype, msgdef=msgdef, rihs01=type_hash or store_hash or "RIHS01_unknown",
             offered_qos_profiles=list(offered))
-        self.stats[topic] = TopicStats(msgtype)
+        self.connections[topic] = connection
+        self.ids[topic] = connection.id
 
     def add_offered_qos(self, topic: str, offered: Sequence[Qos]) -> None:
         """More publishers on a known topic: their QoS go into metadata.yaml at close."""
@@ -286,11 +452,10 @@ class BagRecorder:
 
     def write(self, topic: str, receive_ns: int, data: bytes | memoryview) -> None:
         self.writer.write(self.connections[topic], receive_ns, data)
-        s = self.stats[topic]
-        if s.count == 0:
-            s.first_ns = receive_ns
-        s.count += 1
-        s.last_ns = receive_ns
+
+    def write_batch(self, pending: Sequence[Pending]) -> None:
+        """``write`` for each ``(topic, receive ns, data)`` in order (every topic added)."""
+        self.writer.write_batch(pending, self.ids)
 
     def flush(self) -> None:
         if not self.closed:
@@ -298,14 +463,21 @@ class BagRecorder:
             self.flushes += 1
         self.next_flush_ns = time.monotonic_ns() + self.flush_period_ns
 
+    def flush_due(self) -> bool:
+        return time.monotonic_ns() >= self.next_flush_ns
+
     def flush_if_due(self) -> None:
-        if time.monotonic_ns() >= self.next_flush_ns:
+        if self.flush_due():
             self.flush()
+
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic, by topic name."""
+        counts = self.writer.counts
+        return {topic: counts[cid] for topic, cid in sorted(self.ids.items())}
 
     def close(self) -> dict[str, int]:
         """Write the summary / commit and metadata.yaml; the per-topic message counts."""
         if not self.closed:
             self.closed = True
             self.writer.close()
-        return {topic: s.count for topic, s in sorted(self.stats.items())}
-
+        return self.counts()

@@ -13,6 +13,8 @@ still arrives), keep-last 1000; a publisher that offers less makes it re-subscri
 
 Bag timestamps are the receive time (wall clock, ns, taken in the callback: the EventsExecutor
 gives no message info), as rosbag2 does; the analysis tools use the header stamps (sim time).
+The callback only queues ``(topic, receive time, bytes)`` (``bag_writer.ReceiveQueue``); the
+queue goes to the bag in one batch every 0.1 s and at each flush.
 metadata.yaml keeps each topic's RIHS01 type hash (from the publisher) and the publishers'
 offered QoS. ``flush_period`` (s): the bag is flushed (MCAP chunk closed / sqlite3 committed)
 at least that often, so a SIGKILL loses at most about that much.
@@ -34,6 +36,7 @@ import json
 import math
 import signal
 import time
+from operator import itemgetter
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -50,9 +53,11 @@ from .bag_writer import (
     ROS_INTERNAL_TOPICS,
     STORAGES,
     BagRecorder,
+    ReceiveQueue,
     SubscriptionQos,
     make_qos,
     subscription_qos,
+    typestore,
 )
 from .topics import contract_topics, startup_topics
 
@@ -89,6 +94,8 @@ class RecorderNode(Node):
         self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
         self.ignored: set[str] = set()
         self.bag: BagRecorder | None = None
+        self.queue = ReceiveQueue(self.flush_now)
+        self.finished = False
         # First thing after the node exists (a chassis may wait for the node's name): the
         # readers buffer from now on; callbacks run only once the bag is open and spinning.
         if bool(self.declare_parameter("contract_topics", True).value):
@@ -135,11 +142,13 @@ class RecorderNode(Node):
         self.refresh_every = max(1, round(1.0 / discovery))
         self.last_message = time.monotonic()
         self.received = False
+        self.seen = 0  # messages received as of the last check_drain
         self.stop_requested: float | None = None
-        self.finished = False
         self.exit_code = 0
+        typestore()  # loaded now (~1 s), not at the first add_topic with the graph running
         # Last: nothing below can fail, so an opened bag is always closed in destroy_node.
         self.bag = BagRecorder(Path(bag_path).absolute(), storage, custom, self.flush_period)
+        self.queue.due[0] = time.time_ns() + self.bag.flush_period_ns
         self.get_logger().info(f"recording to {self.bag.path} ({storage}), custom data {custom}")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery, self.discover, clock=steady)
@@ -181,8 +190,7 @@ class RecorderNode(Node):
         if old is not None:
             self.destroy_subscription(old[0])
         self.subs[topic] = (self.create_subscription(
-            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True),
-            sq, msgtype)
+            cls, topic, self.queue.callback(topic), qos, raw=True), sq, msgtype)
 
     def discover(self) -> None:
         """New topics with a publisher: subscribe; known ones: keep the offered QoS up to date
@@ -205,6 +213,7 @@ class RecorderNode(Node):
             if len(types) != 1 or (topic in self.subs and types[0] != self.subs[topic][2]):
                 self.get_logger().warning(f"{topic}: type(s) {types}; not recorded")
                 self.ignored.add(topic)
+                self.write_pending()  # what it delivered so far is recorded, as it was before
                 old = self.subs.pop(topic, None)
                 if old is not None:
                     self.destroy_subscription(old[0])
@@ -228,33 +237,73 @@ class RecorderNode(Node):
 
     def add_to_bag(self, topic: str, msgtype: str, offered: list[Any], type_hash: str) -> None:
         assert self.bag is not None
+        # What arrived before goes in first: the channel record lands where it did when every
+        # message was written in its callback (just before the topic's first message).
+        self.write_pending()
+        if topic in self.bag.ids:
+            return  # a queued message of the topic has just added it
         self.bag.add_topic(topic, msgtype, offered, type_hash)
         if topic in self.bag.hash_mismatches:
             self.get_logger().warning(f"{topic}: publisher type hash {type_hash} differs from "
                                       f"the Jazzy type store's; decoding may fail")
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        receive_ns = time.time_ns()
-        if self.bag is not None:
-            if topic not in self.bag.connections:  # before discovery saw the publisher
-                infos = self.get_publishers_info_by_topic(topic)
-                self.publisher_count[topic] = len(infos)
-                self.add_to_bag(topic, self.subs[topic][2],
-                                [_offered(i.qos_profile) for i in infos],
-                                str(infos[0].topic_type_hash) if infos else "")
-            self.bag.write(topic, receive_ns, data)
-            self.bag.flush_if_due()
-            self.last_message = time.monotonic()
-            self.received = True
+    def add_subscribed_topic(self, topic: str) -> None:
+        """A message arrived before discovery saw the publisher: add the topic now."""
+        infos = self.get_publishers_info_by_topic(topic)
+        self.publisher_count[topic] = len(infos)
+        self.add_to_bag(topic, self.subs[topic][2], [_offered(i.qos_profile) for i in infos],
+                        str(infos[0].topic_type_hash) if infos else "")
 
-    # --- flushing and stopping --------------------------------------------------------------
+    # --- writing and flushing ---------------------------------------------------------------
+    def write_pending(self) -> None:
+        """Write what the callbacks queued, in arrival order (no flush)."""
+        batch = self.queue.take()
+        bag = self.bag
+        if bag is None or not batch:
+            return  # bag None: closed, nothing can be written any more
+        unknown = set(map(itemgetter(0), batch)).difference(bag.ids)
+        if not unknown:
+            bag.write_batch(batch)
+            return
+        dropped = {t for t in unknown if t not in self.subs}  # since ignored, never added
+        if dropped:
+            batch = [m for m in batch if m[0] not in dropped]
+            unknown -= dropped
+        start = 0
+        for i, (topic, _, _) in enumerate(batch):
+            if topic in unknown:  # its first message: the topic goes in right before it
+                unknown.discard(topic)
+                bag.write_batch(batch[start:i])
+                start = i
+                self.add_subscribed_topic(topic)
+                if not unknown:
+                    break
+        bag.write_batch(batch[start:])
+
+    def flush_now(self) -> None:
+        """Write what the callbacks queued and flush the bag (MCAP chunk / sqlite3 commit)."""
+        self.write_pending()
+        bag = self.bag
+        if bag is not None:
+            bag.flush()
+            self.queue.due[0] = time.time_ns() + bag.flush_period_ns
+
     def flush(self) -> None:
-        if self.bag is not None:
-            self.bag.flush_if_due()
+        """Timer (0.1 s): flush when the period has passed without a message doing it; else
+        write the queue into the bag anyway, so that it holds ~0.1 s, whatever the period."""
+        if self.bag is not None and self.bag.flush_due():
+            self.flush_now()
+        else:
+            self.write_pending()
+
+    def finish(self, exit_code: int | None = None) -> None:
+        if exit_code is not None:
+            self.exit_code = exit_code
+        self.finished = True
 
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
         if self.stop_requested is not None:
-            self.finished = True  # second signal: close now
+            self.finish()  # second signal: close now
         else:
             self.stop_requested = time.monotonic()
 
@@ -276,21 +325,27 @@ class RecorderNode(Node):
 
     def check_drain(self) -> None:
         now = time.monotonic()
+        received = self.queue.received()
+        if received != self.seen:  # new messages since the last check (every 50 ms)
+            self.seen = received
+            self.last_message = now
+            self.received = True
         if self.stop_requested is None:
             if self.received and now - self.last_message > self.idle_timeout:
                 self.get_logger().error(f"no message for {self.idle_timeout:g} s: the graph "
                                         "is gone; closing the bag and exiting")
-                self.exit_code = 4
-                self.finished = True
+                self.finish(4)
             return
         if (now - self.last_message >= self.drain_idle
                 or now - self.stop_requested >= self.drain_timeout):
-            self.finished = True
+            self.finish()
 
     def destroy_node(self) -> None:
         if self.ready_node is not None:
             self.ready_node.destroy_node()
             self.ready_node = None
+        if self.bag is not None:
+            self.flush_now()  # what was received up to now
         bag, self.bag = self.bag, None
         if bag is not None:
             counts = bag.close()

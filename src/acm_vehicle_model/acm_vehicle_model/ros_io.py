@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -21,6 +22,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 
 from . import contract
@@ -181,7 +183,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create and spin a node; parameter errors exit with code 2 and one clear line.
 
     SIGINT and SIGTERM end the spin loop between callbacks (never inside one), then the node
-    is destroyed and the context shut down, so every process leaves cleanly.
+    is destroyed and the context shut down, so every process leaves cleanly. The executor
+    spins in slices of 0.1 s (``spin_until_future_complete`` on a future nobody completes),
+    not one ``spin_once`` per event: a Python loop iteration per message was a quarter of a
+    node's own CPU time. A node ends by setting ``finished`` (seen within 0.1 s).
     """
     stop: list[int] = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -196,8 +201,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             return 2
         executor = _executor()
         executor.add_node(node)
+        never: Future = Future()
         while not stop and rclpy.ok() and not getattr(node, "finished", False):
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(never, timeout_sec=0.1)
         return int(getattr(node, "exit_code", 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
@@ -205,9 +211,25 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
         if node is not None:
+            if rclpy.ok():
+                _let_readers_take(node)
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
+
+
+def _let_readers_take(node: Node, timeout: float = 0.5) -> None:
+    """Wait (bounded) until every matched reader has acknowledged what this node published:
+    a process that exits with samples unacknowledged takes them along (the recorder, which
+    reads outside the lockstep, would miss a run's last steps)."""
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    for publisher in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return
+        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 def _executor() -> rclpy.executors.Executor:
@@ -230,7 +252,9 @@ class RawCodec:
     (no Python message objects, no rclpy serialisation) and ``decode`` reads them back — after
     checking that every byte outside the slots matches the template (same frame ids, names and
     array lengths); a message of another layout returns ``None`` and the caller takes the
-    general path. The bytes are exactly what rclpy would send, so all numbers stay bit-equal.
+    general path. The bytes are what rclpy would send, so all numbers stay bit-equal, except
+    for the CDR alignment padding: rclpy leaves it as it finds it in a fresh buffer (so it
+    differs from process to process), the template has zeros there and ``decode`` ignores it.
     """
 
     _KINDS = {"d": "<d", "i": "<i", "I": "<I"}  # float64, int32, uint32
@@ -253,20 +277,26 @@ class RawCodec:
             if at < 0 or data.find(needle, at + 1) >= 0:
                 raise RuntimeError(f"RawCodec: cannot locate {path} in {self.msg_type.__name__}")
             offsets.append((at, fmt))
-        self.template = serialize_message(template)
+        data = bytearray(serialize_message(template))
+        padding = set(cdr_padding(template, len(data)))
+        for at in padding:
+            data[at] = 0
+        self.template = bytes(data)
         order = sorted(range(len(offsets)), key=lambda i: offsets[i][0])
         self._offsets = offsets
-        layout, pos, self._fixed = "<", 0, []
+        layout, pos, gaps = "<", 0, []
         for i in order:
             at, fmt = offsets[i]
             if at > pos:
                 layout += f"{at - pos}x"
-                self._fixed.append((pos, at))
+                gaps.append((pos, at))
             layout += fmt[1]
             pos = at + struct.calcsize(fmt)
         if pos < len(self.template):
-            self._fixed.append((pos, len(self.template)))
+            gaps.append((pos, len(self.template)))
             layout += f"{len(self.template) - pos}x"
+        # Bytes that must match the template: outside the slots and outside the padding.
+        self._fixed = [run for start, end in gaps for run in _runs(start, end, padding)]
         self._struct = struct.Struct(layout)
         self._inverse = [order.index(i) for i in range(len(order))]
         self._packers = [(struct.Struct(fmt).pack_into, at) for at, fmt in offsets]
@@ -286,6 +316,64 @@ class RawCodec:
                 return None
         raw = self._struct.unpack(data)
         return tuple(raw[j] for j in self._inverse)
+
+
+_CDR_SIZES = {"boolean": 1, "octet": 1, "char": 1, "int8": 1, "uint8": 1, "int16": 2,
+              "uint16": 2, "int32": 4, "uint32": 4, "float": 4, "int64": 8, "uint64": 8,
+              "double": 8}
+
+
+def cdr_padding(msg: object, size: int) -> list[int]:
+    """Byte offsets of the alignment padding in ``msg`` serialised as CDR (after the 4-byte
+    encapsulation header; primitives aligned to their size, strings and sequences to their
+    uint32 length, an array of primitives to its element size), and of any trailing bytes up
+    to ``size``."""
+    from rosidl_parser.definition import AbstractSequence, AbstractString, Array, BasicType
+
+    pad: list[int] = []
+
+    def align(pos: int, n: int) -> int:
+        while (pos - 4) % n:
+            pad.append(pos)
+            pos += 1
+        return pos
+
+    def field(kind: object, value: Any, pos: int) -> int:
+        if isinstance(kind, BasicType):
+            n = _CDR_SIZES[kind.typename]
+            return align(pos, n) + n
+        if isinstance(kind, AbstractString):
+            return align(pos, 4) + 4 + len(value.encode()) + 1
+        if isinstance(kind, AbstractSequence | Array):
+            if isinstance(kind, AbstractSequence):
+                pos = align(pos, 4) + 4
+            if isinstance(kind.value_type, BasicType):  # Fast CDR aligns even when empty
+                pos = align(pos, _CDR_SIZES[kind.value_type.typename])
+            for element in value:
+                pos = field(kind.value_type, element, pos)
+            return pos
+        return message(value, pos)  # a nested message
+
+    def message(m: Any, pos: int) -> int:
+        for name, kind in zip(m.__slots__, type(m).SLOT_TYPES, strict=False):
+            pos = field(kind, getattr(m, name), pos)
+        return pos
+
+    end = message(msg, 4)
+    return [*pad, *range(end, size)]
+
+
+def _runs(start: int, end: int, skip: set[int]) -> list[tuple[int, int]]:
+    """[start, end) without the offsets in ``skip``, as maximal (start, end) runs."""
+    runs, run_start = [], start
+    for at in range(start, end):
+        if at in skip:
+            if at > run_start:
+                runs.append((run_start, at))
+            run_start = at + 1
+    if end > run_start:
+        runs.append((run_start, end))
+    return runs
 
 
 def _get(obj: object, path: str) -> object:
@@ -364,8 +452,9 @@ class CommandIO:
 
 
 class CornerStateIO:
-    """CornerReport <-> serialised MultiDOFJointState (``corner_msg``); the reader gets the
-    steering angle back as ``steer_angle_on_wire`` of the one sent."""
+    """CornerReport <-> serialised MultiDOFJointState (``corner_msg``) of one corner (its
+    joint name is part of the layout: a reader needs the codec of the corner it listens
+    to); the reader gets the steering angle back as ``steer_angle_on_wire`` of the one sent."""
 
     def __init__(self, corner: str, contact: Vec3 = (0.0, 0.0, 0.0)) -> None:
         self.contact = contact

@@ -64,7 +64,7 @@ class ChassisNode(Node):
         # Per step: the corner reports received so far, by corner index.
         self.reports: dict[int, dict[int, CornerReport]] = {}
         # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
-        self.report_io = ros_io.CornerStateIO("")
+        self.report_io = [ros_io.CornerStateIO(c.label) for c in CORNERS]
         for c in CORNERS:
             self.create_subscription(
                 MultiDOFJointState, contract.corner_state(c.label).name,
@@ -147,7 +147,7 @@ class ChassisNode(Node):
         self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
 
     def on_report(self, index: int, data: bytes) -> None:
-        report = self.report_io.decode(data, self.dt_ns)
+        report = self.report_io[index].decode(data, self.dt_ns)
         self.reports.setdefault(report.step, {})[index] = report
         self.try_advance()
 

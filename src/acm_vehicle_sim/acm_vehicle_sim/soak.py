@@ -51,11 +51,11 @@ class Sampler:
         if not self.progress or p["wall_t"] > self.progress[-1][0]:
             self.progress.append((p["wall_t"], p["sim_t"]))
         for process in graph.processes:
-            if process.popen.poll() is None:
-                self.samples.setdefault(process.spec.name, []).append(
-                    (now, p["sim_t"], rss_kib(process.popen.pid)))
+            rss = rss_kib(process.popen.pid) if process.popen.poll() is None else 0
+            if rss > 0:  # 0: the process is exiting (its memory is already gone)
+                self.samples.setdefault(process.spec.name, []).append((now, p["sim_t"], rss))
 
-    def report(self, sim_time: float) -> dict[str, object]:
+    def report(self, sim_time: float, dt: float) -> dict[str, object]:
         warm = min(60.0, 0.1 * sim_time)
         memory = {}
         for name, rows in self.samples.items():
@@ -66,7 +66,7 @@ class Sampler:
             memory[name] = {"rss_after_warmup_mib": start / 1024, "rss_end_mib": end / 1024,
                             "growth_pct": 100.0 * (end - start) / start}
         prog = np.array(self.progress)
-        rates = np.diff(prog[:, 1]) / np.diff(prog[:, 0]) / 0.005 if len(prog) > 2 else np.array([])
+        rates = np.diff(prog[:, 1]) / np.diff(prog[:, 0]) / dt if len(prog) > 2 else np.array([])
         steady = rates[prog[1:, 1] >= warm] if len(rates) else rates
         return {
             "sim_time_s": sim_time,
@@ -94,8 +94,10 @@ def soak(args: argparse.Namespace) -> int:
             "--out", str(args.out), "--timeout", str(max(600.0, 10.0 * args.sim_time))]
     run_args = build_parser().parse_args(argv)
     sampler = Sampler()
-    result = run_graph(configure(run_args), run_args, monitor=sampler)
-    report = {**sampler.report(args.sim_time), "wall_time_s": result.wall_time_s,
+    config = configure(run_args)
+    result = run_graph(config, run_args, monitor=sampler)
+    report = {**sampler.report(args.sim_time, config.params.simulation.dt),
+              "wall_time_s": result.wall_time_s,
               "steps": int(len(result.series) - 1), "digest": result.digest}
     if args.json:
         print(json.dumps(report))

@@ -82,7 +82,7 @@ class YawControllerNode(LifecycleNode):
         self.imu_io = ros_io.ImuIO()
         self.front_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
         self.rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
-        self.corner_io = ros_io.CornerStateIO("")
+        self.corner_io = {c: ros_io.CornerStateIO(c) for c in ("rl", "rr")}
         self.signal_io = ros_io.Vector3IO()
         self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True)
         self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
@@ -168,7 +168,7 @@ class YawControllerNode(LifecycleNode):
         self.store(cmd.step, "front", cmd.angle)
 
     def on_rear_angle(self, corner: str, data: bytes) -> None:
-        report = self.corner_io.decode(data, self.dt_ns)
+        report = self.corner_io[corner].decode(data, self.dt_ns)
         self.store(report.step, corner, report.steer_angle)
 
     def on_rear_command(self, data: bytes) -> None:
