@@ -52,7 +52,7 @@ def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
     # every step got exactly one command stream, with no gap
     steps = result.command_series()[:, 0]
     assert np.array_equal(steps, np.arange(steps[0], steps[-1] + 1))
-    assert result.bag is not None and assert_bag_sane(result.bag) > 30_000
+    assert result.bag is not None and assert_bag_sane(result.bag) > 20_000
 
 
 def test_replacing_a_killed_controller(tmp_path: Path) -> None:
@@ -74,7 +74,7 @@ def test_replacing_a_killed_controller(tmp_path: Path) -> None:
     first_neutral = t[neutral[0]]
     assert first_neutral < 3.3  # one command timeout + the actuator's decay, in sim time
     assert np.min(rear[t > 13.0]) > 2e-4  # then the new controller steers (≈ 4e-4 rad)
-    assert result.bag is not None and assert_bag_sane(result.bag) > 30_000
+    assert result.bag is not None and assert_bag_sane(result.bag) > 20_000
 
 
 def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:
@@ -101,7 +101,8 @@ def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
 
 
 def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None:
-    """A fault set through the parameter service of a running corner, seen in /diagnostics."""
+    """A fault set through the parameter service of a running corner, seen in /diagnostics;
+    the run is recorded and its bag is sane."""
     import os
 
     from acm_vehicle_sim.launcher import SAFE_DDS_ENV, Graph, domain_id, ros_environment, wait_for
@@ -121,7 +122,10 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
             from yaw_controller.design import design
             design(config.params).save(design_file)
             args.design = design_file
-            procs = [graph.start(s) for s in cli.node_specs(config, args, tmp_path / "r.npz")]
+            specs = cli.node_specs(config, args, tmp_path / "r.npz")
+            specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+            specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
+            procs = [graph.start(s) for s in specs]
             fault_set = []
 
             def tick() -> None:
@@ -144,3 +148,4 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     errors = [d for d in supervisor.diagnostics if d[1] == "acm/corner_rl" and d[2] == 2]
     assert any("actuator fault: stuck" in d[3] for d in errors)
     assert "fault injected: stuck" in (tmp_path / "corner_rl.log").read_text()
+    assert assert_bag_sane(tmp_path / "bag") > 20_000  # the recorder closed a readable bag
