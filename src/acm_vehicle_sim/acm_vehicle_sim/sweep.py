@@ -67,8 +67,9 @@ class SweepResult:
         one), peak |δr| [°], final lateral offset [m]."""
         r = self.series[:, :, COL["r"]]
         err = self.control[:, :, 3]
-        with np.errstate(invalid="ignore"):
-            rms = np.sqrt(np.nanmean(err**2, axis=1))
+        acting = np.count_nonzero(~np.isnan(err), axis=1)  # 0 without a controller
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rms = np.sqrt(np.nansum(err**2, axis=1) / acting)
         rear = self.series[:, :, COL["rl_steer_angle"]]
         return {
             "yaw_rate_peak_deg_s": np.degrees(np.abs(r).max(axis=1)),
