@@ -2,10 +2,11 @@
 
 Every vehicle steps through the graph's exchange in the graph's order (see ``inprocess``)
 with the kernels the nodes call — ``actuate`` and ``contact_forces`` of the corner modules,
-the chassis ``rk4_step``, the yaw controllers' ``control_step`` — so a vehicle here computes
-the bits a node graph computes (tests compare the digests). Vehicles are independent and run
-in parallel over the cores (``prange``); the loop allocates nothing per step but the RK4
-stages.
+the chassis RK4 (``rk4_into``), the yaw controllers' ``control_step`` — and reads each
+corner's angle as the chassis and the controllers read it off the wire
+(``steer_angle_on_wire``), so a vehicle here computes the bits a node graph computes (tests
+compare the digests). Vehicles are independent and run in parallel over the cores
+(``prange``); the per-step loop allocates nothing but the LQG estimate update.
 
 What the graph has and this loop leaves out: the watchdogs. In-process every command arrives
 on time, so the command in force is always the one of the previous step (a rear corner that
