@@ -81,3 +81,41 @@ def test_command_report_imu_vector_and_clock() -> None:
     assert deserialize_message(clock.encode(12_345_000_000), Clock).clock.sec == 12
     assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
 
+
+
+def test_padding_model_matches_what_rclpy_leaves_undefined() -> None:
+    """rclpy serialises into a fresh malloc'd buffer and leaves the CDR padding as it finds
+    it: dirty the heap with different bytes, serialise again; only ``cdr_padding`` may
+    change, and every codec still takes its raw path."""
+    from acm_vehicle_model.wire import CornerReport
+
+    messages = [ros_io.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
+                ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1), DT),
+                ros_io.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
+                ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT)]
+    for msg in messages:
+        variants = set()
+        for fill in (0x00, 0xA5, 0x5A, 0xFF):
+            _dirty_heap(fill)
+            data = bytearray(serialize_message(msg))
+            for at in ros_io.cdr_padding(msg, len(data)):
+                data[at] = 0
+            variants.add(bytes(data))
+        assert len(variants) == 1, type(msg).__name__
+
+
+def _dirty_heap(fill: int) -> None:
+    """Leave freed malloc chunks of every small size filled with ``fill``."""
+    import ctypes
+
+    libc = ctypes.CDLL(None)
+    libc.malloc.restype = ctypes.c_void_p
+    libc.free.argtypes = [ctypes.c_void_p]
+    chunks = []
+    for size in range(16, 2048, 8):
+        for _ in range(4):
+            ptr = libc.malloc(size)
+            ctypes.memset(ptr, fill, size)
+            chunks.append(ptr)
+    for ptr in chunks:
+        libc.free(ptr)

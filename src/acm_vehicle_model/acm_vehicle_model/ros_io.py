@@ -326,8 +326,8 @@ _CDR_SIZES = {"boolean": 1, "octet": 1, "char": 1, "int8": 1, "uint8": 1, "int16
 def cdr_padding(msg: object, size: int) -> list[int]:
     """Byte offsets of the alignment padding in ``msg`` serialised as CDR (after the 4-byte
     encapsulation header; primitives aligned to their size, strings and sequences to their
-    uint32 length, an array of primitives to its element size), and of any trailing bytes up
-    to ``size``."""
+    uint32 length, each element of an array to its own size), and of the trailing bytes up to
+    ``size`` (rclpy's buffer may be longer than the message)."""
     from rosidl_parser.definition import AbstractSequence, AbstractString, Array, BasicType
 
     pad: list[int] = []
@@ -347,8 +347,6 @@ def cdr_padding(msg: object, size: int) -> list[int]:
         if isinstance(kind, AbstractSequence | Array):
             if isinstance(kind, AbstractSequence):
                 pos = align(pos, 4) + 4
-            if isinstance(kind.value_type, BasicType):  # Fast CDR aligns even when empty
-                pos = align(pos, _CDR_SIZES[kind.value_type.typename])
             for element in value:
                 pos = field(kind.value_type, element, pos)
             return pos
