@@ -211,25 +211,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
         if node is not None:
-            if rclpy.ok():
-                _let_readers_take(node)
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
-
-
-def _let_readers_take(node: Node, timeout: float = 0.5) -> None:
-    """Wait (bounded) until every matched reader has acknowledged what this node published:
-    a process that exits with samples unacknowledged takes them along (the recorder, which
-    reads outside the lockstep, would miss a run's last steps)."""
-    from rclpy.duration import Duration
-
-    deadline = time.monotonic() + timeout
-    for publisher in list(node.publishers):
-        left = deadline - time.monotonic()
-        if left <= 0.0:
-            return
-        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 def _executor() -> rclpy.executors.Executor:
