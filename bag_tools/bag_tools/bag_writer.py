@@ -123,30 +123,9 @@ class FlushingMcapWriter(McapWriter):
         write_record(self.bio, 0x0C, rec)
         self.bio.flush()
 
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """As rosbags' ``write`` (same bytes), packing the record header in one call: the
-        recorder writes ~4000 messages/s next to the graph on two cores."""
-        cid = connection.id
-        chunk = self.chunk
-        if timestamp < self.message_start_time:
-            self.message_start_time = timestamp
-        if timestamp > self.message_end_time:
-            self.message_end_time = timestamp
-        if timestamp < chunk.message_start_time:
-            chunk.message_start_time = timestamp
-        if timestamp > chunk.message_end_time:
-            chunk.message_end_time = timestamp
-        self.channel_stats[cid] += 1
-        bio = chunk.bio
-        chunk.msgs[cid].append((timestamp, bio.tell()))
-        bio.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), cid, 0, timestamp, timestamp))
-        bio.write(data)
-        if bio.tell() > 2**20:
-            self.close_chunk()
-
     def write_batch(self, pending: Sequence[Pending], ids: Mapping[str, int]) -> None:
-        """``write`` for each message of ``pending`` (topic -> channel id by ``ids``), in
-        order: the same bytes and chunks, without a call, a BytesIO write and several
+        """rosbags' ``write`` for each message of ``pending`` (topic -> channel id by ``ids``),
+        in order: the same bytes and chunks, without a call, a BytesIO write and several
         attribute updates per message. ``channel_stats`` is left to the caller."""
         chunk = self.chunk
         msgs = chunk.msgs
@@ -450,11 +429,8 @@ class BagRecorder:
             if q not in ext.offered_qos_profiles:
                 ext.offered_qos_profiles.append(q)
 
-    def write(self, topic: str, receive_ns: int, data: bytes | memoryview) -> None:
-        self.writer.write(self.connections[topic], receive_ns, data)
-
     def write_batch(self, pending: Sequence[Pending]) -> None:
-        """``write`` for each ``(topic, receive ns, data)`` in order (every topic added)."""
+        """Write each ``(topic, receive ns, data)`` in order (every topic added)."""
         self.writer.write_batch(pending, self.ids)
 
     def flush(self) -> None:
@@ -465,10 +441,6 @@ class BagRecorder:
 
     def flush_due(self) -> bool:
         return time.monotonic_ns() >= self.next_flush_ns
-
-    def flush_if_due(self) -> None:
-        if self.flush_due():
-            self.flush()
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic, by topic name."""

@@ -67,8 +67,7 @@ def write_recovered(rec: Recovered, out: Path) -> None:
                 type_hash = store.hash_rihs01(topic.msgtype)
             bag.add_topic(topic.name, topic.msgtype, topic.offered(), type_hash)
             names[tid] = topic.name
-        for tid, timestamp, data in rec.messages:
-            bag.write(names[tid], timestamp, data)
+        bag.write_batch([(names[tid], timestamp, data) for tid, timestamp, data in rec.messages])
     finally:
         bag.close()
 
