@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .corners import CORNERS, CornerGeometry, corner_geometry
+from .corners import CORNERS, CornerGeometry, corner_geometry, corner_params
 from .geometry import euler_to_quaternion
 from .jit import kernel
 from .params import VehicleParams
@@ -217,6 +217,8 @@ class ChassisModel:
             corner_geometry(params, c) for c in CORNERS
         )
         self.packed = chassis_params(params)
+        # The corners' constants too, for callers that evaluate their forces per step.
+        self.corner_packs = tuple(corner_params(params, g) for g in self.geometry)
 
     def derivative(self, x: Sequence[float], loads: Sequence[WheelLoad]) -> State:
         """ẋ for the state ``x`` and the four corners' forces."""

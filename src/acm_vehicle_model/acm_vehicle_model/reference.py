@@ -34,8 +34,8 @@ def vehicle_derivative(
     state = tuple(float(v) for v in x)
     wire = to_wire(0, state)
     loads = []
-    for geom, delta in zip(model.geometry, wheel_angles, strict=True):
-        forces = corner_forces(model.params, geom, wire, delta)
+    for geom, pack, delta in zip(model.geometry, model.corner_packs, wheel_angles, strict=True):
+        forces = corner_forces(model.params, geom, wire, delta, pack)
         loads.append(WheelLoad(delta, forces.normal_force, forces.lateral_force))
     return model.derivative(state, loads)
 

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from acm_vehicle_model.chassis import (
     N_STATES,
@@ -23,12 +24,26 @@ from acm_vehicle_model.chassis import (
     specific_force,
     to_wire,
 )
+from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.wire import ChassisState, CornerReport
 
 # Recorded per step: time, 12 states, β, then per corner (δ, F_N, F_y).
 CORNER_FIELDS = ("steer_angle", "normal_force", "lateral_force")
 N_COLUMNS = 1 + N_STATES + 1 + 4 * len(CORNER_FIELDS)
+
+
+@kernel
+def record_row(row: npt.NDArray[np.float64], time_s: float, x: npt.NDArray[np.float64],
+               loads: npt.NDArray[np.float64]) -> None:
+    """One row of the series: t, the state, β = atan(vy / vx) (thesis eq. 6.1), then the
+    (4, 3) corner loads (δ, F_N, F_y) row by row — for the node and the engine alike."""
+    row[0] = time_s
+    row[1:1 + N_STATES] = x
+    row[1 + N_STATES] = math.atan2(x[7], x[6])
+    for i in range(4):
+        for j in range(3):
+            row[2 + N_STATES + 3 * i + j] = loads[i, j]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,6 +85,7 @@ class ChassisSim:
         # Preallocated: recording an hour-long run does not grow the process.
         self._series = np.full((steps + 1, N_COLUMNS), np.nan)
         self._recorded = 0
+        self._reported = np.zeros((4, 3))  # per corner (δ, F_N, F_y) of the step recorded last
         self._loads = np.zeros((4, 3))  # per corner (δ, F_N, F_y) of the step integrated last
         self._has_loads = False
 
@@ -79,9 +95,6 @@ class ChassisSim:
 
     def wire_state(self) -> ChassisState:
         return to_wire(self.step, self.x)
-
-    def beta(self) -> float:
-        return math.atan2(self.x[7], self.x[6])  # β = atan(vy / vx), thesis eq. 6.1
 
     def imu(self) -> ImuSample:
         """Gyro and accelerometer for the current step (specific force from the last loads)."""
@@ -104,12 +117,10 @@ class ChassisSim:
             raise ValueError(f"step {self.step}: beyond the {len(self._series) - 1} steps "
                              "this run was sized for")
         self._hash.update(self.x.astype("<f8", copy=False).data)
-        row = self._series[self._recorded]
-        row[0] = self.time_ns * 1e-9
-        row[1:1 + N_STATES] = self.x
-        row[1 + N_STATES] = self.beta()
-        row[2 + N_STATES:] = [v for rep in reports
-                              for v in (rep.steer_angle, rep.normal_force, rep.lateral_force)]
+        loads = self._reported
+        for i, r in enumerate(reports):
+            loads[i, 0], loads[i, 1], loads[i, 2] = r.steer_angle, r.normal_force, r.lateral_force
+        record_row(self._series[self._recorded], self.time_ns * 1e-9, self.x, loads)
         self._recorded += 1
 
     def advance(self, reports: Sequence[CornerReport]) -> None:

@@ -35,7 +35,7 @@ from acm_vehicle_model.geometry import euler_to_quaternion, steer_angle_on_wire
 from acm_vehicle_model.jit import kernel, parallel_kernel, prange
 from yaw_controller.controllers import S_OFFSET, S_RAW, control_step
 
-from .chassis_sim import N_COLUMNS
+from .chassis_sim import N_COLUMNS, record_row
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -172,13 +172,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                                        angles[i])
             # The angle as the chassis and the controller read it off the corner's state.
             loads[i, 0], loads[i, 1], loads[i, 2] = steer_angle_on_wire(angles[i]), fn, fy
-        row = series[k]
-        row[0] = (k * dt_ns) * 1e-9
-        row[1:1 + N_STATES] = x
-        row[1 + N_STATES] = math.atan2(x[7], x[6])
-        for i in range(4):
-            for j in range(3):
-                row[2 + N_STATES + 3 * i + j] = loads[i, j]
+        record_row(series[k], (k * dt_ns) * 1e-9, x, loads)
         # Yaw controllers: hand over where scheduled, then every controller steps (hot standby).
         while h < handovers.shape[0] and handovers[h, 0] == k:
             new, previous = handovers[h, 1], handovers[h, 2]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from acm_vehicle_model.chassis import STATE_NAMES, to_wire
-from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry
+from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry, corner_params
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.tire import cornering_stiffness
 from driver_scenarios import manoeuvres
@@ -142,13 +142,14 @@ def slip_angles(result: RunResult) -> np.ndarray:
     """α per step and corner (FL..RR) [rad], recomputed with the corner modules' own code."""
     params = result.params
     geoms = [corner_geometry(params, c) for c in CORNERS]
+    packs = [corner_params(params, g) for g in geoms]
     x = result.series[:, COL["X"]:COL["r"] + 1]
     out = np.empty((len(x), len(CORNERS)))
     for k, row in enumerate(x):
         state = to_wire(k, tuple(row.tolist()))
         for i, (c, g) in enumerate(zip(CORNERS, geoms, strict=True)):
             delta = float(result.series[k, COL[f"{c.label}_steer_angle"]])
-            out[k, i] = corner_forces(params, g, state, delta).slip_angle
+            out[k, i] = corner_forces(params, g, state, delta, packs[i]).slip_angle
     return out
 
 
