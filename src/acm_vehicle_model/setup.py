@@ -16,8 +16,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # YAML shipped inside the package (e.g. acm_vehicle_model/data/vehicle.yaml)
-    package_data={package_name: ['data/*.yaml']},
+    # Shipped inside the package: the vehicle YAML and the Fast DDS writer profile
+    package_data={package_name: ['data/*.yaml', 'data/*.xml']},
     data_files=data_files,
     install_requires=['setuptools'],
     zip_safe=True,

@@ -6,6 +6,7 @@ Plain values only (no rclpy import); ``acm_vehicle_model.ros_io`` turns them int
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 # Frames (REP 103 / REP 105).
 ODOM_FRAME = "odom"  # earth-fixed, z up, origin at the start position
@@ -86,3 +87,6 @@ LATCHED_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 # Transient-local: a node that subscribes late (the driver at start-up) still gets the
 # step it must answer; the lockstep cannot move on without that answer.
 CLOCK_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)
+# Writer timing of those QoS in Fast DDS (heartbeat period, NACK suppression): an XML
+# profile, because rmw_fastrtps takes these from the default profile only (why: in the file).
+FASTDDS_PROFILE = Path(__file__).with_name("data") / "fastdds_profile.xml"

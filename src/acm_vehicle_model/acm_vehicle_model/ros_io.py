@@ -6,6 +6,7 @@ float64 fields, so graph and in-process runs compute the same bits.
 from __future__ import annotations
 
 import math
+import os
 import signal
 import struct
 import sys
@@ -179,6 +180,28 @@ def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
 
 # --- process entry -----------------------------------------------------------------------------
 
+SCHED_POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "normal": None}
+
+
+def apply_scheduling() -> None:
+    """``ACM_SIM_SCHED=batch`` (the launcher's default): every thread of this process, and
+    those it starts afterwards (rclpy's, Fast DDS's), run as SCHED_BATCH (no privilege needed).
+
+    Why: on a machine with fewer cores than the graph has processes, a woken thread otherwise
+    preempts its waker; a node publishing to three readers was preempted by each of them in
+    turn while it still held the Fast DDS shared-memory port lock, and the readers then
+    blocked on that lock (py-spy: a quarter of a corner's wall time in ``Port::try_push``).
+    As batch tasks the readers run when the writer is done. ``normal`` or unset: unchanged.
+    """
+    name = os.environ.get("ACM_SIM_SCHED", "normal") or "normal"
+    if name not in SCHED_POLICIES:
+        raise ParameterError(f"ACM_SIM_SCHED: {name!r} is not one of {', '.join(SCHED_POLICIES)}")
+    policy = SCHED_POLICIES[name]
+    if policy is not None:  # the threads imports started too (numpy's), not only this one
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), policy, os.sched_param(0))
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create and spin a node; parameter errors exit with code 2 and one clear line.
 
@@ -188,6 +211,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     not one ``spin_once`` per event: a Python loop iteration per message was a quarter of a
     node's own CPU time. A node ends by setting ``finished`` (seen within 0.1 s).
     """
+    try:
+        apply_scheduling()  # first: the threads rclpy and Fast DDS start inherit it
+    except (ParameterError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        return 2
     stop: list[int] = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, lambda signum, _frame: stop.append(signum))

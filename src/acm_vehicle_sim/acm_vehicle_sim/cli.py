@@ -302,8 +302,14 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                 if monitor is not None:
                     monitor(graph)
 
+            def pause(seconds: float) -> None:
+                if supervisor is None or not script.events:
+                    time.sleep(seconds)
+                else:  # wake at the next event's sim time, not up to 10 ms (many steps) late
+                    supervisor.wait_until(script.events[0][0], seconds)
+
             wait_for(graph, chassis, timeout=args.timeout, tick=tick,
-                     expendable=script.expendable)
+                     expendable=script.expendable, pause=pause)
         finally:
             graph.stop()
             if supervisor is not None:

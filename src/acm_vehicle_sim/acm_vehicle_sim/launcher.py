@@ -28,9 +28,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from acm_vehicle_model.contract import FASTDDS_PROFILE
+
 SAFE_DDS_ENV = {
     "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
     "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",  # see the module docstring
+}
+# Throughput defaults, each kept if the caller sets it (an empty value unsets it): the Fast
+# DDS writer profile (contract.FASTDDS_PROFILE) and SCHED_BATCH for every node
+# (ros_io.apply_scheduling). Together about +25 % lockstep steps/s (acm-sim bench).
+TUNING_ENV = {
+    "FASTRTPS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
+    "ACM_SIM_SCHED": "batch",
 }
 DOMAIN_LOCK_DIR = Path(os.environ.get("ACM_SIM_LOCK_DIR", "/tmp/acm-sim-domains"))
 DOMAIN_IDS = range(1, 101)  # valid for Fast DDS with the default port mapping
@@ -82,12 +91,16 @@ def domain_id(explicit: int | None = None) -> Iterator[int]:
 
 def ros_environment(domain: int, base: dict[str, str] | None = None) -> dict[str, str]:
     """The environment of every node: the caller's, with the safe DDS settings unless the
-    caller set them explicitly (ACM_SIM_DDS_OVERRIDE=1 keeps the caller's values)."""
+    caller set them explicitly (ACM_SIM_DDS_OVERRIDE=1 keeps the caller's values), and the
+    throughput defaults (TUNING_ENV) where the caller has not chosen."""
     env = dict(os.environ if base is None else base)
     keep = env.get("ACM_SIM_DDS_OVERRIDE") == "1"
     for key, value in SAFE_DDS_ENV.items():
         if not keep or key not in env:
             env[key] = value
+    for key, value in TUNING_ENV.items():
+        if env.setdefault(key, value) == "":
+            del env[key]
     env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
@@ -291,10 +304,12 @@ def report_progress(line: str | None, stream: IO[str] = sys.stderr) -> None:
 
 def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = None,
              timeout: float = 600.0, tick: Callable[[], None] | None = None,
-             expendable: Collection[str] = ()) -> None:
+             expendable: Collection[str] = (),
+             pause: Callable[[float], object] = time.sleep) -> None:
     """Wait until ``main`` exits; fail with the dead node's log if any other node dies before
     it (``others``: default every other process of the graph, less the ``expendable`` ones,
-    e.g. a controller the script kills). ``tick`` runs every 10 ms while waiting."""
+    e.g. a controller the script kills). ``tick`` runs after each ``pause(0.01)``, which may
+    return early (a scripted event that is due)."""
     deadline = time.monotonic() + timeout
     chassis_log = main.log_path
     last_progress = 0.0
@@ -314,7 +329,7 @@ def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = Non
         if now - last_progress > 0.2:
             last_progress = now
             report_progress(progress_line(chassis_log))
-        time.sleep(0.01)
+        pause(0.01)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     if main.popen.returncode != 0:

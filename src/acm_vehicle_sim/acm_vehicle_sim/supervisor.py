@@ -7,6 +7,7 @@ id from a wrong state crashes the node in this rclpy (ros2/rclpy#1209).
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -40,14 +41,19 @@ class Supervisor:
         rclpy.init(context=self.context)
         self.node = Node("acm_sim_supervisor", context=self.context)
         self.sim_time = -1.0
+        self._alarm = math.inf  # sim time that sets ``_alarm_reached`` (wait_until)
+        self._alarm_reached = threading.Event()
         self.rear_commands: list[tuple[int, float]] = []
         self.announcements: list[tuple[float, float, str]] = []  # (wall, sim, name)
         self._lock = threading.Lock()
         lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        # Raw CDR: both arrive every step, and this thread shares the GIL with the launcher.
+        self._clock_io = ros_io.ClockIO()
+        self._rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
         self.node.create_subscription(Clock, contract.CLOCK.name, self._on_clock,
-                                      ros_io.qos(contract.CLOCK_QOS))
+                                      ros_io.qos(contract.CLOCK_QOS), raw=True)
         self.node.create_subscription(JointState, contract.REAR_STEER_CMD.name,
-                                      self._on_rear, lockstep)
+                                      self._on_rear, lockstep, raw=True)
         self.node.create_subscription(String, contract.ACTIVE_CONTROLLER.name,
                                       self._on_active, ros_io.qos(contract.LATCHED_QOS))
         self.diagnostics: list[tuple[float, str, int, str]] = []  # (sim, name, level, message)
@@ -65,11 +71,22 @@ class Supervisor:
             except Exception:
                 return
 
-    def _on_clock(self, msg: Clock) -> None:
-        self.sim_time = ros_io.stamp_ns(msg.clock) * 1e-9
+    def _on_clock(self, data: bytes) -> None:
+        self.sim_time = self._clock_io.decode_ns(data) * 1e-9
+        if self.sim_time >= self._alarm:
+            self._alarm_reached.set()
 
-    def _on_rear(self, msg: JointState) -> None:
-        cmd = ros_io.steer_command(msg, self.dt_ns)
+    def wait_until(self, sim_time: float, timeout: float) -> bool:
+        """Wait until sim time reaches ``sim_time`` (seen in the /clock callback, so within a
+        step however fast the graph runs) or ``timeout`` wall seconds pass; True if reached."""
+        self._alarm_reached.clear()
+        self._alarm = sim_time
+        if self.sim_time >= sim_time:
+            return True
+        return self._alarm_reached.wait(timeout)
+
+    def _on_rear(self, data: bytes) -> None:
+        cmd = self._rear_io.decode(data, self.dt_ns)
         with self._lock:
             self.rear_commands.append((cmd.step, cmd.angle))
 
