@@ -20,8 +20,10 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
                    report["commonroad_mb"]["real_time_factor"],
                    report["controller_step"]["lqg"]["p99_us"],
                    report["ceiling"]["steps_per_s"], report["ceiling"]["full_over_ceiling"],
+                   report["untuned"]["steps_per_s"], report["untuned"]["full_over_untuned"],
                    *(b["aggregate_real_time_factor"] for b in report["batch"]),
                    *(g["steps_per_s"] for g in report["graph"])):
         assert math.isfinite(figure) and figure > 0.0
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
-    assert all(g["bit_identical_to_inprocess"] for g in report["graph"])
+    # the tuning (scheduler, Fast DDS timing) changes no number
+    assert all(g["bit_identical_to_inprocess"] for g in [*report["graph"], report["untuned"]])

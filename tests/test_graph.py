@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from acm_vehicle_model.contract import FASTDDS_PROFILE
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
@@ -21,6 +23,7 @@ from acm_vehicle_sim.launcher import (
     _shm_in_use,
     descendants,
     resolve_executable,
+    ros_environment,
     wait_for,
 )
 
@@ -58,6 +61,25 @@ def test_executables_resolve_like_ros2_run_and_refuse_bad_parameters(
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_a_node_refuses_an_unknown_scheduling_policy() -> None:
+    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "SHM", "ROS_DOMAIN_ID": "101",
+           "ACM_SIM_SCHED": "fifo"}
+    proc = subprocess.run([str(resolve_executable("driver_scenarios", "driver"))], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "ACM_SIM_SCHED: 'fifo' is not one of batch, normal" in proc.stderr
+
+
+def test_tuning_defaults_yield_to_the_callers_choice() -> None:
+    env = ros_environment(7, base={})
+    assert env["ACM_SIM_SCHED"] == "batch"
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(FASTDDS_PROFILE)
+    assert FASTDDS_PROFILE.is_file()
+    env = ros_environment(7, base={"ACM_SIM_SCHED": "normal",
+                                   "FASTRTPS_DEFAULT_PROFILES_FILE": ""})
+    assert env["ACM_SIM_SCHED"] == "normal" and "FASTRTPS_DEFAULT_PROFILES_FILE" not in env
 
 
 def test_acm_sim_is_on_path_and_refuses_bad_cli_input() -> None:
@@ -142,20 +164,35 @@ def socket_inodes(pid: int) -> set[str]:
     return out
 
 
-def test_no_process_of_a_default_run_opens_a_udp_socket(graph: Graph, tmp_path: Path) -> None:
+def thread_policies(pid: int) -> set[int]:
+    policies = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            policies.add(os.sched_getscheduler(int(tid)))
+        except OSError:
+            pass  # the thread has just ended
+    return policies
+
+
+def test_a_default_run_opens_no_udp_socket_and_runs_as_batch_tasks(graph: Graph,
+                                                                    tmp_path: Path) -> None:
     args = run_args("lane_change", "--duration", "4", out=tmp_path)
     config = cli.configure(args)
     procs = [graph.start(s) for s in cli.node_specs(config, args, tmp_path / "r.npz")]
-    seen_running = 0
+    seen_running = seen_stepping = 0
     deadline = time.monotonic() + 60
     while procs[-1].popen.poll() is None and time.monotonic() < deadline:
         pids = [d for p in procs if p.popen.poll() is None for d in descendants(p.popen.pid)]
         sockets = set().union(*(socket_inodes(pid) for pid in pids))
         assert not sockets & udp_inodes(), "a node opened a UDP socket"
+        if "progress" in procs[-1].log_path.read_text():  # stepping: every node is up
+            with contextlib.suppress(FileNotFoundError):  # (a process that has just ended)
+                assert set().union(*map(thread_policies, pids)) == {os.SCHED_BATCH}
+                seen_stepping += 1
         seen_running += 1
         time.sleep(0.2)
     assert procs[-1].popen.returncode == 0, procs[-1].tail()
-    assert seen_running >= 3  # the check ran while the graph was up
+    assert seen_running >= 3 and seen_stepping >= 1  # the checks ran while the graph was up
 
 
 def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,

@@ -5,6 +5,8 @@
   factor, and whether its digest equals the in-process run's;
 - ceiling: the same processes and messages with the model and the control law replaced by
   constants (``acm-sim run --noop``), at the default rate; the full graph's share of it;
+- untuned: the full graph at the default rate without the launcher's throughput defaults
+  (``launcher.TUNING_ENV``: SCHED_BATCH, the Fast DDS writer profile), as the baseline;
 - in-process: the same lane change through the compiled engine, and CommonRoad's multi-body
   model (BMW 320i, RK4 at 1 kHz) on the same manoeuvre, as the peer baseline;
 - batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
@@ -19,12 +21,14 @@ part once at a tiny size (for CI: it checks that the command works, not the figu
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
 import statistics
 import time
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -113,6 +117,23 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
     return rows
 
 
+@contextlib.contextmanager
+def untuned() -> Iterator[None]:
+    """The graph started with the middleware and scheduler defaults (``TUNING_ENV`` unset)."""
+    from .launcher import TUNING_ENV
+
+    saved = {key: os.environ.get(key) for key in TUNING_ENV}
+    os.environ.update({"ACM_SIM_SCHED": "normal", "FASTRTPS_DEFAULT_PROFILES_FILE": ""})
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
 def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, Any]:
     from .cli import build_parser, configure, run_graph
 
@@ -148,6 +169,10 @@ def bench(args: argparse.Namespace) -> int:
     full = next(g for g in report["graph"] if g["rate_hz"] == 200.0)
     report["ceiling"] = {**ceiling, "full_over_ceiling": full["steps_per_s"]
                          / ceiling["steps_per_s"]}
+    with untuned():
+        baseline = graph(200.0, duration, noop=False, out=args.out)
+    report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
+                         / baseline["steps_per_s"]}
     if args.json:
         print(json.dumps(report))
     else:
@@ -168,6 +193,9 @@ def print_report(r: dict[str, Any]) -> None:
     c = r["ceiling"]
     print(f"  ceiling (noop, 200 Hz): {c['steps_per_s']:.0f} steps/s; full / ceiling "
           f"{c['full_over_ceiling']:.2f}")
+    u = r["untuned"]
+    print(f"  untuned (SCHED_OTHER, Fast DDS defaults, 200 Hz): {u['steps_per_s']:.0f} "
+          f"steps/s; full / untuned {u['full_over_untuned']:.2f}")
     i, cr = r["inprocess"], r["commonroad_mb"]
     print(f"\nin-process lane change (engine): {i['real_time_factor']:.0f}x real time "
           f"({i['wall_time_s'] * 1e3:.1f} ms for {i['sim_time_s']:g} s)")
