@@ -3,9 +3,10 @@
     yaw_controller --ros-args -r __node:=yaw_lqg -p controller:=lqg [-p initial_state:=active]
 
 It answers exchange step k once it has the gyro (sensor_msgs/Imu), the driver's front-steer
-command and both rear corners' steering states of step k. Configured but inactive it keeps
-computing — the estimator tracks the rear angle actually applied — and publishes only its
-signals (Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command. On activation it takes
+command and both rear corners' steering states of step k; a step still incomplete when a
+later one is complete is passed over (logged). Configured but inactive it keeps computing —
+the estimator tracks the rear angle actually applied — and publishes only its signals
+(Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command. On activation it takes
 over from the command in force (bumpless) and, if the previous controller left the latest
 step unanswered, answers it at once, so a swap never leaves the rear corners waiting.
 """
@@ -156,6 +157,8 @@ class YawControllerNode(LifecycleNode):
     # --- lockstep inputs -----------------------------------------------------------------
     def store(self, step: int, key: str, value: float) -> None:
         self.idle.touch()
+        if self.next_step is not None and step < self.next_step:
+            return  # a step already answered or passed over (late history)
         self.inputs.setdefault(step, {})[key] = value
         self.try_step()
 
@@ -193,17 +196,14 @@ class YawControllerNode(LifecycleNode):
             complete = [s for s, v in self.inputs.items() if len(v) == 4]
             if not complete:
                 return
-            if self.next_step not in self.inputs:
-                first = min(complete)
-                if first > self.next_step:
-                    self.get_logger().warning(
-                        f"inputs of steps {self.next_step}..{first - 1} missing; resuming")
-                self.next_step = first
-            step = self.next_step
-            values = self.inputs.get(step)
-            if values is None or len(values) < 4:
-                return
-            del self.inputs[step]
+            # Each topic arrives in order (reliable), so once a later step is complete, the
+            # inputs still missing for the steps before it will never come (lost, or sent
+            # while nobody answered): go on from it rather than wait for them forever.
+            step = min(complete)
+            if step > self.next_step:
+                self.get_logger().warning(
+                    f"inputs of steps {self.next_step}..{step - 1} incomplete; resuming")
+            values = self.inputs.pop(step)
             for old in [s for s in self.inputs if s < step]:
                 del self.inputs[old]
             self.answer(step, values)
