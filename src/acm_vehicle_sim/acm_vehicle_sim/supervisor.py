@@ -17,8 +17,9 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -59,15 +60,18 @@ class Supervisor:
         self.diagnostics: list[tuple[float, str, int, str]] = []  # (sim, name, level, message)
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name,
                                       self._on_diagnostics, 100)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # The C++ events executor: /clock and the rear command arrive every step, and a
+        # Python executor loop per message held the launcher's GIL a third of the time.
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._stop: Future = Future()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok():
+        while self.context.ok() and not self._stop.done():
             try:
-                self.executor.spin_once(timeout_sec=0.05)
+                self.executor.spin_until_future_complete(self._stop, timeout_sec=0.1)
             except Exception:
                 return
 
@@ -163,6 +167,8 @@ class Supervisor:
         self.change_state(new, "activate")
 
     def close(self) -> None:
+        self._stop.set_result(None)
+        self._thread.join(timeout=2.0)
         self.context.try_shutdown()
         self._thread.join(timeout=2.0)
         self.node.destroy_node()
