@@ -64,14 +64,17 @@ class Supervisor:
         # Python executor loop per message held the launcher's GIL a third of the time.
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._stop: Future = Future()
+        self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok() and not self._stop.done():
+        # 0.1 s slices on a future nobody completes (as ros_io.run_node): completing one from
+        # another thread would schedule its callbacks on this executor from that thread.
+        never: Future = Future()
+        while self._running and self.context.ok():
             try:
-                self.executor.spin_until_future_complete(self._stop, timeout_sec=0.1)
+                self.executor.spin_until_future_complete(never, timeout_sec=0.1)
             except Exception:
                 return
 
@@ -167,8 +170,10 @@ class Supervisor:
         self.change_state(new, "activate")
 
     def close(self) -> None:
-        self._stop.set_result(None)
+        """Stop spinning, then tear down in rclpy's order: executor, node, context (a
+        C++ executor left to the interpreter's exit crashed or hung it)."""
+        self._running = False
         self._thread.join(timeout=2.0)
-        self.context.try_shutdown()
-        self._thread.join(timeout=2.0)
+        self.executor.shutdown()
         self.node.destroy_node()
+        self.context.try_shutdown()
