@@ -47,10 +47,12 @@ def test_an_input_lost_for_good_is_passed_over_not_waited_for(
         controller: YawControllerNode, monkeypatch: pytest.MonkeyPatch) -> None:
     answered: list[int] = []
     monkeypatch.setattr(controller, "answer", lambda step, _values: answered.append(step))
-    feed(controller, 10)
+    for step in (8, 9, 10):  # history of a running graph (transient-local)
+        feed(controller, step)
+    assert answered == []  # still settling
     time.sleep(JOIN_SETTLE_TIME + 0.05)
-    controller.try_step()  # joins at the newest complete step
-    assert answered == [10]
+    controller.try_step()
+    assert answered == [10]  # joins at the newest complete step, not replaying the past
     feed(controller, 11, ("r", "front", "rl"))  # rr of step 11 never comes
     assert answered == [10]  # it may still: wait
     feed(controller, 12)

@@ -61,6 +61,7 @@ class YawControllerNode(LifecycleNode):
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
         self.first_input: float | None = None
+        self.last_report = 0.0  # report_waiting
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
         self.command_sub: Subscription | None = None
@@ -190,8 +191,11 @@ class YawControllerNode(LifecycleNode):
                 return
             complete = [s for s, v in self.inputs.items() if len(v) == 4]
             if not complete:
+                self.report_waiting()
                 return
             self.next_step = max(complete)
+            self.inputs = {s: v for s, v in self.inputs.items() if s >= self.next_step}
+            self.get_logger().info(f"joined the lockstep at step {self.next_step}")
         while True:
             complete = [s for s, v in self.inputs.items() if len(v) == 4]
             if not complete:
@@ -208,6 +212,17 @@ class YawControllerNode(LifecycleNode):
                 del self.inputs[old]
             self.answer(step, values)
             self.next_step = step + 1
+
+    def report_waiting(self) -> None:
+        """Inputs arrive but never a whole step (a topic not matched?): say which, every 2 s."""
+        now = time.monotonic()
+        if self.first_input is None or now - max(self.first_input, self.last_report) < 2.0:
+            return
+        self.last_report = now
+        newest = {key: max((s for s, v in self.inputs.items() if key in v), default=None)
+                  for key in ("r", "front", "rl", "rr")}
+        self.get_logger().warning(f"no step with all four inputs yet; newest step per input: "
+                                  f"{newest}")
 
     def answer(self, step: int, v: dict[str, float]) -> None:
         assert self.core is not None
