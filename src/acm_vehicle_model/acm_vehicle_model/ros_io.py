@@ -96,11 +96,12 @@ class IdleWatch:
 
 
 def stamp(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = _split(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_ns(t: Time) -> int:
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+    return _join(t.sec, t.nanosec)
 
 
 def step_of(t: Time, dt_ns: int) -> int:
@@ -406,6 +407,11 @@ def _split(ns: int) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
+def _join(sec: float | int, nanosec: float | int) -> int:
+    """The stamp [ns] from (sec, nanosec), of a Time or of a codec's slots (inverse of _split)."""
+    return int(sec) * 1_000_000_000 + int(nanosec)
+
+
 def _stamp_slots() -> list[tuple[str, str]]:
     return [("header.stamp.sec", "i"), ("header.stamp.nanosec", "I")]
 
@@ -436,7 +442,7 @@ class OdometryIO:
             from rclpy.serialization import deserialize_message
             return chassis_state(deserialize_message(data, Odometry), dt_ns)
         return ChassisState(
-            step=round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns),
+            step=round(_join(v[0], v[1]) / dt_ns),
             position=(float(v[2]), float(v[3]), float(v[4])),
             orientation=(float(v[5]), float(v[6]), float(v[7]), float(v[8])),
             linear_velocity=(float(v[9]), float(v[10]), float(v[11])),
@@ -458,7 +464,7 @@ class CommandIO:
         if v is None:  # another publisher's layout (e.g. a hand-made JointState)
             from rclpy.serialization import deserialize_message
             return steer_command(deserialize_message(data, JointState), dt_ns)
-        return SteerCommand(round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[2]))
+        return SteerCommand(round(_join(v[0], v[1]) / dt_ns), float(v[2]))
 
 
 class CornerStateIO:
@@ -484,7 +490,7 @@ class CornerStateIO:
         if v is None:  # another layout (e.g. a hand-made message): the general path
             from rclpy.serialization import deserialize_message
             return corner_report(deserialize_message(data, MultiDOFJointState), dt_ns)
-        step = round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns)
+        step = round(_join(v[0], v[1]) / dt_ns)
         return CornerReport(step, steer_angle((0.0, 0.0, v[5], v[6])), float(v[7]),
                             float(v[9]), float(v[8]))
 
@@ -509,7 +515,7 @@ class ImuIO:
             from rclpy.serialization import deserialize_message
             msg = deserialize_message(data, Imu)
             return step_of(msg.header.stamp, dt_ns), msg.angular_velocity.z
-        return round((int(v[0]) * 1_000_000_000 + int(v[1])) / dt_ns), float(v[4])
+        return round(_join(v[0], v[1]) / dt_ns), float(v[4])
 
 
 class Vector3IO:
@@ -536,4 +542,4 @@ class ClockIO:
     def decode_ns(self, data: bytes) -> int:
         v = self.codec.decode(data)
         assert v is not None  # Clock has no variable-length field
-        return int(v[0]) * 1_000_000_000 + int(v[1])
+        return _join(v[0], v[1])
