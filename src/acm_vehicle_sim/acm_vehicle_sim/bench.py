@@ -123,7 +123,7 @@ def untuned() -> Iterator[None]:
     from .launcher import TUNING_ENV
 
     saved = {key: os.environ.get(key) for key in TUNING_ENV}
-    os.environ.update({"ACM_SIM_SCHED": "normal", "FASTRTPS_DEFAULT_PROFILES_FILE": ""})
+    os.environ.update(dict.fromkeys(TUNING_ENV, ""))  # empty: ros_environment unsets them
     try:
         yield
     finally:

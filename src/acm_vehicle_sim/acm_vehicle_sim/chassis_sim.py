@@ -117,19 +117,15 @@ class ChassisSim:
             raise ValueError(f"step {self.step}: beyond the {len(self._series) - 1} steps "
                              "this run was sized for")
         self._hash.update(self.x.astype("<f8", copy=False).data)
-        loads = self._reported
-        for i, r in enumerate(reports):
-            loads[i, 0], loads[i, 1], loads[i, 2] = r.steer_angle, r.normal_force, r.lateral_force
-        record_row(self._series[self._recorded], self.time_ns * 1e-9, self.x, loads)
+        record_row(self._series[self._recorded], self.time_ns * 1e-9, self.x,
+                   _fill_loads(self._reported, reports))
         self._recorded += 1
 
     def advance(self, reports: Sequence[CornerReport]) -> None:
         """Integrate from step k to k+1 with the corner forces of step k held (ZOH)."""
-        loads = self._loads
-        for i, r in enumerate(reports):
-            loads[i, 0], loads[i, 1], loads[i, 2] = r.steer_angle, r.normal_force, r.lateral_force
         self._has_loads = True
-        self.x = rk4_step(self._packed, self.x, loads, self.dt, self.substeps)
+        self.x = rk4_step(self._packed, self.x, _fill_loads(self._loads, reports), self.dt,
+                          self.substeps)
         self.step += 1
 
     @property
@@ -138,6 +134,14 @@ class ChassisSim:
 
     def series(self) -> np.ndarray:
         return self._series[: self._recorded].copy()
+
+
+def _fill_loads(loads: npt.NDArray[np.float64], reports: Sequence[CornerReport]
+                ) -> npt.NDArray[np.float64]:
+    """``loads`` (4, 3) := each corner's (δ, F_N, F_y), in corner order; returns it."""
+    for i, r in enumerate(reports):
+        loads[i, 0], loads[i, 1], loads[i, 2] = r.steer_angle, r.normal_force, r.lateral_force
+    return loads
 
 
 def warm_up(params: VehicleParams) -> None:
