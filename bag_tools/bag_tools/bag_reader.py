@@ -1,7 +1,10 @@
 """Reading complete bags (pure): summary info, custom data and decoded messages.
 
-A bag is complete when its metadata.yaml is there (the writer closed it). For a bag whose
-writer died, every function here refuses with one line pointing to ``bag-tools salvage``.
+A bag is closed when its metadata.yaml is there (the writer closed it). For a bag whose
+writer died, or whose storage file is damaged (a chunk that does not parse or fails its CRC,
+a truncated file), every function here refuses with one line pointing to
+``bag-tools salvage``: nothing is computed from part of a bag without saying so. Whether the
+run's bag holds every step (``completeness``) is a separate verdict (``bag_completeness``).
 Messages are decoded with rosbags' Jazzy type store; analysis uses their header stamps.
 """
 
@@ -17,14 +20,15 @@ from typing import Any
 import yaml
 from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 from rosbags.rosbag2.metadata import dump_qos_v9
 
+from . import completeness
 from .bag_writer import typestore
+from .completeness import Completeness
 from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
 
-__all__ = ["BagError", "custom_data", "metadata", "open_reader", "read_messages", "storage",
-           "summarize_bag", "topic_names"]
+__all__ = ["BagError", "bag_completeness", "custom_data", "metadata", "open_reader",
+           "read_messages", "storage", "summarize_bag", "topic_names"]
 
 
 def _check_bag(path: Path) -> None:
@@ -44,8 +48,10 @@ def open_reader(path: Path) -> Iterator[Reader]:
     reader = Reader(path)
     try:
         reader.open()
-    except (ReaderError, OSError, ValueError, KeyError) as exc:
-        raise BagError(f"{path}: cannot read the bag: {exc}") from None
+    except Exception as exc:  # rosbags on a damaged summary: OverflowError, struct.error, ...
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BagError(f"{path}: cannot read the bag ({reason}); if its storage file is "
+                       f"damaged, `bag-tools salvage {path}` recovers what is intact") from None
     try:
         yield reader
     finally:
@@ -69,14 +75,31 @@ def custom_data(path: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in (metadata(path).get("custom_data") or {}).items()}
 
 
-# rclpy's serialize_message() pads its buffer to 8 bytes, and nodes that publish such buffers
-# raw (ros_io.RawCodec) put that padding on the wire: rosbags' deserialize_cdr accepts at most
-# 3 trailing bytes, Fast CDR and mcap_ros2 ignore them. Accepted here: up to 8.
-MAX_TRAILING_BYTES = 8
+def _counts(meta: dict[str, Any]) -> dict[str, int]:
+    """Messages per topic as metadata.yaml lists them."""
+    out: dict[str, int] = {}
+    for entry in meta.get("topics_with_message_count") or []:
+        out[str(entry["topic_metadata"]["name"])] = int(entry.get("message_count", 0))
+    return out
+
+
+def bag_completeness(path: Path) -> Completeness:
+    """Does the run's bag hold every step? (``completeness.from_bag`` on metadata.yaml)."""
+    meta = metadata(path)
+    custom = {str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()}
+    try:
+        counts = _counts(meta)
+    except (KeyError, TypeError, ValueError):
+        raise BagError(f"{path}/metadata.yaml: topics_with_message_count unreadable") from None
+    return completeness.from_bag(custom, counts)
+
+
+# Every message the graph publishes is canonical CDR (ros_io.canonical_bytes; checked by
+# tests/test_canonical_cdr.py), so decode() allows after a message only what rosbags allows.
 
 
 def decode(raw: bytes | memoryview, msgtype: str) -> Any:
-    """A CDR message decoded with the Jazzy type store (trailing padding ≤ 8 bytes allowed)."""
+    """A CDR message decoded with the Jazzy type store, as strictly as rosbags decodes it."""
     store = typestore()
     if len(raw) < 4 or bytes(raw[:2]) not in (b"\x00\x00", b"\x00\x01"):
         raise BagError(f"{msgtype}: invalid or unsupported CDR encapsulation")
@@ -86,7 +109,10 @@ def decode(raw: bytes | memoryview, msgtype: str) -> Any:
         message, pos = func(raw[4:], 0, msgdef.cls, store)
     except (struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
         raise BagError(f"{msgtype}: cannot decode a message: {exc}") from None
-    if len(raw) - 4 - pos > MAX_TRAILING_BYTES:
+    # As rosbags' deserialize_cdr: at most 3 bytes, the zeros with which Fast DDS pads a
+    # message delivered to another process to a multiple of 4 (its options field stays 0);
+    # more is not this message.
+    if len(raw) - 4 - pos > 3:
         raise BagError(f"{msgtype}: {len(raw) - 4 - pos} bytes after the end of a message")
     return message
 
@@ -145,6 +171,7 @@ class BagSummary:
     end_ns: int
     topics: list[TopicSummary] = field(default_factory=list)
     custom_data: dict[str, str] = field(default_factory=dict)
+    completeness: Completeness = field(default_factory=lambda: Completeness(None))
 
     @property
     def duration_s(self) -> float:
@@ -156,6 +183,7 @@ class BagSummary:
             "message_count": self.message_count, "start_ns": self.start_ns,
             "end_ns": self.end_ns, "duration_s": self.duration_s,
             "custom_data": self.custom_data,
+            **self.completeness.as_dict(),
             "topics": [{
                 "name": t.name, "type": t.msgtype, "count": t.count, "rate_hz": t.rate_hz,
                 "sim_rate_hz": t.sim_rate_hz, "type_hash": t.type_hash,
@@ -164,6 +192,25 @@ class BagSummary:
                 "offered_qos": t.offered_qos,
             } for t in self.topics],
         }
+
+
+def _summary_messages(path: Path, meta: dict[str, Any], reader: Reader
+                      ) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, receive ns, raw) of every message. Through the record-by-record reader, which
+    checks every chunk (rosbags' reader follows the index and returns whatever bytes a damaged
+    chunk holds); rosbags' only for compressed bags, which that reader does not read."""
+    if not meta.get("compression_mode"):
+        rec = storage(path)
+        names = {tid: t.name for tid, t in rec.topics.items()}
+        for tid, timestamp, raw in rec.messages:
+            yield names[tid], timestamp, raw
+        return
+    try:
+        for conn, timestamp, raw in reader.messages():
+            yield conn.topic, timestamp, raw
+    except Exception as exc:  # a damaged chunk: OverflowError, struct.error, zstd errors ...
+        raise BagError(f"{path}: cannot read the bag ({type(exc).__name__}: {exc}); "
+                       f"`bag-tools salvage {path}` recovers what is intact") from None
 
 
 def summarize_bag(path: Path) -> BagSummary:
@@ -179,14 +226,16 @@ def summarize_bag(path: Path) -> BagSummary:
                 ext, ConnectionExtRosbag2) else []
             topics[conn.topic] = TopicSummary(conn.topic, conn.msgtype, 0, conn.digest,
                                               [dict(q) for q in qos])
-        for conn, timestamp, raw in reader.messages():
-            t = topics[conn.topic]
+        for name, timestamp, raw in _summary_messages(path, meta, reader):
+            t = topics.get(name)
+            if t is None:
+                continue  # in the storage file but not in metadata.yaml: not the bag's
             if t.count == 0:
                 t.first_ns = timestamp
-                ends[conn.topic] = (raw, raw)
+                ends[name] = (raw, raw)
             t.count += 1
             t.last_ns = timestamp
-            ends[conn.topic] = (ends[conn.topic][0], raw)
+            ends[name] = (ends[name][0], raw)
         for name, (first, last) in ends.items():
             t = topics[name]
             if t.msgtype in store.fielddefs:
@@ -203,7 +252,8 @@ def summarize_bag(path: Path) -> BagSummary:
             version=int(meta.get("version", 0)),
             message_count=sum(t.count for t in topics.values()), start_ns=start, end_ns=end,
             topics=sorted(topics.values(), key=lambda t: t.name),
-            custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()})
+            custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()},
+            completeness=bag_completeness(path))
 
 
 def storage(path: Path, topics: Collection[str] | None = None) -> Recovered:
@@ -217,10 +267,26 @@ def storage(path: Path, topics: Collection[str] | None = None) -> Recovered:
         raise BagError(f"{path}: compressed bags are not supported")
     kind = str(meta.get("storage_identifier", ""))
     if kind == "mcap":
-        return scan_mcap(files[0], topics)
-    if kind == "sqlite3":
-        return scan_sqlite3(files[0], topics, recover=False)
-    raise BagError(f"{path}: storage {kind!r} is not supported (mcap, sqlite3)")
+        rec = scan_mcap(files[0], topics)
+    elif kind == "sqlite3":
+        rec = scan_sqlite3(files[0], topics, recover=False)
+    else:
+        raise BagError(f"{path}: storage {kind!r} is not supported (mcap, sqlite3)")
+    if not rec.intact:
+        raise BagError(f"{path}: {damage_summary(rec)}; run `bag-tools salvage {path}` to "
+                       f"keep what is intact")
+    return rec
+
+
+def damage_summary(rec: Recovered) -> str:
+    """One phrase: what is wrong with a storage file that is not intact."""
+    if not rec.damaged:
+        return f"storage file incomplete ({rec.note or 'not closed by its writer'})"
+    lost = ("an unknown number of" if rec.lost_messages is None
+            else str(rec.lost_messages))
+    return (f"storage file damaged: {len(rec.damaged)} damaged region(s) "
+            f"(bytes {', '.join(f'{d.start}..{d.end}' for d in rec.damaged)}), "
+            f"{lost} messages unreadable")
 
 
 def read_messages(path: Path, topics: Collection[str] | None = None

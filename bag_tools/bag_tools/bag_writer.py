@@ -16,21 +16,32 @@ The custom data (scenario, μ, ...) is also written at open — an MCAP ``bag_to
 record, a provisional row of the sqlite3 ``metadata`` table — so a salvaged bag keeps it.
 Each channel also carries its RIHS01 type hash (``topic_type_hash`` channel metadata, as
 rosbag2's own MCAP plugin does), which rosbags' MCAP writer would otherwise keep only in
-metadata.yaml.
+metadata.yaml, and each chunk the CRC-32 of its records (rosbags writes 0 = none), so that a
+damaged chunk is found and dropped by ``salvage`` instead of yielding garbage.
+
+Storage errors (full disk, quota, file size limit, read-only or failing file system: any
+``OSError``, or sqlite3's "database or disk is full") make ``BagRecorder`` abandon the bag —
+the file is closed without another write, so it ends at the last flush plus at most a
+truncated record, which ``salvage`` handles — and raise ``BagWriteError`` with one line that
+names the file.
 """
 
 from __future__ import annotations
 
+import contextlib
+import shutil
+import sqlite3
 import struct
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from io import BytesIO
 from itertools import chain
 from operator import itemgetter
 from pathlib import Path
 from typing import Literal, cast
+from zlib import crc32
 
 from rosbags.interfaces import (
     Connection,
@@ -60,6 +71,9 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
+from . import completeness
+from .completeness import Completeness, Expected
+
 STORAGES: dict[str, StoragePlugin] = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 CUSTOM_DATA_RECORD = "bag_tools"  # name of the MCAP metadata record with the custom data
 # MCAP Message record: opcode, length, channel id, sequence, log time, publish time.
@@ -75,6 +89,14 @@ Pending = tuple[str, int, bytes]
 BAG_VERSION: Literal[9] = 9
 # Topics of every ROS graph that say nothing about the run (recorded only on request).
 ROS_INTERNAL_TOPICS = frozenset({"/rosout", "/parameter_events"})
+# Refused up front below this much free space: one MCAP chunk (1 MiB) plus the summary.
+MIN_FREE_BYTES = 2**20 + 2**16
+# A 10-s run of the graph writes ~2.5 kB per exchange step (8 lockstep topics, no controller);
+# below this estimate the recorder warns that the disk may fill up mid-run.
+BYTES_PER_STEP = 2500
+# The failures of a storage write that end the recording (sqlite3 reports a full disk or an
+# I/O error as its own exception, not as OSError).
+STORAGE_ERRORS: tuple[type[Exception], ...] = (OSError, sqlite3.Error)
 
 _TYPESTORE: Typestore | None = None
 
@@ -85,6 +107,21 @@ def typestore() -> Typestore:
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
+
+
+def canonical_cdr(msgtype: str, data: bytes) -> bytes:
+    """``data`` as rosbags serialises it (``serialize_cdr`` of ``deserialize_cdr``): what a
+    bag should hold. The wire may differ from it in two ways that change no value: Fast DDS
+    pads a delivered message to a multiple of 4 bytes, and messages serialised by rcl itself
+    (lifecycle ``transition_event``) carry stale bytes in their alignment padding. A message
+    rosbags cannot decode is kept as received."""
+    store = typestore()
+    if msgtype not in store.fielddefs:
+        return data
+    try:
+        return bytes(store.serialize_cdr(store.deserialize_cdr(data, msgtype), msgtype))
+    except Exception:  # rosbags raises several kinds on a malformed message: keep it as is
+        return data
 
 
 def _metadata_map(pairs: Mapping[str, str]) -> bytes:
@@ -169,8 +206,8 @@ class FlushingMcapWriter(McapWriter):
             self.message_end_time = hi
 
     def close_chunk(self) -> None:
-        """As rosbags' ``close_chunk`` (the same bytes), but each channel's Message Index
-        record is packed in one call instead of two writes per message, and the chunk's
+        """As rosbags' ``close_chunk`` (the same bytes but the CRC), but each channel's Message
+        Index record is packed in one call instead of two writes per message, and the chunk's
         records go to the file without another copy."""
         chunk = self.chunk
         bio = self.bio
@@ -180,7 +217,7 @@ class FlushingMcapWriter(McapWriter):
         chunk_start = bio.tell()
         bio.write(_CHUNK_HEAD.pack(
             0x06, 8 + 8 + 8 + 4 + 4 + len(compression) + 8 + len(compressed),
-            chunk.message_start_time, chunk.message_end_time, len(records), 0,
+            chunk.message_start_time, chunk.message_end_time, len(records), crc32(records),
             len(compression)))
         bio.write(compression)
         bio.write(struct.pack("<Q", len(compressed)))
@@ -374,40 +411,108 @@ class ReceiveQueue:
         return self.taken + len(self.pending)
 
 
+class BagWriteError(Exception):
+    """The storage failed (disk full, ...): the bag was abandoned; one line for the user."""
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"[Errno {exc.errno}] {exc.strerror}"
+    return str(exc) or type(exc).__name__
+
+
+def check_free_space(path: Path, need: int) -> int:
+    """Free bytes on the file system ``path`` would go to (its first existing ancestor);
+    ``ValueError`` (one line) below ``need``."""
+    probe = path
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        free = shutil.disk_usage(probe).free
+    except OSError:
+        return -1  # unknown: the writer's own errors will say more
+    if free < need:
+        raise ValueError(f"bag_path: {free / 1e6:.2f} MB free on the file system of {probe}, "
+                         f"the bag needs at least {need / 1e6:.2f} MB")
+    return free
+
+
 class BagRecorder:
     """Everything the recorder node does with a bag, without ROS: add topics, write raw CDR
     with a receive timestamp (``write``, or ``write_batch`` for a queue of them), flush,
     close with counts.
 
     ``flush_due`` says when ``flush_period`` has passed since the last ``flush`` (steady
-    clock; the recorder's flush timer asks it); ``flush`` resets it."""
+    clock; the recorder's flush timer asks it); ``flush`` resets it. ``expected``: the
+    messages each per-step topic must hold (``completeness``); recorded at open, the verdict
+    (``acm.complete`` / ``acm.missing``) at close. Opening fails with ``ValueError`` (one
+    line), a storage error later with ``BagWriteError``; ``flushed`` then says how many
+    messages the file held at the last successful flush."""
 
     def __init__(self, path: Path, storage: str = "mcap",
                  custom_data: Mapping[str, str] | None = None,
-                 flush_period: float = 0.5) -> None:
+                 flush_period: float = 0.5, expected: Expected | None = None,
+                 min_free_bytes: int = 0) -> None:
         if storage not in STORAGES:
             raise ValueError(f"storage: {storage!r} is not one of {', '.join(STORAGES)}")
         if path.exists():
             raise ValueError(f"bag_path: {path} exists already (a bag is never overwritten)")
+        self.free_bytes = check_free_space(path, min_free_bytes) if min_free_bytes else -1
         self.path = path
         self.storage = storage
+        self.file = path / f"{path.name}.{'mcap' if storage == 'mcap' else 'db3'}"
+        self.expected = expected or Expected()
         self.flush_period_ns = int(flush_period * 1e9)
         self.next_flush_ns = time.monotonic_ns() + self.flush_period_ns
         self.flushes = 0
-        self.writer = CrashSafeWriter(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
-        for key, value in (custom_data or {}).items():
-            self.writer.set_custom_data(key, value)
-        self.writer.open()
-        self.writer.write_custom_data()
+        self.flushed = 0  # messages written as of the last successful flush
+        self.error: str | None = None
         self.connections: dict[str, Connection] = {}
         self.ids: dict[str, int] = {}  # topic -> connection id
         self.hash_mismatches: dict[str, tuple[str, str]] = {}
         self.closed = False
+        self.writer = CrashSafeWriter(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+        custom = {k: v for k, v in (custom_data or {}).items()
+                  if k not in completeness.VERDICT_KEYS}  # a rewritten bag's are stale
+        custom.update(self.expected.custom_data())
+        for key, value in custom.items():
+            self.writer.set_custom_data(key, value)
+        try:
+            self.writer.open()
+            self.writer.write_custom_data()
+        except STORAGE_ERRORS as exc:
+            with contextlib.suppress(*STORAGE_ERRORS):
+                self.writer.abort()
+            raise ValueError(f"bag_path: cannot create the bag {self.file_of(exc)}: "
+                             f"{_reason(exc)}") from None
+
+    def file_of(self, exc: Exception) -> Path:
+        """The file an error is about: the one it names, else the storage file."""
+        name = getattr(exc, "filename", None)
+        return Path(name) if isinstance(name, str) and name else self.file
+
+    @contextlib.contextmanager
+    def _storage_errors(self, doing: str) -> Iterator[None]:
+        """A storage error: abandon the bag (closed without another write) and raise
+        ``BagWriteError`` naming the file."""
+        try:
+            yield
+        except STORAGE_ERRORS as exc:
+            self.closed = True
+            with contextlib.suppress(*STORAGE_ERRORS):
+                self.writer.abort()  # MCAP: closes the file even if its buffer cannot go out
+            self.error = f"{doing} {self.file_of(exc)}: {_reason(exc)}"
+            raise BagWriteError(self.error) from None
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise BagWriteError(self.error or f"{self.path}: the bag is closed")
 
     def add_topic(self, topic: str, msgtype: str, offered: Sequence[Qos],
                   type_hash: str = "") -> None:
         """Register a topic; the type hash from the publisher wins over the type store's (a
         mismatch is kept in ``hash_mismatches``: the definition may then not decode it)."""
+        self._check_open()
         store = typestore()
         if msgtype in store.fielddefs:
             msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
@@ -416,9 +521,11 @@ class BagRecorder:
             msgdef, store_hash = "", ""
         if type_hash and store_hash and type_hash != store_hash:
             self.hash_mismatches[topic] = (type_hash, store_hash)
-        connection = self.writer.add_connection(
-            topic, msgtype, msgdef=msgdef, rihs01=type_hash or store_hash or "RIHS01_unknown",
-            offered_qos_profiles=list(offered))
+        with self._storage_errors("cannot write"):  # sqlite3 inserts a row
+            connection = self.writer.add_connection(
+                topic, msgtype, msgdef=msgdef,
+                rihs01=type_hash or store_hash or "RIHS01_unknown",
+                offered_qos_profiles=list(offered))
         self.connections[topic] = connection
         self.ids[topic] = connection.id
 
@@ -431,12 +538,16 @@ class BagRecorder:
 
     def write_batch(self, pending: Sequence[Pending]) -> None:
         """Write each ``(topic, receive ns, data)`` in order (every topic added)."""
-        self.writer.write_batch(pending, self.ids)
+        self._check_open()
+        with self._storage_errors("cannot write"):
+            self.writer.write_batch(pending, self.ids)
 
     def flush(self) -> None:
         if not self.closed:
-            self.writer.flush()
+            with self._storage_errors("cannot write"):
+                self.writer.flush()
             self.flushes += 1
+            self.flushed = sum(self.writer.counts.values())
         self.next_flush_ns = time.monotonic_ns() + self.flush_period_ns
 
     def flush_due(self) -> bool:
@@ -447,9 +558,24 @@ class BagRecorder:
         counts = self.writer.counts
         return {topic: counts[cid] for topic, cid in sorted(self.ids.items())}
 
+    def completeness(self) -> Completeness:
+        """The verdict on what has been written so far."""
+        return completeness.check(self.expected, self.counts())
+
     def close(self) -> dict[str, int]:
-        """Write the summary / commit and metadata.yaml; the per-topic message counts."""
+        """Write the summary / commit and metadata.yaml (with the verdict of ``expected``);
+        the per-topic message counts."""
+        if not self.closed:
+            for key, value in self.completeness().custom_data().items():
+                self.writer.set_custom_data(key, value)
+            with self._storage_errors("cannot close"):
+                self.writer.close()
+            self.closed = True
+        return self.counts()
+
+    def abort(self) -> None:
+        """Close the storage without writing anything more (no summary, no metadata.yaml)."""
         if not self.closed:
             self.closed = True
-            self.writer.close()
-        return self.counts()
+            with contextlib.suppress(*STORAGE_ERRORS):
+                self.writer.abort()

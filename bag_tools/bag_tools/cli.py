@@ -1,7 +1,7 @@
 """``bag-tools``: inspect, repair, export and analyse bags of the ACM graph.
 
     bag-tools info BAG [--json]
-    bag-tools salvage BAG [--in-place] [--json]
+    bag-tools salvage BAG [--in-place | --out DIR] [--json]
     bag-tools export BAG --topics T [T ...] [--format csv|npz] [--out FILE]
     bag-tools metrics BAG [--reference BAG] [--set KEY=VALUE ...] [--json]
     bag-tools report BAG [BAG ...] --out DIR [--reference BAG]
@@ -9,7 +9,11 @@
 BAG is a rosbag2 directory (metadata.yaml + .mcap or .db3). Times in the analysis are the
 messages' header stamps (sim time); the bag's own timestamps are the receive (wall) times.
 ``salvage`` writes the repaired bag next to the input as ``BAG.salvaged`` (the input is not
-touched); ``--in-place`` moves the input to ``BAG.broken`` and puts the repaired bag at BAG.
+touched) or to ``--out``; ``--in-place`` moves the input to ``BAG.broken`` and puts the
+repaired bag at BAG. A bag whose storage file is damaged is refused by every other command
+(it points to salvage), so nothing is computed from part of a bag without saying so.
+A run's bag that lacks steps (``acm.complete`` false) is read, with one warning line on
+stderr: ``bag-tools: warning: BAG is incomplete: /clock 1910 of 2001, ...``.
 Errors are one line, ``bag-tools: error: ...``, exit code 2.
 """
 
@@ -28,7 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from .bag_reader import BagError, summarize_bag
+from .bag_reader import BagError, bag_completeness, summarize_bag
+from .completeness import Completeness
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", type=Path)
     p.add_argument("--in-place", action="store_true",
                    help="replace BAG (the input is kept as BAG.broken)")
+    p.add_argument("--out", type=Path,
+                   help="where the repaired bag goes (default BAG.salvaged; e.g. another "
+                        "disk when BAG's is full)")
     p.add_argument("--json", action="store_true")
     p = sub.add_parser("export", help="numeric fields per message, header stamp as time")
     p.add_argument("bag", type=Path)
@@ -70,8 +78,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def warn_incomplete(bag: Path, verdict: Completeness) -> None:
+    """One line on stderr for a run's bag that lacks steps (nothing for complete/unknown)."""
+    if verdict.complete is False:
+        print(f"bag-tools: warning: {bag} is incomplete: {verdict.describe()}",
+              file=sys.stderr, flush=True)
+
+
 def _info(args: argparse.Namespace) -> int:
     s = summarize_bag(args.bag)
+    warn_incomplete(args.bag, s.completeness)
     if args.json:
         print(json.dumps(s.as_dict()))
         return 0
@@ -80,6 +96,9 @@ def _info(args: argparse.Namespace) -> int:
     print(f"duration   {s.duration_s:.3f} s receive time")
     if s.custom_data:
         print("custom     " + ", ".join(f"{k}={v}" for k, v in sorted(s.custom_data.items())))
+    verdict = s.completeness
+    if verdict.complete is not None:
+        print("complete   " + ("yes" if verdict.complete else f"no: {verdict.describe()}"))
     width = max((len(t.name) for t in s.topics), default=5)
     tw = max((len(t.msgtype) for t in s.topics), default=4)
     print(f"{'topic':<{width}}  {'type':<{tw}}  {'count':>6}  {'rate Hz':>8}  "
@@ -97,7 +116,7 @@ def _salvage(args: argparse.Namespace) -> int:
     from .salvage import salvage
 
     t0 = time.monotonic()
-    report = salvage(args.bag, in_place=args.in_place)
+    report = salvage(args.bag, in_place=args.in_place, out=args.out)
     if args.json:
         print(json.dumps({**report.as_dict(), "seconds": time.monotonic() - t0}))
         return 0
@@ -113,6 +132,16 @@ def _salvage(args: argparse.Namespace) -> int:
           f"receive time")
     for topic, count in report.counts.items():
         print(f"  {topic}: {count}")
+    if report.damaged:
+        chunks = "?" if report.lost_chunks is None else str(report.lost_chunks)
+        lost = "an unknown number of" if report.lost_messages is None else report.lost_messages
+        print(f"lost     {chunks} damaged chunk(s), {lost} messages in "
+              f"{len(report.damaged)} damaged region(s): "
+              + ", ".join(f"bytes {d['start']}..{d['end']}" for d in report.damaged))
+    verdict = report.run
+    if verdict.complete is not None:
+        print("run      " + ("complete" if verdict.complete
+                             else f"incomplete: {verdict.describe()}"))
     return 0
 
 
@@ -120,6 +149,7 @@ def _export(args: argparse.Namespace) -> int:
     from .analysis import Table, joined_table, topic_table
 
     topics = list(dict.fromkeys(args.topics))
+    warn_incomplete(args.bag, bag_completeness(args.bag))
     table: Table = (topic_table(args.bag, topics[0]) if len(topics) == 1
                     else joined_table(args.bag, topics))
     out = args.out or Path(f"{args.bag.absolute().name}.{args.format}")
@@ -155,7 +185,10 @@ def _metrics(args: argparse.Namespace) -> int:
         if not sep or not key:
             raise BagError(f"--set: expected KEY=VALUE, got {item!r}")
         overrides[key] = value
+    verdict = bag_completeness(args.bag)
+    warn_incomplete(args.bag, verdict)
     m = bag_metrics(args.bag, args.reference, overrides)
+    m.update(verdict.as_dict())
     if args.json:
         print(json.dumps(m))
         return 0

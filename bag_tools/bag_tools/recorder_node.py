@@ -19,9 +19,17 @@ metadata.yaml keeps each topic's RIHS01 type hash (from the publisher) and the p
 offered QoS. ``flush_period`` (s): the bag is flushed (MCAP chunk closed / sqlite3 committed)
 at least that often, so a SIGKILL loses at most about that much.
 
-Stop: SIGINT or SIGTERM. The node then drains — it keeps writing until nothing has arrived for
-``drain_idle`` s (at most ``drain_timeout`` s) — and closes the bag (summary, metadata.yaml);
-a second signal closes at once. Message counts per topic are printed at close.
+Stop: SIGINT or SIGTERM. The node then drains and closes the bag (summary, metadata.yaml); a
+second signal closes at once. Draining: with ``expected_steps`` > 0 until each of
+``expected_topics`` (default: ``topics.startup_topics()``) holds ``expected_steps`` messages
+(exchange steps + 1), at most ``drain_timeout`` s; without, until nothing has arrived for
+``drain_idle`` s. Message counts per topic are printed at close. The expectation goes into the
+custom data at open (``acm.expected_steps``, ``acm.expected_topics``), the verdict at close
+(``acm.complete``, ``acm.missing``); an incomplete bag prints one line per short topic and
+exits 5.
+Storage errors (disk full, ...): one line naming the file, the bag is abandoned as it was at
+the last flush (``bag-tools salvage`` recovers it), exit 2. At start, less than
+``bag_writer.MIN_FREE_BYTES`` free or a bag_path that cannot be created: one line, exit 2.
 ``ready_node`` (default empty): once the subscriptions of ``ready_topics`` (default: what chassis,
 corners and driver publish from step 0) have all matched a publisher, a node of that name is
 created — put it in the chassis's ``expected_nodes`` and the run starts only then.
@@ -35,6 +43,7 @@ import importlib
 import json
 import math
 import signal
+import sys
 import time
 from operator import itemgetter
 from pathlib import Path
@@ -49,17 +58,22 @@ from rclpy.subscription import Subscription
 
 from acm_vehicle_model import ros_io
 
+from . import completeness
 from .bag_writer import (
+    BYTES_PER_STEP,
+    MIN_FREE_BYTES,
     ROS_INTERNAL_TOPICS,
     STORAGES,
     BagRecorder,
+    BagWriteError,
     ReceiveQueue,
     SubscriptionQos,
+    canonical_cdr,
     make_qos,
     subscription_qos,
     typestore,
 )
-from .topics import contract_topics, startup_topics
+from .topics import codec_topics, contract_topics, startup_topics
 
 CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
                       "duration")
@@ -92,6 +106,8 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
+        # Written as received (canonical on the wire); every other topic is re-serialised.
+        self.raw_topics = codec_topics()
         self.ignored: set[str] = set()
         self.bag: BagRecorder | None = None
         self.queue = ReceiveQueue(self.flush_now)
@@ -102,13 +118,13 @@ class RecorderNode(Node):
             self.subscribe_contract_topics()
         bag_path = str(self.declare_parameter("bag_path", "").value)
         storage = str(self.declare_parameter("storage", "mcap").value)
-        self.flush_period = float(self.declare_parameter("flush_period", 0.5).value)
-        discovery = float(self.declare_parameter("discovery_period", 0.1).value)
+        self.flush_period = ros_io.float_parameter(self, "flush_period", 0.5)
+        discovery = ros_io.float_parameter(self, "discovery_period", 0.1)
         self.include_internal = bool(self.declare_parameter("include_ros_internal", False).value)
-        self.drain_idle = float(self.declare_parameter("drain_idle", 0.3).value)
-        self.drain_timeout = float(self.declare_parameter("drain_timeout", 3.0).value)
+        self.drain_idle = ros_io.float_parameter(self, "drain_idle", 0.3)
+        self.drain_timeout = ros_io.float_parameter(self, "drain_timeout", 3.0)
         # No message for this long after the first: the graph is gone; close the bag, exit 4.
-        self.idle_timeout = float(self.declare_parameter("idle_timeout", 30.0).value)
+        self.idle_timeout = ros_io.float_parameter(self, "idle_timeout", 30.0)
         if not (math.isfinite(self.idle_timeout) and self.idle_timeout > 0.0):
             raise ValueError(
                 f"idle_timeout: must be a finite number > 0, got {self.idle_timeout!r}")
@@ -116,6 +132,10 @@ class RecorderNode(Node):
         self.ready_topics = [t for t in self.declare_parameter(
             "ready_topics", startup_topics()).value if t]
         self.ready_node: Node | None = None
+        # Messages each per-step topic must hold (exchange steps + 1; 0 = unknown, no check).
+        self.expected = completeness.expected(
+            int(self.declare_parameter("expected_steps", 0).value),
+            [str(t) for t in self.declare_parameter("expected_topics", [""]).value])
         if not bag_path:
             raise ValueError("bag_path: required (a directory that does not exist yet)")
         if storage not in STORAGES:
@@ -144,12 +164,22 @@ class RecorderNode(Node):
         self.received = False
         self.seen = 0  # messages received as of the last check_drain
         self.stop_requested: float | None = None
+        self.close_requested = False  # a second signal: close without draining
         self.exit_code = 0
         typestore()  # loaded now (~1 s), not at the first add_topic with the graph running
         # Last: nothing below can fail, so an opened bag is always closed in destroy_node.
-        self.bag = BagRecorder(Path(bag_path).absolute(), storage, custom, self.flush_period)
+        self.bag = BagRecorder(Path(bag_path).absolute(), storage, custom, self.flush_period,
+                               self.expected, MIN_FREE_BYTES)
         self.queue.due[0] = time.time_ns() + self.bag.flush_period_ns
-        self.get_logger().info(f"recording to {self.bag.path} ({storage}), custom data {custom}")
+        self.get_logger().info(f"recording to {self.bag.path} ({storage}), custom data {custom}"
+                               + (f", expecting {self.expected.steps} messages on each of "
+                                  f"{len(self.expected.topics)} topics"
+                                  if self.expected.steps else ""))
+        estimate = self.expected.steps * BYTES_PER_STEP
+        if 0 <= self.bag.free_bytes < estimate:  # may still fit: warn, the run decides
+            self.get_logger().warning(
+                f"{self.bag.free_bytes / 1e6:.1f} MB free for a bag of about "
+                f"{estimate / 1e6:.1f} MB: the recording stops if the disk fills up")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery, self.discover, clock=steady)
         self.create_timer(min(0.1, self.flush_period), self.flush, clock=steady)
@@ -225,7 +255,11 @@ class RecorderNode(Node):
                     self.bag.add_offered_qos(topic, offered)
             else:
                 self.publisher_count[topic] = len(infos)
-                self.add_to_bag(topic, types[0], offered, str(infos[0].topic_type_hash))
+                try:
+                    self.add_to_bag(topic, types[0], offered, str(infos[0].topic_type_hash))
+                except BagWriteError as exc:
+                    self.storage_failed(exc)
+                    return
             wanted = subscription_qos(offered)
             have = self.subs[topic][1] if topic in self.subs else None
             if have is None or (have.reliable and not wanted.reliable) or (
@@ -236,14 +270,15 @@ class RecorderNode(Node):
                 self.subscribe(topic, types[0], wanted)
 
     def add_to_bag(self, topic: str, msgtype: str, offered: list[Any], type_hash: str) -> None:
-        assert self.bag is not None
+        """Register the topic in the bag (``BagWriteError`` if the storage fails)."""
         # What arrived before goes in first: the channel record lands where it did when every
         # message was written in its callback (just before the topic's first message).
         self.write_pending()
-        if topic in self.bag.ids:
-            return  # a queued message of the topic has just added it
-        self.bag.add_topic(topic, msgtype, offered, type_hash)
-        if topic in self.bag.hash_mismatches:
+        bag = self.bag
+        if bag is None or topic in bag.ids:
+            return  # the bag failed, or a queued message of the topic has just added it
+        bag.add_topic(topic, msgtype, offered, type_hash)
+        if topic in bag.hash_mismatches:
             self.get_logger().warning(f"{topic}: publisher type hash {type_hash} differs from "
                                       f"the Jazzy type store's; decoding may fail")
 
@@ -261,6 +296,16 @@ class RecorderNode(Node):
         bag = self.bag
         if bag is None or not batch:
             return  # bag None: closed, nothing can be written any more
+        raw, subs = self.raw_topics, self.subs
+        batch = [m if m[0] in raw or m[0] not in subs
+                 else (m[0], m[1], canonical_cdr(subs[m[0]][2], m[2])) for m in batch]
+        try:
+            self.write_batch(bag, batch)
+        except BagWriteError as exc:
+            self.storage_failed(exc)
+
+    def write_batch(self, bag: BagRecorder, batch: list[tuple[str, int, bytes]]) -> None:
+        """``batch`` into ``bag``, each topic added right before its first message."""
         unknown = set(map(itemgetter(0), batch)).difference(bag.ids)
         if not unknown:
             bag.write_batch(batch)
@@ -285,8 +330,48 @@ class RecorderNode(Node):
         self.write_pending()
         bag = self.bag
         if bag is not None:
-            bag.flush()
+            try:
+                bag.flush()
+            except BagWriteError as exc:
+                self.storage_failed(exc)
+                return
             self.queue.due[0] = time.time_ns() + bag.flush_period_ns
+
+    def storage_failed(self, exc: BagWriteError) -> None:
+        """The bag's storage failed (it is abandoned as of the last flush): one line, stop
+        recording, exit 2."""
+        bag, self.bag = self.bag, None
+        if bag is None:
+            return
+        print(f"recorder: error: {exc}; recording stopped, the {bag.flushed} messages of the "
+              f"last flush are recoverable with `bag-tools salvage {bag.path}`",
+              file=sys.stderr, flush=True)
+        self.finish(2)
+
+    def close_bag(self, exit_code: int = 0) -> None:
+        """Write what is queued, close the bag, print the counts and what is missing, then
+        end the node: ``exit_code`` if given, else 5 for an incomplete bag, 2 if the storage
+        failed, else 0."""
+        self.flush_now()
+        bag, self.bag = self.bag, None
+        if bag is None:
+            return  # the storage failed (storage_failed said so) or closed already
+        verdict = bag.completeness()
+        try:
+            counts = bag.close()
+        except BagWriteError as exc:
+            self.bag = bag
+            self.storage_failed(exc)
+            return
+        total = sum(counts.values())
+        print(f"recorder: closed {bag.path}: {total} messages on {len(counts)} topics",
+              flush=True)
+        for topic, count in counts.items():
+            print(f"recorder:   {topic}: {count}", flush=True)
+        for topic, held, want in verdict.shortfalls():
+            print(f"recorder: incomplete: {topic} has {held} of {want} messages",
+                  file=sys.stderr, flush=True)
+        self.finish(exit_code or (5 if verdict.complete is False else 0))
 
     def flush(self) -> None:
         """Timer (0.1 s): flush when the period has passed without a message doing it; else
@@ -302,8 +387,12 @@ class RecorderNode(Node):
         self.finished = True
 
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
-        if self.stop_requested is not None:
-            self.finish()  # second signal: close now
+        # Only flags: the handler may run in the middle of a write. check_drain closes (and
+        # sets the exit code, which run_node reads before destroy_node).
+        if self.close_requested:
+            self.finish()  # third signal: end now, destroy_node closes the bag
+        elif self.stop_requested is not None:
+            self.close_requested = True  # second signal: close without draining
         else:
             self.stop_requested = time.monotonic()
 
@@ -324,36 +413,39 @@ class RecorderNode(Node):
                                f"node {self.ready_name!r} signals ready")
 
     def check_drain(self) -> None:
+        if self.bag is None:
+            return  # closed, or the storage failed
         now = time.monotonic()
         received = self.queue.received()
         if received != self.seen:  # new messages since the last check (every 50 ms)
             self.seen = received
             self.last_message = now
             self.received = True
-        if self.stop_requested is None:
+        if self.close_requested:
+            self.close_bag()
+        elif self.stop_requested is None:
             if self.received and now - self.last_message > self.idle_timeout:
                 self.get_logger().error(f"no message for {self.idle_timeout:g} s: the graph "
                                         "is gone; closing the bag and exiting")
-                self.finish(4)
-            return
-        if (now - self.last_message >= self.drain_idle
-                or now - self.stop_requested >= self.drain_timeout):
-            self.finish()
+                self.close_bag(4)
+        elif self.drained(now, self.stop_requested):
+            self.close_bag()
+
+    def drained(self, now: float, stopped: float) -> bool:
+        """Done draining: every expected topic holds its count (known expectation), or
+        nothing arrived for ``drain_idle`` (unknown); at the latest after ``drain_timeout``."""
+        if now - stopped >= self.drain_timeout:
+            return True
+        if self.expected.steps <= 0:
+            return now - self.last_message >= self.drain_idle
+        self.write_pending()  # the counts are the bag's: what is queued goes in first
+        return self.bag is None or not self.expected.missing(self.bag.counts())
 
     def destroy_node(self) -> None:
         if self.ready_node is not None:
             self.ready_node.destroy_node()
             self.ready_node = None
-        if self.bag is not None:
-            self.flush_now()  # what was received up to now
-        bag, self.bag = self.bag, None
-        if bag is not None:
-            counts = bag.close()
-            total = sum(counts.values())
-            print(f"recorder: closed {bag.path}: {total} messages on {len(counts)} topics",
-                  flush=True)
-            for topic, count in counts.items():
-                print(f"recorder:   {topic}: {count}", flush=True)
+        self.close_bag()  # not closed yet (third signal, ROS shutdown): what was received
         super().destroy_node()
 
 

@@ -1,11 +1,15 @@
-"""Repair a bag whose writer died (pure): read what the storage file holds (``scan``: MCAP
-records up to the truncation, or the committed sqlite3 rows after SQLite's journal recovery
-on a copy), write a new bag. A bag that only lacks metadata.yaml takes the same path.
+"""Repair a bag whose writer died or whose storage file is damaged (pure): read what the
+storage file holds (``scan``: MCAP records up to the truncation and around damaged chunks, or
+the committed sqlite3 rows after SQLite's journal recovery on a copy), write a new bag. A bag
+that only lacks metadata.yaml takes the same path.
 
-The output is a complete bag (summary, footer, metadata.yaml) written with the same writer as
-the recorder, with each topic's type, RIHS01 hash, offered QoS and the custom data. By default
-it goes next to the input, ``BAG.salvaged``; ``in_place`` moves the input to ``BAG.broken``
-and puts the repaired bag at ``BAG`` (nothing is ever deleted).
+The output is a closed bag (summary, footer, metadata.yaml) written with the same writer as
+the recorder, with each topic's type, RIHS01 hash, offered QoS and the custom data; the run's
+completeness is recomputed from the recovered counts and ``acm.expected_steps`` (if the bag
+records it) into ``acm.complete`` / ``acm.missing``. By default it goes next to the input,
+``BAG.salvaged`` (or to ``out``: a full disk has no room next to the input);
+``in_place`` moves the input to ``BAG.broken`` and puts the repaired bag at ``BAG`` (nothing
+is ever deleted).
 """
 
 from __future__ import annotations
@@ -16,7 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .bag_writer import BagRecorder, typestore
+from . import completeness
+from .bag_writer import BagRecorder, BagWriteError, typestore
+from .completeness import Completeness
 from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
 
 # --- the whole bag --------------------------------------------------------------------------
@@ -51,14 +57,24 @@ class SalvageReport:
     first_ns: int
     last_ns: int
     custom_data: dict[str, str]
+    damaged: list[dict[str, int | None]]  # MCAP regions skipped: start, end, chunks, messages
+    lost_chunks: int | None
+    lost_messages: int | None
+    run: Completeness  # of the salvaged bag (complete None: no expectation recorded)
 
     def as_dict(self) -> dict[str, Any]:
-        return {**self.__dict__, "message_count": sum(self.counts.values())}
+        out = {k: v for k, v in self.__dict__.items() if k != "run"}
+        return {**out, "message_count": sum(self.counts.values()), **self.run.as_dict()}
 
 
-def write_recovered(rec: Recovered, out: Path) -> None:
+def write_recovered(rec: Recovered, out: Path) -> Completeness:
+    """``rec`` as a closed bag at ``out``; the run's completeness written into it."""
     store = typestore()
-    bag = BagRecorder(out, rec.storage, rec.custom_data)
+    try:
+        bag = BagRecorder(out, rec.storage, rec.custom_data,
+                          expected=completeness.expected_from_custom_data(rec.custom_data))
+    except ValueError as exc:
+        raise BagError(str(exc)) from None
     try:
         names: dict[int, str] = {}
         for tid, topic in sorted(rec.topics.items()):
@@ -68,13 +84,26 @@ def write_recovered(rec: Recovered, out: Path) -> None:
             bag.add_topic(topic.name, topic.msgtype, topic.offered(), type_hash)
             names[tid] = topic.name
         bag.write_batch([(names[tid], timestamp, data) for tid, timestamp, data in rec.messages])
-    finally:
+        verdict = bag.completeness()
         bag.close()
+    except BagWriteError as exc:
+        raise BagError(f"{exc} (the salvaged bag {out} is incomplete)") from None
+    finally:
+        bag.abort()  # after close: nothing; after an error: the file is let go
+    return verdict
 
 
-def salvage(bag: Path, in_place: bool = False) -> SalvageReport:
-    """Rewrite what ``bag`` holds as a complete bag (see the module docstring for where)."""
+def _custom_data(custom: dict[str, str], verdict: Completeness) -> dict[str, str]:
+    """The custom data as written: the input's verdict replaced by the recomputed one."""
+    kept = {k: v for k, v in custom.items() if k not in completeness.VERDICT_KEYS}
+    return {**kept, **verdict.custom_data()}
+
+
+def salvage(bag: Path, in_place: bool = False, out: Path | None = None) -> SalvageReport:
+    """Rewrite what ``bag`` holds as a closed bag (see the module docstring for where)."""
     bag = bag.absolute()
+    if in_place and out is not None:
+        raise BagError("--in-place and --out exclude each other")
     rec = scan(bag)
     had_metadata = (bag / "metadata.yaml").is_file()
     if in_place:
@@ -83,18 +112,20 @@ def salvage(bag: Path, in_place: bool = False) -> SalvageReport:
             raise BagError(f"{broken} exists already; move it away first")
         tmp = Path(tempfile.mkdtemp(prefix=f".{bag.name}.salvage-", dir=bag.parent))
         try:
-            write_recovered(rec, tmp / bag.name)
+            verdict = write_recovered(rec, tmp / bag.name)
             bag.rename(broken)
             (tmp / bag.name).rename(bag)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         output = bag
     else:
-        output = bag.with_name(bag.name + ".salvaged")
+        output = (out or bag.with_name(bag.name + ".salvaged")).absolute()
         if output.exists():
             raise BagError(f"{output} exists already (use --in-place, or move it away)")
-        write_recovered(rec, output)
+        verdict = write_recovered(rec, output)
     times = [t for _, t, _ in rec.messages]
     return SalvageReport(str(bag), str(output), rec.storage, had_metadata, rec.complete,
                          rec.dropped_bytes, rec.note, rec.counts(), min(times, default=0),
-                         max(times, default=0), rec.custom_data)
+                         max(times, default=0), _custom_data(rec.custom_data, verdict),
+                         [d.as_dict() for d in rec.damaged], rec.lost_chunks,
+                         rec.lost_messages, verdict)

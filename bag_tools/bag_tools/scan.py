@@ -6,8 +6,12 @@ which costs more than decoding a whole 10-s run; here QoS parsing is optional).
 
 - MCAP: records from the header on: chunks (decompressed, CRC checked when set), schemas,
   channels and messages inside or outside chunks, and the metadata records (``bag_tools``
-  custom data, ``rosbag2``). Reading stops at the data end, the footer or the first truncated
-  or corrupt record — the chunk being written when the process died.
+  custom data, ``rosbag2``). Reading stops at the data end, the footer or a record truncated
+  by the end of the file — the chunk being written when the process died. A damaged record
+  in between (it does not parse, or fails its CRC) is skipped: a chunk with a consistent
+  header exactly, anything else up to the next chunk whose header is consistent; only the
+  damaged chunk(s) are lost (``Recovered.damaged``; a closed file's summary statistics give
+  the exact number of lost messages).
 - sqlite3: for salvage the database and its ``-journal`` / ``-wal`` are copied to a temporary
   directory and opened there, so SQLite rolls the hot journal back (or replays the WAL) on
   the copy and the original stays as it was; complete bags are opened read-only in place.
@@ -16,16 +20,17 @@ which costs more than decoding a whole 10-s run; here QoS parsing is optional).
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import sqlite3
 import struct
 import tempfile
 from binascii import crc32
-from collections.abc import Collection, Iterator
+from collections import Counter
+from collections.abc import Collection
 from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import parse_qos
@@ -67,6 +72,14 @@ class Recovered:
     complete: bool = False  # the storage was closed properly (footer / final metadata)
     dropped_bytes: int = 0  # MCAP: bytes after the last readable record
     note: str = ""
+    damaged: list[Damage] = field(default_factory=list)  # MCAP: regions skipped
+    lost_chunks: int | None = None  # in the damaged regions (None: unknown or none)
+    lost_messages: int | None = None
+
+    @property
+    def intact(self) -> bool:
+        """Everything the storage file should hold is here (closed, nothing damaged)."""
+        return self.complete and not self.damaged
 
     def counts(self) -> dict[str, int]:
         out = {t.name: 0 for t in self.topics.values()}
@@ -77,79 +90,250 @@ class Recovered:
 
 # --- MCAP -----------------------------------------------------------------------------------
 
-def _string(bio: BinaryIO) -> str:
-    (n,) = struct.unpack("<I", _exact(bio, 4))
-    return _exact(bio, n).decode()
+_REC_HEAD = struct.Struct("<BQ")  # opcode, body length
+_MSG_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start / end time, size, CRC, compression length
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, summary offsets, CRC
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+_OP_MESSAGE_INDEX, _OP_CHUNK_INDEX, _OP_ATTACHMENT, _OP_STATISTICS = 7, 8, 9, 0x0B
+# What the data section may hold (the summary's own records come after Data End).
+_DATA_OPS = frozenset({_OP_HEADER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK,
+                       _OP_MESSAGE_INDEX, _OP_ATTACHMENT, _OP_METADATA, _OP_DATA_END,
+                       _OP_FOOTER})
+_CHUNK_OPS = frozenset({_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE})  # a chunk holds only these
+_MAX_CHUNK = 2**30  # a larger "uncompressed size" is a damaged header, not a chunk
+_MAX_COMPRESSION = 16  # '', 'lz4', 'zstd'
 
 
-def _exact(bio: BinaryIO, n: int) -> bytes:
-    data = bio.read(n)
-    if len(data) != n:
-        raise EOFError
-    return data
+class _CorruptError(Exception):
+    """A record that does not parse (or fails its CRC)."""
 
 
-def _string_map(bio: BinaryIO) -> dict[str, str]:
-    (n,) = struct.unpack("<I", _exact(bio, 4))
-    sub = BytesIO(_exact(bio, n))
+class _TruncatedError(_CorruptError):
+    """A record that runs past the end of the file (or section)."""
+
+
+class _BadChunkError(_CorruptError):
+    """A chunk whose header is consistent but whose content is damaged: exactly it is lost."""
+
+
+def _u32(data: bytes, p: int) -> int:
+    return int(_U32.unpack_from(data, p)[0])
+
+
+def _str_at(data: bytes, p: int, end: int) -> tuple[str, int]:
+    n = _u32(data, p)
+    if p + 4 + n > end:
+        raise _CorruptError("string past its record")
+    return data[p + 4:p + 4 + n].decode(), p + 4 + n
+
+
+def _map_at(data: bytes, p: int, end: int) -> tuple[dict[str, str], int]:
+    n = _u32(data, p)
+    stop = p + 4 + n
+    if stop > end:
+        raise _CorruptError("map past its record")
+    p += 4
     out: dict[str, str] = {}
-    while sub.tell() < n:
-        key = _string(sub)
-        out[key] = _string(sub)
-    return out
+    while p < stop:
+        key, p = _str_at(data, p, stop)
+        out[key], p = _str_at(data, p, stop)
+    return out, stop
 
 
-def _records(bio: BinaryIO, end: int) -> Iterator[tuple[int, bytes]]:
-    """(opcode, body) until ``end`` or the first truncated record (EOFError)."""
-    while bio.tell() < end:
-        head = bio.read(9)
-        if len(head) < 9:
-            raise EOFError
-        op, size = head[0], struct.unpack("<Q", head[1:])[0]
-        if bio.tell() + size > end:
-            raise EOFError
-        yield op, _exact(bio, size)
+def _head(data: bytes, pos: int, end: int) -> tuple[int, int, int]:
+    """(opcode, body start, body end) of the record at ``pos``."""
+    if pos + 9 > end:
+        raise _TruncatedError("record header past the end")
+    op, n = _REC_HEAD.unpack_from(data, pos)
+    if pos + 9 + n > end:
+        raise _TruncatedError(f"record of {n} bytes past the end")
+    return int(op), pos + 9, pos + 9 + int(n)
+
+
+def _chunk_header(data: bytes, a: int, b: int) -> tuple[int, int, str, int]:
+    """(uncompressed size, CRC, compression, compressed data start) of a chunk body [a, b);
+    ``_CorruptError`` unless every field is consistent with the record's length."""
+    if b - a < _CHUNK_HEAD.size + 8:
+        raise _CorruptError("chunk too short")
+    _t0, _t1, size, crc, clen = _CHUNK_HEAD.unpack_from(data, a)
+    p = a + _CHUNK_HEAD.size
+    if clen > _MAX_COMPRESSION or size > _MAX_CHUNK or p + clen + 8 > b:
+        raise _CorruptError("chunk header out of range")
+    try:
+        compression = data[p:p + clen].decode()
+    except UnicodeDecodeError:
+        raise _CorruptError("chunk compression name") from None
+    (csize,) = _U64.unpack_from(data, p + clen)
+    if compression not in DECOMPRESSORS or p + clen + 8 + csize != b:
+        raise _CorruptError("chunk sizes inconsistent")
+    return int(size), int(crc), compression, p + clen + 8
+
+
+@dataclass
+class Damage:
+    """A damaged region of an MCAP file that was skipped: [start, end) bytes; ``chunks`` /
+    ``messages`` lost in it (None: not known)."""
+
+    start: int
+    end: int
+    chunks: int | None
+    messages: int | None
+
+    def as_dict(self) -> dict[str, int | None]:
+        return {"start": self.start, "end": self.end, "chunks": self.chunks,
+                "messages": self.messages}
 
 
 class _McapScan:
-    def __init__(self, out: Recovered, topics: Collection[str] | None) -> None:
+    """One pass over an MCAP file held in memory. The data section is read record by record;
+    a record that does not parse is skipped — a chunk with a consistent header exactly, else
+    up to the next chunk whose header is consistent (``_next_chunk``) — so only the damaged
+    chunk(s) are lost. A closed file's summary (found through the footer) supplies the
+    channels, the statistics (message counts: what was lost) and the chunk offsets."""
+
+    def __init__(self, out: Recovered, topics: Collection[str] | None, data: bytes) -> None:
         self.out = out
         self.topics = topics
+        self.data = data
         self.schemas: dict[int, tuple[str, str]] = {}  # id -> (name, data)
+        self.channels: dict[int, tuple[str, int, dict[str, str]]] = {}  # id -> topic, schema
+        self.summary_channels: dict[int, tuple[str, int, dict[str, str]]] = {}
+        self.summary_schemas: dict[int, tuple[str, str]] = {}
+        self.skip: set[int] = set()  # channels known and not wanted
+        self.messages: list[tuple[int, int, bytes]] = []
         self.metadata_yaml: dict[str, Any] | None = None
+        self.statistics: dict[int, int] | None = None  # channel -> messages
+        self.chunk_starts: list[int] = []  # from the summary's chunk indexes
+        self.bad_chunk: Damage | None = None  # the last damaged chunk, for its indexes
 
-    def record(self, op: int, body: bytes, nested: bool) -> bool:
-        """Handle one record; False at the end of the data section."""
-        bio = BytesIO(body)
+    # --- the file ------------------------------------------------------------------------
+    def run(self) -> None:
+        data = self.data
+        size = len(data)
+        end = self.summary(size)
+        self.out.complete = end is not None
+        self.section(8, size if end is None else end)
+        self.resolve()
+
+    def summary(self, size: int) -> int | None:
+        """The footer's summary start (= end of the data section) of a closed file, None if
+        it has no valid footer; reads the summary's records (best effort: a damaged summary
+        only costs the loss figures)."""
+        foot = size - 8 - _FOOTER.size
+        if foot < 8 or self.data[size - 8:] != MCAP_MAGIC:
+            return None
+        op, length, start, _offsets, _crc = _FOOTER.unpack_from(self.data, foot)
+        if op != _OP_FOOTER or length != _FOOTER.size - 9:
+            return None
+        if not 8 < start <= foot:
+            return foot  # no summary (0) or a damaged offset: the data run to the footer
+        pos = start
+        with contextlib.suppress(_CorruptError, struct.error, UnicodeDecodeError):
+            while pos < foot:
+                op, a, b = _head(self.data, pos, foot)
+                self.summary_record(op, a, b)
+                pos = b
+        return int(start)
+
+    def summary_record(self, op: int, a: int, b: int) -> None:
+        data = self.data
         if op == _OP_SCHEMA:
-            (sid,) = struct.unpack("<H", bio.read(2))
-            name, _encoding, data = _string(bio), _string(bio), _string(bio)
-            self.schemas[sid] = (name, data)
+            sid, name, _enc, text = self.schema(a, b)
+            self.summary_schemas[sid] = (name, text)
         elif op == _OP_CHANNEL:
-            cid, sid = struct.unpack("<HH", bio.read(4))
-            topic, _encoding = _string(bio), _string(bio)
-            meta = _string_map(bio)
-            name, data = self.schemas.get(sid, ("", ""))
-            if self.topics is None or topic in self.topics:
-                self.out.topics.setdefault(cid, Topic(topic, name, data,
-                                                      meta.get("topic_type_hash", ""),
-                                                      meta.get("offered_qos_profiles", "")))
-        elif op == _OP_MESSAGE:
-            cid, _seq, log_time, _pub = struct.unpack("<HIQQ", bio.read(22))
-            if cid in self.out.topics:
-                self.out.messages.append((cid, log_time, body[22:]))
-        elif op == _OP_CHUNK and not nested:
-            _start, _end, size, crc = struct.unpack("<QQQI", bio.read(28))
-            compression = _string(bio)
-            (csize,) = struct.unpack("<Q", bio.read(8))
-            raw = DECOMPRESSORS[compression](_exact(bio, csize), size)
-            if len(raw) != size or (crc and crc32(raw) != crc):
-                raise ValueError("chunk size or CRC mismatch")
-            for sub_op, sub_body in _records(BytesIO(raw), size):
-                self.record(sub_op, sub_body, nested=True)
+            cid, channel = self.channel(a, b)
+            self.summary_channels[cid] = channel
+        elif op == _OP_STATISTICS:
+            p = a + 8 + 2 + 4 * 4 + 8 + 8  # message/schema/channel/attachment/... counts, times
+            n = _u32(data, p)
+            if p + 4 + n > b or n % 10:
+                raise _CorruptError("statistics")
+            self.statistics = {int(_U16.unpack_from(data, q)[0]):
+                               int(_U64.unpack_from(data, q + 2)[0])
+                               for q in range(p + 4, p + 4 + n, 10)}
+        elif op == _OP_CHUNK_INDEX:
+            self.chunk_starts.append(int(_U64.unpack_from(data, a + 16)[0]))
+
+    def section(self, pos: int, end: int) -> None:
+        """The data section [pos, end): records until Data End, skipping damage."""
+        data = self.data
+        while pos < end:
+            try:
+                try:
+                    op, a, b = _head(data, pos, end)
+                    if op not in _DATA_OPS or (op == _OP_HEADER and pos != 8):
+                        raise _CorruptError(f"opcode {op:#x} in the data section")
+                    if not self.record(op, a, b):
+                        self.out.complete = True  # Data End / Footer
+                        return
+                except (struct.error, UnicodeDecodeError, ValueError) as exc:
+                    raise _CorruptError(str(exc)) from None
+            except _BadChunkError:
+                self.bad_chunk = self.damage(pos, b, 1, 0)
+                pos = b
+                continue
+            except _CorruptError as exc:
+                self.bad_chunk = None
+                nxt = self.next_chunk(pos + 1, end)
+                if nxt is None:
+                    if isinstance(exc, _TruncatedError) and not self.out.complete:
+                        self.out.note = "file ends inside a record (writer killed)"
+                        self.out.dropped_bytes = len(data) - pos
+                    else:
+                        self.damage(pos, end, None, None)
+                    return
+                self.damage(pos, nxt, None, None)
+                pos = nxt
+                continue
+            pos = b
+
+    def damage(self, start: int, end: int, chunks: int | None,
+               messages: int | None) -> Damage:
+        """Record a skipped region (merged with one it continues)."""
+        regions = self.out.damaged
+        if regions and regions[-1].end == start:
+            last = regions[-1]
+            last.end = end
+            last.chunks = None if last.chunks is None or chunks is None else last.chunks + chunks
+            last.messages = (None if last.messages is None or messages is None
+                             else last.messages + messages)
+            return last
+        regions.append(Damage(start, end, chunks, messages))
+        return regions[-1]
+
+    def next_chunk(self, pos: int, end: int) -> int | None:
+        """The next offset >= ``pos`` where a chunk record with a consistent header starts."""
+        data = self.data
+        while True:
+            pos = data.find(b"\x06", pos, end - 9)
+            if pos < 0:
+                return None
+            try:
+                _op, a, b = _head(data, pos, end)
+                _chunk_header(data, a, b)
+                return pos
+            except (_CorruptError, struct.error):
+                pos += 1
+
+    # --- records -------------------------------------------------------------------------
+    def record(self, op: int, a: int, b: int) -> bool:
+        """Handle one record of the data section; False at its end."""
+        data = self.data
+        if op == _OP_CHUNK:
+            self.chunk(a, b)
+            self.bad_chunk = None
+        elif op == _OP_MESSAGE_INDEX:
+            _cid, n = struct.unpack_from("<HI", data, a)
+            if a + 6 + n != b or n % 16:
+                raise _CorruptError("message index")
+            if self.bad_chunk is not None and self.bad_chunk.messages is not None:
+                self.bad_chunk.messages += n // 16  # the damaged chunk's messages
+        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
+            self.commit([(op, a, b)], data)
         elif op == _OP_METADATA:
-            name = _string(bio)
-            meta = _string_map(bio)
+            name, p = _str_at(data, a, b)
+            meta, _ = _map_at(data, p, b)
             if name == CUSTOM_DATA_RECORD:
                 self.out.custom_data.update(meta)
             elif name == "rosbag2" and "serialized_metadata" in meta:
@@ -158,38 +342,125 @@ class _McapScan:
             return False
         return True
 
+    def chunk(self, a: int, b: int) -> None:
+        """A chunk's records, all or none (``_BadChunkError`` if any is damaged)."""
+        size, crc, compression, p = _chunk_header(self.data, a, b)
+        try:
+            raw = DECOMPRESSORS[compression](self.data[p:b], size)
+        except Exception:  # any decompressor's error: the compressed bytes are damaged
+            raise _BadChunkError("chunk does not decompress") from None
+        if len(raw) != size or (crc and crc32(raw) != crc):
+            raise _BadChunkError("chunk size or CRC mismatch")
+        records = []
+        pos = 0
+        try:
+            while pos < size:
+                op, ra, rb = _head(raw, pos, size)
+                if op not in _CHUNK_OPS:
+                    raise _CorruptError(f"opcode {op:#x} in a chunk")
+                records.append((op, ra, rb))
+                pos = rb
+            self.commit(records, raw)
+        except (_CorruptError, struct.error, UnicodeDecodeError, ValueError):
+            raise _BadChunkError("chunk records do not parse") from None
+
+    def commit(self, records: list[tuple[int, int, int]], data: bytes) -> None:
+        """Schemas, channels and messages of one chunk (parsed first, kept if all parse)."""
+        schemas: list[tuple[int, str, str]] = []
+        channels: list[tuple[int, tuple[str, int, dict[str, str]]]] = []
+        messages: list[tuple[int, int, bytes]] = []
+        skip = self.skip
+        unpack = _MSG_HEAD.unpack_from
+        for op, a, b in records:
+            if op == _OP_MESSAGE:
+                if b - a < _MSG_HEAD.size:
+                    raise _CorruptError("message too short")
+                cid, _seq, log_time, _pub = unpack(data, a)
+                if cid not in skip:
+                    messages.append((cid, log_time, data[a + _MSG_HEAD.size:b]))
+            elif op == _OP_SCHEMA:
+                sid, name, _enc, text = self.schema(a, b, data)
+                schemas.append((sid, name, text))
+            else:
+                channels.append(self.channel(a, b, data))
+        for sid, name, text in schemas:
+            self.schemas[sid] = (name, text)
+        for cid, channel in channels:
+            self.channels.setdefault(cid, channel)
+            if self.topics is not None and channel[0] not in self.topics:
+                skip.add(cid)
+        if skip and messages:
+            messages = [m for m in messages if m[0] not in skip]
+        self.messages += messages
+
+    def schema(self, a: int, b: int, data: bytes | None = None) -> tuple[int, str, str, str]:
+        data = self.data if data is None else data
+        (sid,) = _U16.unpack_from(data, a)
+        name, p = _str_at(data, a + 2, b)
+        encoding, p = _str_at(data, p, b)
+        text, _ = _str_at(data, p, b)
+        return int(sid), name, encoding, text
+
+    def channel(self, a: int, b: int, data: bytes | None = None
+                ) -> tuple[int, tuple[str, int, dict[str, str]]]:
+        data = self.data if data is None else data
+        cid, sid = struct.unpack_from("<HH", data, a)
+        topic, p = _str_at(data, a + 4, b)
+        _encoding, p = _str_at(data, p, b)
+        meta, _ = _map_at(data, p, b)
+        return int(cid), (topic, int(sid), meta)
+
+    # --- the result ------------------------------------------------------------------------
+    def resolve(self) -> None:
+        """Topics from the channels (the summary's fill in those a damaged chunk defined),
+        the messages of known, wanted channels, and what was lost."""
+        out = self.out
+        schemas = {**self.summary_schemas, **self.schemas}
+        for cid, (topic, sid, meta) in {**self.summary_channels, **self.channels}.items():
+            if self.topics is None or topic in self.topics:
+                name, text = schemas.get(sid, ("", ""))
+                out.topics[cid] = Topic(topic, name, text, meta.get("topic_type_hash", ""),
+                                        meta.get("offered_qos_profiles", ""))
+        known = out.topics
+        out.messages = [m for m in self.messages if m[0] in known]
+        self.losses()
+        if self.metadata_yaml:  # a closed bag: its own custom data wins
+            out.custom_data.update({str(k): str(v) for k, v in
+                                    (self.metadata_yaml.get("custom_data") or {}).items()})
+
+    def losses(self) -> None:
+        """Chunks lost per region (the summary's chunk offsets count them where a region's
+        content is unknown) and messages lost (statistics minus what was recovered, exact)."""
+        out = self.out
+        if not out.damaged:
+            return
+        for region in out.damaged:
+            if region.chunks is None and self.chunk_starts:
+                region.chunks = sum(region.start <= s < region.end for s in self.chunk_starts)
+        if self.statistics is not None:
+            held = Counter(cid for cid, _, _ in out.messages)
+            out.lost_messages = sum(max(0, n - held[cid]) for cid, n in self.statistics.items()
+                                    if cid in out.topics)
+        elif all(r.messages is not None for r in out.damaged):
+            out.lost_messages = sum(r.messages or 0 for r in out.damaged)
+        if all(r.chunks is not None for r in out.damaged):
+            out.lost_chunks = sum(r.chunks or 0 for r in out.damaged)
+        skipped = (f"{len(out.damaged)} damaged region(s) skipped: "
+                   + ", ".join(f"bytes {r.start}..{r.end}" for r in out.damaged))
+        out.note = f"{skipped}; {out.note}" if out.note else skipped
+
 
 def scan_mcap(path: Path, topics: Collection[str] | None = None) -> Recovered:
-    """Everything readable in an MCAP file (only the ``topics`` given, if any)."""
+    """Everything readable in an MCAP file (only the ``topics`` given, if any): up to a
+    truncation at the end (a killed writer), and around damaged chunks (``damaged``)."""
     out = Recovered("mcap")
-    scan = _McapScan(out, topics)
-    size = path.stat().st_size
-    with path.open("rb") as bio:
-        if bio.read(8) != MCAP_MAGIC:
-            raise BagError(f"{path}: not an MCAP file (bad magic)")
-        good = bio.tell()
-        try:
-            for op, body in _records(bio, size):
-                if op == _OP_HEADER:
-                    good = bio.tell()
-                    continue
-                messages_before = len(out.messages)
-                try:
-                    more = scan.record(op, body, nested=False)
-                except (EOFError, ValueError, KeyError, struct.error, UnicodeDecodeError):
-                    del out.messages[messages_before:]  # a corrupt chunk: drop it whole
-                    out.note = "stopped at a corrupt record"
-                    break
-                good = bio.tell()
-                if not more:
-                    out.complete = True
-                    break
-        except EOFError:
-            out.note = "file ends inside a record (writer killed)"
-    out.dropped_bytes = 0 if out.complete else size - good
-    if scan.metadata_yaml:  # a closed bag: its own custom data wins
-        out.custom_data.update({str(k): str(v) for k, v in
-                                (scan.metadata_yaml.get("custom_data") or {}).items()})
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if data[:8] != MCAP_MAGIC:
+        raise BagError(f"{path}: not an MCAP file (bad magic)")
+    _McapScan(out, topics, data).run()
     return out
 
 

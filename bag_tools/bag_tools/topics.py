@@ -36,3 +36,12 @@ def startup_topics() -> list[str]:
     names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
              contract.FRONT_STEER_CMD.name]
     return names + [contract.corner_state(c.label).name for c in CORNERS]
+
+
+def codec_topics() -> frozenset[str]:
+    """The per-step topics the nodes publish through their raw codecs: canonical CDR with a
+    4-byte-aligned length, so they reach the recorder exactly as rosbags would serialise
+    them (every other topic the recorder re-serialises, see ``bag_writer.canonical_cdr``)."""
+    names = [*startup_topics(), contract.REAR_STEER_CMD.name]
+    names += [contract.controller_signals(node).name for node in CONTROLLER_NODES]
+    return frozenset(names)
