@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -11,6 +12,25 @@ import pytest
 
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.launcher import Graph, NodeSpec, domain_id, ros_environment
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_fast_dds_files_left() -> Iterator[None]:
+    """The suite leaves no Fast DDS shared-memory file behind that no process uses."""
+    from acm_vehicle_sim.launcher import SHM_DIR, _shm_in_use
+
+    start = time.time() - 1.0
+    yield
+    in_use = _shm_in_use(SHM_DIR)
+    left = []
+    for path in SHM_DIR.iterdir():
+        try:
+            new = "fastrtps" in path.name and path.stat().st_mtime >= start
+        except OSError:
+            continue  # removed meanwhile
+        if new and str(path) not in in_use:
+            left.append(path.name)
+    assert not left, f"Fast DDS files left in {SHM_DIR}: {sorted(left)}"
 
 
 def run_args(*argv: str, out: Path) -> argparse.Namespace:

@@ -27,3 +27,6 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
     # the tuning (scheduler, Fast DDS timing) changes no number
     assert all(g["bit_identical_to_inprocess"] for g in [*report["graph"], report["untuned"]])
+    load = report["under_load"]
+    assert load["runs"] == 1 and load["tuned"]["bit_identical"] == 1
+    assert load["untuned"]["bit_identical"] == 1

@@ -3,6 +3,7 @@ answers when inputs arrive late, twice, or never (the maths is in test_control_d
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -11,31 +12,40 @@ import pytest
 import rclpy
 
 from acm_vehicle_model.params import load
-from acm_vehicle_sim.launcher import domain_id, ros_environment
+from acm_vehicle_sim.launcher import domain_id, ros_environment, shm_cleaned
 from yaw_controller.controller_node import JOIN_SETTLE_TIME, YawControllerNode
 from yaw_controller.design import design
 
 INPUTS = ("r", "front", "rl", "rr")
 
 
-@pytest.fixture
-def controller(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[YawControllerNode]:
+@contextlib.contextmanager
+def node_with(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+              *params: str) -> Iterator[YawControllerNode]:
+    """A configured controller node (``-p`` ``params``) on a domain of its own."""
     design_file = tmp_path / "design.json"
     design(load(None)).save(design_file)
-    with domain_id() as domain:
+    with domain_id() as domain, shm_cleaned():
         for key, value in ros_environment(domain).items():
             if key.startswith(("FASTDDS_", "ROS_")):
                 monkeypatch.setenv(key, value)
-        rclpy.init(args=["--ros-args", "-p", "controller:=p", "-p",
-                         f"design_file:={design_file}"])
+        args = ["--ros-args", "-p", f"design_file:={design_file}"]
+        rclpy.init(args=[*args, *(part for p in params for part in ("-p", p))])
         node = YawControllerNode()
         try:
             node.trigger_configure()
-            node.trigger_activate()
             yield node
         finally:
             node.destroy_node()
             rclpy.shutdown()
+
+
+@pytest.fixture
+def controller(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[YawControllerNode]:
+    with node_with(tmp_path, monkeypatch, "controller:=p", "join:=true") as node:
+        node.trigger_activate()
+        node.ready.ready = True  # as if its subscriptions had matched (no graph here)
+        yield node
 
 
 def feed(node: YawControllerNode, step: int, keys: tuple[str, ...] = INPUTS) -> None:
@@ -62,3 +72,26 @@ def test_an_input_lost_for_good_is_passed_over_not_waited_for(
     feed(controller, 13, ("rr", "rl", "front", "r"))
     assert answered == [10, 12, 13]
     assert not controller.inputs
+
+
+@pytest.fixture
+def standby(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[YawControllerNode]:
+    """An inactive LQG with a scheduled takeover at step 5 from another controller."""
+    with node_with(tmp_path, monkeypatch, "controller:=lqg",
+                   "schedule:=['5:active:from']") as node:
+        yield node
+
+
+def test_a_scheduled_takeover_waits_for_the_command_it_takes_over(
+        standby: YawControllerNode, monkeypatch: pytest.MonkeyPatch) -> None:
+    sent: list[tuple[int, float]] = []
+    monkeypatch.setattr(standby, "publish_command",
+                        lambda out: sent.append((out.step, out.rear_command)))
+    for step in range(5):
+        feed(standby, step)
+    assert standby.next_step == 5 and not standby.active and not sent
+    feed(standby, 5)
+    assert standby.next_step == 5  # step 5 needs the command of step 4 it takes over from
+    standby.store(5, "previous", 0.01)
+    assert standby.active and standby.next_step == 6
+    assert sent == [(5, pytest.approx(0.01, abs=1e-6))]  # starts from the command in force

@@ -230,7 +230,7 @@ def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path)
     specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
     specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     for spec in specs[:-1]:
-        spec.parameters["idle_timeout"] = 2.0
+        spec.parameters["idle_timeout"] = 4.0
     procs = [graph.start(s) for s in specs]
     chassis = procs[-1]
     deadline = time.monotonic() + 60
@@ -240,7 +240,7 @@ def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path)
     t_kill = time.monotonic()
     for p in procs[:-1]:
         p.popen.wait(timeout=20)
-    assert time.monotonic() - t_kill < 10  # idle timeout 2 s + shutdown
+    assert time.monotonic() - t_kill < 12  # idle timeout 4 s + shutdown
     assert all(p.popen.returncode == 4 for p in procs[:-1]), [p.popen.returncode for p in procs]
     assert "the chassis is gone" in graph.find("corner_fl").tail()
     assert "the graph is gone" in graph.find("recorder").tail()

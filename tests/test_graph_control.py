@@ -105,7 +105,14 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     the run is recorded and its bag is sane."""
     import os
 
-    from acm_vehicle_sim.launcher import SAFE_DDS_ENV, Graph, domain_id, ros_environment, wait_for
+    from acm_vehicle_sim.launcher import (
+        SAFE_DDS_ENV,
+        Graph,
+        domain_id,
+        remove_orphan_shm,
+        ros_environment,
+        wait_for,
+    )
     from acm_vehicle_sim.supervisor import Supervisor
 
     args = run_args("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",
@@ -139,6 +146,7 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
         finally:
             graph.stop()
             supervisor.close()
+            remove_orphan_shm(graph.started_at)  # the supervisor's, now it is closed
             os.environ.clear()
             os.environ.update(saved)
     data = np.load(tmp_path / "r.npz")

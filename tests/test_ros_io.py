@@ -1,14 +1,22 @@
-"""The raw-CDR codecs of the hot paths write what rclpy would (padding aside: zeros, where
-rclpy leaves whatever its fresh buffer held) and read it back whatever the padding holds."""
+"""The raw-CDR codecs of the hot paths write canonical CDR — rosbags' ``serialize_cdr`` of the
+equivalent message, byte for byte — and read back what a stock rclpy publisher of the same
+layout sends, whatever its padding holds."""
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
+from rosidl_parser.definition import AbstractSequence, AbstractString, Array, BasicType
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
+from std_msgs.msg import String
 
 from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.geometry import steer_angle_on_wire
@@ -17,25 +25,64 @@ from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 DT = 5_000_000
 
 
-def rclpy_bytes(msg: object, garbage: int = 0) -> bytes:
-    """rclpy's serialisation with the padding set to ``garbage`` (0: as our codecs send it)."""
-    data = bytearray(serialize_message(msg))
-    for at in ros_io.cdr_padding(msg, len(data)):
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+NUMPY_TYPES = {"boolean": np.bool_, "octet": np.uint8, "char": np.uint8, "int8": np.int8,
+               "uint8": np.uint8, "int16": np.int16, "uint16": np.uint16, "int32": np.int32,
+               "uint32": np.uint32, "float": np.float32, "int64": np.int64,
+               "uint64": np.uint64, "double": np.float64}
+
+
+def typename(msg: object) -> str:
+    return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+
+
+def to_rosbags(msg: Any) -> Any:
+    """The rosbags (Jazzy type store) message with the field values of an rclpy message."""
+    fields = {name: _value(kind, getattr(msg, name)) for name, kind in zip(
+        msg.get_fields_and_field_types(), type(msg).SLOT_TYPES, strict=True)}
+    return TYPESTORE.types[typename(msg)](**fields)
+
+
+def _value(kind: object, value: Any) -> Any:
+    if isinstance(kind, BasicType):
+        return value[0] if isinstance(value, bytes) else value  # byte: an int in rosbags
+    if isinstance(kind, AbstractString):
+        return value
+    if isinstance(kind, AbstractSequence | Array):
+        element = kind.value_type
+        if isinstance(element, BasicType):
+            return np.array(value, dtype=NUMPY_TYPES[element.typename])
+        return [_value(element, v) for v in value]
+    return to_rosbags(value)
+
+
+def rosbags_bytes(msg: object) -> bytes:
+    """rosbags' serialisation of the equivalent message: the canonical bytes."""
+    return bytes(TYPESTORE.serialize_cdr(to_rosbags(msg), typename(msg)))
+
+
+def stock_bytes(msg: object, garbage: int = 0) -> bytes:
+    """What a stock rclpy publisher sends: the canonical bytes with ``garbage`` in the padding
+    (Fast CDR leaves it as it finds it)."""
+    data = bytearray(ros_io.canonical_bytes(msg))
+    for at in ros_io.cdr_padding(msg):
         data[at] = garbage
     return bytes(data)
+
+
 STATE = ChassisState(step=1234, position=(30.1, -0.2, 0.55),
                      orientation=(0.001, -0.002, 0.3, 0.95), linear_velocity=(25.0, 0.01, -1e-3),
                      angular_velocity=(1e-4, -2e-4, 0.028))
 
 
-def test_odometry_bytes_equal_rclpy_serialisation() -> None:
+def test_odometry_bytes_equal_rosbags_serialisation() -> None:
     io = ros_io.OdometryIO()
     data = io.encode(STATE, STATE.step * DT)
     msg = Odometry()
     ros_io.fill_odometry(msg, STATE, STATE.step * DT)
-    assert data == rclpy_bytes(msg)
+    assert data == rosbags_bytes(msg)
     assert io.decode(data, DT) == STATE
-    assert io.codec.decode(rclpy_bytes(msg, 0xA5)) is not None  # another process's padding
+    assert io.codec.decode(stock_bytes(msg, 0xA5)) is not None  # another process's padding
     msg.child_frame_id = "another_frame"  # another layout: general path, same values
     assert io.decode(serialize_message(msg), DT) == STATE
 
@@ -44,8 +91,8 @@ def test_command_report_imu_vector_and_clock() -> None:
     cmd = SteerCommand(77, -0.00123)
     io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
     data = io.encode(cmd, DT)
-    assert data == rclpy_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
-    assert io.decode(rclpy_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT), 0x5A),
+    assert data == rosbags_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
+    assert io.decode(stock_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT), 0x5A),
                      DT) == cmd
     assert io.decode(data, DT) == cmd
     foreign = JointState(name=["x", "y"], position=[0.5, 0.7])  # e.g. a hand-made command
@@ -56,10 +103,10 @@ def test_command_report_imu_vector_and_clock() -> None:
     contact = (1.3, 0.78, -0.55)
     rio = ros_io.CornerStateIO("fl", contact)
     state = rio.encode(report, DT)
-    assert state == rclpy_bytes(ros_io.corner_msg("fl", report, DT, contact))
+    assert state == rosbags_bytes(ros_io.corner_msg("fl", report, DT, contact))
     reader = ros_io.CornerStateIO("fl")  # without the contact point: a slot, not checked
     assert reader.codec.decode(state) is not None  # the raw path
-    assert reader.codec.decode(rclpy_bytes(ros_io.corner_msg("fl", report, DT), 0xFF))
+    assert reader.codec.decode(stock_bytes(ros_io.corner_msg("fl", report, DT), 0xFF))
     back = reader.decode(state, DT)
     assert back == CornerReport(9, steer_angle_on_wire(0.0035), 0.1, 3912.5, -240.25)
     assert back.steer_angle == pytest.approx(0.0035, rel=1e-15)
@@ -82,23 +129,105 @@ def test_command_report_imu_vector_and_clock() -> None:
     assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
 
 
+def _imu(ns: int, gyro: tuple[float, float, float], accel: tuple[float, float, float]) -> Imu:
+    msg = Imu()
+    msg.header.stamp, msg.header.frame_id = ros_io.stamp(ns), contract.BASE_FRAME
+    msg.orientation_covariance[0] = -1.0
+    (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z) = gyro
+    (msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z) = accel
+    return msg
+
+
+def _vector(ns: int, x: float, y: float, z: float) -> Vector3Stamped:
+    msg = Vector3Stamped()
+    msg.header.stamp, msg.header.frame_id = ros_io.stamp(ns), contract.BASE_FRAME
+    msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
+    return msg
+
+
+def _diagnostics() -> DiagnosticArray:
+    """Like a corner's: a byte level before strings of every length modulo 4."""
+    msg = DiagnosticArray()
+    msg.header.stamp = ros_io.stamp(200 * DT)
+    msg.status = [DiagnosticStatus(
+        level=DiagnosticStatus.WARN, name="acm/corner_rl", message="no valid command: hold",
+        hardware_id="acm_rl", values=[KeyValue(key=k, value=v) for k, v in (
+            ("fallback", "hold"), ("fault", "none"), ("command_age_s", "0.0550"),
+            ("rejected_commands", "0"), ("missed_commands", "12"))])]
+    return msg
+
+
+REPORT = CornerReport(9, 0.0035, 0.1, 3912.5, -240.25)
+CONTACT = (1.3, 0.78, -0.55)
+CODECS = {  # codec output, and the message it stands for
+    "front command": (lambda: ros_io.CommandIO(contract.FRONT_STEER_JOINT).encode(
+        SteerCommand(77, 0.02), DT), lambda: ros_io.command_msg(
+        contract.FRONT_STEER_JOINT, SteerCommand(77, 0.02), DT)),
+    "rear command": (lambda: ros_io.CommandIO(contract.REAR_STEER_JOINT).encode(
+        SteerCommand(77, -0.00123), DT), lambda: ros_io.command_msg(
+        contract.REAR_STEER_JOINT, SteerCommand(77, -0.00123), DT)),
+    "corner state": (lambda: ros_io.CornerStateIO("rr", CONTACT).encode(REPORT, DT),
+                     lambda: ros_io.corner_msg("rr", REPORT, DT, CONTACT)),
+    "odometry": (lambda: ros_io.OdometryIO().encode(STATE, STATE.step * DT),
+                 lambda: ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT)),
+    "imu": (lambda: ros_io.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81)),
+            lambda: _imu(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))),
+    "signals": (lambda: ros_io.Vector3IO().encode(9 * DT, 0.25, -0.5, 1e-3),
+                lambda: _vector(9 * DT, 0.25, -0.5, 1e-3)),
+    "clock": (lambda: ros_io.ClockIO().encode(12_345_000_000),
+              lambda: Clock(clock=ros_io.stamp(12_345_000_000))),
+}
+
+
+@pytest.mark.parametrize("name", CODECS)
+def test_each_codec_writes_what_rosbags_serialises(name: str) -> None:
+    encode, message = CODECS[name]
+    data = encode()
+    assert data == rosbags_bytes(message())
+    msg = TYPESTORE.deserialize_cdr(data, typename(message()))  # the stock reader accepts it
+    assert bytes(TYPESTORE.serialize_cdr(msg, typename(message()))) == data
+
+
+def test_a_joint_state_is_as_long_as_a_stock_publisher_sends_it() -> None:
+    """rclpy's buffer for a JointState without velocity and effort is 8 bytes longer than the
+    message (60 bytes on the wire from a stock publisher); the codec sends the 60, and takes
+    the general path for the long buffer."""
+    msg = ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(5, 0.01), DT)
+    io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
+    assert (len(serialize_message(msg)), len(io.encode(SteerCommand(5, 0.01), DT))) == (68, 60)
+    assert io.codec.decode(serialize_message(msg)) is None
+    assert io.decode(serialize_message(msg), DT) == SteerCommand(5, 0.01)
+
+
+PLAIN = {"diagnostics": _diagnostics(), "no diagnostics": DiagnosticArray(),
+         "none": String(data="none"), "yaw_lqg": String(data="yaw_lqg"),
+         "yaw_p": String(data="yaw_p"), "empty string": String(), "joint state": JointState()}
+
+
+@pytest.mark.parametrize("name", PLAIN)
+def test_canonical_bytes_are_rosbags_serialisation(name: str) -> None:
+    """What the nodes publish through ``canonical_bytes`` instead of a plain publish."""
+    msg = PLAIN[name]
+    for fill in (0xA5, 0xFF):  # whatever rclpy's fresh buffer held
+        _dirty_heap(fill)
+        assert ros_io.canonical_bytes(msg) == rosbags_bytes(msg)
+
 
 def test_padding_model_matches_what_rclpy_leaves_undefined() -> None:
     """rclpy serialises into a fresh malloc'd buffer and leaves the CDR padding as it finds
-    it: dirty the heap with different bytes, serialise again; only ``cdr_padding`` may
-    change, and every codec still takes its raw path."""
-    from acm_vehicle_model.wire import CornerReport
-
+    it: dirty the heap with different bytes, serialise again; only ``cdr_padding`` and the
+    bytes after the message may change, and every codec still takes its raw path."""
     messages = [ros_io.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
                 ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1), DT),
                 ros_io.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
-                ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT)]
+                ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT), _diagnostics()]
     for msg in messages:
+        size = len(rosbags_bytes(msg))
         variants = set()
         for fill in (0x00, 0xA5, 0x5A, 0xFF):
             _dirty_heap(fill)
-            data = bytearray(serialize_message(msg))
-            for at in ros_io.cdr_padding(msg, len(data)):
+            data = bytearray(serialize_message(msg)[:size])
+            for at in ros_io.cdr_padding(msg):
                 data[at] = 0
             variants.add(bytes(data))
         assert len(variants) == 1, type(msg).__name__

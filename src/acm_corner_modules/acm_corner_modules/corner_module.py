@@ -156,8 +156,12 @@ class CornerModule:
         self.command_step = step
 
     def set_fault(self, fault: Fault) -> None:
+        """Inject ``fault`` (ValueError if its offset exceeds the actuator's range)."""
+        if fault.kind is FaultKind.OFFSET and abs(fault.value) > self.actuator.max_angle:
+            raise ValueError(f"fault: offset {fault.value!r} rad exceeds the actuator's range "
+                             f"(±{self.actuator.max_angle:g} rad)")
         self.fault = fault
-        self.fault_step = math.ceil(fault.start / self._dt - 1e-9)  # first step it acts in
+        self.fault_step = self.params.simulation.step_at(fault.start)  # first step it acts in
         self._stuck_angle = math.nan
 
     def command_age_steps(self, step: int) -> float:
@@ -220,7 +224,7 @@ def warm_up(params: VehicleParams) -> None:
     state = to_wire(0, initial_state(params))
     for kind in FaultKind:
         module = CornerModule(params, Corner.RL)
-        module.set_fault(Fault(kind, 0.5))
+        module.set_fault(Fault(kind, 0.5 * module.actuator.max_angle))  # within range
         module.set_command(0.01, 0)
         module.step(state)
         module.step(replace(state, step=1))

@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
-from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
@@ -43,14 +43,14 @@ class CornerNode(Node):
         self.corner = Corner.parse(label)
         params = ros_io.declare_vehicle_params(self)
         self.command_timeout = ros_io.positive_parameter(self, "command_timeout", 1.0)
-        self.idle = ros_io.IdleWatch(self)
+        self.idle = ros_io.IdleWatch(self, f"{contract.ODOM.name} from the chassis")
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(
             params, self.corner,
-            command_max_age=float(self.declare_parameter("command_max_age", 0.05).value),
-            front_hold_time=float(self.declare_parameter("front_hold_time", 1.0).value))
+            command_max_age=ros_io.float_parameter(self, "command_max_age", 0.05),
+            front_hold_time=ros_io.float_parameter(self, "front_hold_time", 1.0))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
         warm_up(params)  # kernels loaded now, not at the first step of the lockstep
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
@@ -72,8 +72,16 @@ class CornerNode(Node):
         self.command_io = ros_io.CommandIO(
             contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
         self.report_io = ros_io.CornerStateIO(c, self.module.geometry.position)
-        self.create_subscription(JointState, cmd_topic.name, self.on_command, lockstep, raw=True)
-        self.create_subscription(Odometry, contract.ODOM.name, self.on_odom, lockstep, raw=True)
+        command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,
+                                               lockstep, raw=True)
+        odom_sub = self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
+                                            lockstep, raw=True)
+        self.guard = graph_guard.RunGuard(self)
+        self.fallbacks = graph_guard.FallbackLog(self)
+        # Ready once it hears the chassis and, if it waits for them, its commands' source.
+        self.ready = graph_guard.ReadyAnnouncer(
+            self, [odom_sub, command_sub] if self.waits_for_command else [odom_sub],
+            on_ready=self.idle.touch)
         self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | None = None
         self.pending_since = 0.0
@@ -84,10 +92,9 @@ class CornerNode(Node):
         for change in changes:
             if change.name == "fault":
                 try:
-                    fault = Fault.parse(str(change.value))
+                    self.module.set_fault(Fault.parse(str(change.value)))
                 except ValueError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
-                self.module.set_fault(fault)
                 self.get_logger().warning(f"fault injected: {change.value}")
         return SetParametersResult(successful=True)
 
@@ -109,7 +116,7 @@ class CornerNode(Node):
 
     def try_answer(self, *, timed_out: bool = False) -> None:
         state = self.pending
-        if state is None:
+        if state is None or self.guard.refused is not None:
             return
         if state.step > 0:
             command = self.commands.pop(state.step - 1, None)
@@ -121,10 +128,11 @@ class CornerNode(Node):
                 self.module.missed_commands += 1
                 if not self.command_lost:
                     self.command_lost = True
-                    self.get_logger().error(
-                        f"no steering command for step {state.step - 1} from the "
-                        f"{self.command_source} within {self.command_timeout:g} s; not waiting "
-                        "until commands return (watchdog: "
+                    self.fallbacks.record(
+                        state.step - 1, "command_timeout",
+                        f"no steering command from the {self.command_source} within "
+                        f"{self.command_timeout:g} s wall; not waiting until commands return "
+                        "(watchdog: "
                         f"{'hold, then neutral' if self.corner.is_front else 'rear to neutral'})")
             for old in [s for s in self.commands if s < state.step - 1]:
                 del self.commands[old]
@@ -146,13 +154,16 @@ class CornerNode(Node):
                     f"watchdog at step {step}: command {status.command_age:.3f} s old, "
                     f"fallback {status.fallback}")
         self.last_status = key
-        self.diag_pub.publish(self.diagnostics(step, status))
+        # Canonical bytes: a plain publish leaves earlier samples' bytes in the CDR padding.
+        self.diag_pub.publish(ros_io.canonical_bytes(self.diagnostics(step, status)))
 
     def diagnostics(self, step: int, s: CornerStatus) -> DiagnosticArray:
         level = DiagnosticStatus.OK
         message = "ok"
         if s.fault != "none":
             level, message = DiagnosticStatus.ERROR, f"actuator fault: {s.fault}"
+        elif s.fallback and not self.waits_for_command:
+            message = "no controller in this run: neutral"  # the nominal rear state
         elif s.fallback:
             level = DiagnosticStatus.ERROR if s.fallback == "neutral" else DiagnosticStatus.WARN
             message = f"no valid command: {s.fallback}"

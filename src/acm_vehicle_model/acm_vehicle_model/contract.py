@@ -90,3 +90,55 @@ CLOCK_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)
 # Writer timing of those QoS in Fast DDS (heartbeat period, NACK suppression): an XML
 # profile, because rmw_fastrtps takes these from the default profile only (why: in the file).
 FASTDDS_PROFILE = Path(__file__).with_name("data") / "fastdds_profile.xml"
+
+
+# --- runs: membership, readiness, fallback events ------------------------------------------
+# A run is the set of nodes one launcher started. Each node's DDS participant carries the
+# run's ROS enclave (rmw puts it in the participant's user data; the graph API reports it per
+# node), so a node tells a publisher of its run from any other on the same domain. The
+# launcher exports the run id in RUN_ENV; ``ros_io.run_node`` turns it into ``--enclave``.
+# A process written in another language joins a run with ``--ros-args --enclave
+# /acm_sim/run_<id>`` (the id is printed by ``acm-sim run``); a publisher without it on a
+# lockstep topic is foreign and stops the run (exit code EXIT_ISOLATION).
+RUN_ENV = "ACM_SIM_RUN"
+ENCLAVE_ROOT = "/acm_sim"
+DEFAULT_ENCLAVE = "/"  # rcl's enclave of a process started without one
+
+
+def run_enclave(run_id: str) -> str:
+    """The ROS enclave of run ``run_id`` (a token of letters, digits and underscores)."""
+    if not run_id or not all(ch.isalnum() or ch == "_" for ch in run_id):
+        raise ValueError(f"{RUN_ENV}: {run_id!r} is not a run id (letters, digits, _)")
+    return f"{ENCLAVE_ROOT}/run_{run_id}"
+
+
+# Each node that answers a lockstep step announces on READY (its node name, once) when it
+# can answer: built, warm, every lockstep subscription matched. The chassis publishes step 0
+# only when every expected node has announced, so no wall-clock wait starts before then.
+READY = Topic("/acm_sim/ready", "std_msgs/msg/String",
+              "node name of a node ready to answer step 0", "-", "every lockstep node")
+# Each node sends once (transient-local for the chassis, which may subscribe later); the
+# reader's depth holds every node's announcement (with depth 1 they overwrite each other).
+READY_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
+# Where a node appends its wall-clock fallbacks (one JSON object per line, see
+# ``graph_guard.FallbackLog``): the launcher exports the run directory in EVENTS_ENV.
+EVENTS_ENV = "ACM_SIM_EVENTS"
+
+# Exit codes of every node and of `acm-sim` (README "Exit codes"; lowest non-zero wins).
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_STOPPED = 3  # a silent or dead node stopped the run
+EXIT_IDLE = 4  # a node heard nothing from the graph for idle_timeout
+EXIT_DEGRADED = 5  # finished, but a wall-clock fallback or a lost node: not reproducible
+EXIT_ISOLATION = 6  # domain held by another run, or a foreign publisher on a lockstep topic
+EXIT_INTERRUPTED = 130
+
+
+def lockstep_topics() -> list[str]:
+    """Every topic a lockstep node publishes or reads: the run-membership checks watch them."""
+    from .corners import CORNERS  # corners -> numba: only when asked
+
+    names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name, REAR_STEER_CMD.name,
+             READY.name]
+    names += [corner_state(c.label).name for c in CORNERS]
+    return names

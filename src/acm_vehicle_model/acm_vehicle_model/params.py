@@ -149,6 +149,14 @@ class Simulation:
     def dt(self) -> float:
         return self.dt_ns * 1e-9
 
+    def step_at(self, t: float) -> int:
+        """The first exchange step k with t_k = k·dt >= t: where an event scheduled at sim
+        time t (a swap, a fault) acts, in the graph and in-process alike."""
+        k = max(0, math.ceil(t * 1e9 / self.dt_ns) - 1)
+        while k * self.dt_ns * 1e-9 < t:
+            k += 1
+        return k
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -284,17 +292,30 @@ def _check_consistency(params: VehicleParams) -> None:
         )
 
 
+MAX_FILE_BYTES = 1_000_000  # a vehicle file is a few kB; refuse anything absurd up front
+
+
 def load(path: str | Path | None = None) -> VehicleParams:
     """Load and validate a vehicle parameter file (default: the packaged V70-like car)."""
     file = Path(path) if path is not None else DEFAULT_VEHICLE_FILE
     try:
+        if file.stat().st_size > MAX_FILE_BYTES:
+            raise ParameterError(f"{file}: {file.stat().st_size} bytes; a vehicle parameter "
+                                 f"file is at most {MAX_FILE_BYTES} bytes")
         text = file.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(
             f"{file}: cannot read vehicle parameter file ({exc.strerror})"
         ) from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{file}: not a UTF-8 text file (byte {exc.start}: "
+                             f"{exc.reason}); a vehicle file is YAML") from None
     try:
         document = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{file}: not valid YAML ({exc})") from None
+        reason = " ".join(str(exc).split())  # one line: PyYAML's has a caret drawing
+        raise ParameterError(f"{file}: not valid YAML ({reason})") from None
+    except RecursionError:
+        raise ParameterError(f"{file}: nested too deeply to be a vehicle file "
+                             "(sections of {value, unit, source} entries)") from None
     return parse(document, origin=str(file))

@@ -19,6 +19,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Transform, Twist, Vector3Stamped, Wrench
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -42,6 +43,16 @@ def qos(spec: contract.QosSpec) -> QoSProfile:
     )
 
 
+def float_parameter(node: Node, name: str, default: float) -> float:
+    """Declare a float parameter that also takes an integer (``-p speed:=25``: ROS users
+    type integers, and a plain float declaration refuses them with a traceback)."""
+    value = node.declare_parameter(
+        name, float(default), ParameterDescriptor(dynamic_typing=True)).value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{name}: expected a number, got {value!r}")
+    return float(value)
+
+
 def declare_vehicle_params(node: Node) -> VehicleParams:
     """Declare the common parameters (file + overrides) and load the vehicle parameters.
 
@@ -49,9 +60,9 @@ def declare_vehicle_params(node: Node) -> VehicleParams:
     ``exchange_rate`` [Hz] override the file when > 0.
     """
     vehicle_file = node.declare_parameter("vehicle_file", "").value
-    mu = float(node.declare_parameter("mu", 0.0).value)
-    speed = float(node.declare_parameter("speed", 0.0).value)
-    rate = float(node.declare_parameter("exchange_rate", 0.0).value)
+    mu = float_parameter(node, "mu", 0.0)
+    speed = float_parameter(node, "speed", 0.0)
+    rate = float_parameter(node, "exchange_rate", 0.0)
     for name, value in (("mu", mu), ("speed", speed), ("exchange_rate", rate)):
         if not math.isfinite(value) or value < 0.0:
             raise ParameterError(f"{name}: must be > 0 (or 0 = from the vehicle file), "
@@ -66,31 +77,55 @@ def declare_vehicle_params(node: Node) -> VehicleParams:
 
 def positive_parameter(node: Node, name: str, default: float) -> float:
     """Declare a float parameter that must be finite and > 0 (ParameterError otherwise)."""
-    value = float(node.declare_parameter(name, default).value)
+    value = float_parameter(node, name, default)
     if not math.isfinite(value) or value <= 0.0:
         raise ParameterError(f"{name}: must be a finite number > 0, got {value!r}")
     return value
 
 
 class IdleWatch:
-    """Ends a node that stops hearing from the graph: after its first input, ``idle_timeout``
-    wall seconds without one mean the chassis is gone, and the node exits with code 4."""
+    """Ends a node that hears nothing from the graph: ``idle_timeout`` wall seconds without
+    an input — from start-up (no graph ever came) or since the last one or since it found
+    the graph (``touch``: the chassis is gone) — and the node exits with code 4. While it
+    has had nothing yet it says every 5 s what it waits for."""
 
-    def __init__(self, node: Node, default: float = 30.0) -> None:
+    def __init__(self, node: Node, waiting_for: str, default: float = 30.0,
+                 start: bool = True) -> None:
         from rclpy.clock import Clock, ClockType
 
         self.node = node
+        self.waiting_for = waiting_for
         self.timeout = positive_parameter(node, "idle_timeout", default)
+        self.started: float | None = None
         self.last: float | None = None
+        self.said = 0.0
+        if start:
+            self.start()
         node.create_timer(0.25, self._check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def start(self) -> None:
+        """Start the idle clock (a lifecycle node: once configured)."""
+        if self.started is None:
+            self.started = self.said = time.monotonic()
 
     def touch(self) -> None:
         self.last = time.monotonic()
 
     def _check(self) -> None:
-        if self.last is not None and time.monotonic() - self.last > self.timeout:
+        if self.started is None:
+            return
+        now = time.monotonic()
+        since = self.last if self.last is not None else self.started
+        if self.last is None and now - self.said >= 5.0:
+            self.said = now
+            self.node.get_logger().info(
+                f"waiting for {self.waiting_for} (idle exit after {self.timeout:g} s, "
+                f"{max(0.0, self.timeout - (now - self.started)):.0f} s left)")
+        if now - since > self.timeout:
+            what = ("the chassis is gone" if self.last is not None
+                    else f"no {self.waiting_for} ever came")
             self.node.get_logger().error(
-                f"no input for {self.timeout:g} s: the chassis is gone; exiting")
+                f"no input for {self.timeout:g} s: {what}; exiting")
             self.node.exit_code = 4  # type: ignore[attr-defined]
             self.node.finished = True  # type: ignore[attr-defined]
 
@@ -217,8 +252,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (ParameterError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         return 2
+    from .graph_guard import enclave_args
+
     stop: list[int] = []
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    argv = list(sys.argv if args is None else args)
+    if "--enclave" not in argv and "-e" not in argv:  # an explicit enclave wins
+        argv += enclave_args()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, lambda signum, _frame: stop.append(signum))
                 for s in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None
@@ -260,21 +300,20 @@ class RawCodec:
     """Serialised template of one message layout, with numeric slots at fixed byte offsets.
 
     Built once from a real message: each slot (an attribute path such as
-    ``pose.pose.position.x``) is set to a sentinel, the message is serialised by rclpy and the
+    ``pose.pose.position.x``) is set to a sentinel, the message is serialised and the
     sentinel's bytes are located. ``encode`` then writes the values into a copy of the template
     (no Python message objects, no rclpy serialisation) and ``decode`` reads them back — after
     checking that every byte outside the slots matches the template (same frame ids, names and
     array lengths); a message of another layout returns ``None`` and the caller takes the
-    general path. The bytes are what rclpy would send, so all numbers stay bit-equal, except
-    for the CDR alignment padding: rclpy leaves it as it finds it in a fresh buffer (so it
-    differs from process to process), the template has zeros there and ``decode`` ignores it.
+    general path. The template is the canonical CDR of the message (``canonical_bytes``:
+    padding zero, no bytes after its end), so ``encode`` sends exactly what rosbags'
+    ``serialize_cdr`` writes and what a stock rclpy publisher sends, padding aside: Fast CDR
+    leaves that as it finds it, so ``decode`` ignores it.
     """
 
     _KINDS = {"d": "<d", "i": "<i", "I": "<I"}  # float64, int32, uint32
 
     def __init__(self, template: object, slots: list[tuple[str, str]]) -> None:
-        from rclpy.serialization import serialize_message
-
         self.msg_type = type(template)
         offsets: list[tuple[int, str]] = []
         for i, (path, kind) in enumerate(slots):
@@ -283,18 +322,15 @@ class RawCodec:
                 1.0e300 * (1.0 + 1e-3 * (i + 1)) if kind == "d" else 0x3A5A5A00 + i)
             original = _get(template, path)
             _set(template, path, sentinel)
-            data = serialize_message(template)
+            data = canonical_bytes(template)
             _set(template, path, original)
             needle = struct.pack(fmt, sentinel)
             at = data.find(needle)
             if at < 0 or data.find(needle, at + 1) >= 0:
                 raise RuntimeError(f"RawCodec: cannot locate {path} in {self.msg_type.__name__}")
             offsets.append((at, fmt))
-        data = bytearray(serialize_message(template))
-        padding = set(cdr_padding(template, len(data)))
-        for at in padding:
-            data[at] = 0
-        self.template = bytes(data)
+        self.template = canonical_bytes(template)
+        padding = set(cdr_padding(template))
         order = sorted(range(len(offsets)), key=lambda i: offsets[i][0])
         self._offsets = offsets
         layout, pos, gaps = "<", 0, []
@@ -331,16 +367,41 @@ class RawCodec:
         return tuple(raw[j] for j in self._inverse)
 
 
+def canonical_bytes(msg: object) -> bytes:
+    """``msg`` as canonical CDR: rosbags' ``serialize_cdr`` of it, byte for byte.
+
+    rclpy's ``serialize_message`` leaves the alignment padding as it finds it and returns a
+    buffer as long as rmw_fastrtps estimates, which can exceed the message (a JointState with
+    empty velocity and effort: 68 bytes for 60); here the padding is zeroed and the buffer
+    cut at the message's end.
+    """
+    from rclpy.serialization import serialize_message
+
+    data = bytearray(serialize_message(msg))
+    padding, size = _cdr_layout(msg)
+    if size > len(data):
+        raise RuntimeError(f"canonical_bytes: {type(msg).__name__} is {size} bytes, "
+                           f"rclpy wrote {len(data)}")
+    for at in padding:
+        data[at] = 0
+    return bytes(data[:size])
+
+
 _CDR_SIZES = {"boolean": 1, "octet": 1, "char": 1, "int8": 1, "uint8": 1, "int16": 2,
               "uint16": 2, "int32": 4, "uint32": 4, "float": 4, "int64": 8, "uint64": 8,
               "double": 8}
 
 
-def cdr_padding(msg: object, size: int) -> list[int]:
-    """Byte offsets of the alignment padding in ``msg`` serialised as CDR (after the 4-byte
-    encapsulation header; primitives aligned to their size, strings and sequences to their
-    uint32 length, each element of an array to its own size), and of the trailing bytes up to
-    ``size`` (rclpy's buffer may be longer than the message)."""
+def cdr_padding(msg: object) -> list[int]:
+    """Byte offsets of the alignment padding in ``msg`` serialised as CDR."""
+    return _cdr_layout(msg)[0]
+
+
+def _cdr_layout(msg: object) -> tuple[list[int], int]:
+    """(padding offsets, size) of ``msg`` as CDR: after the 4-byte encapsulation header,
+    primitives aligned to their size, strings and sequences to their uint32 length, each
+    element of an array to its own size; the message ends after its last field (no end
+    padding, as both Fast CDR and rosbags write it)."""
     from rosidl_parser.definition import AbstractSequence, AbstractString, Array, BasicType
 
     pad: list[int] = []
@@ -370,8 +431,7 @@ def cdr_padding(msg: object, size: int) -> list[int]:
             pos = field(kind, getattr(m, name), pos)
         return pos
 
-    end = message(msg, 4)
-    return [*pad, *range(end, size)]
+    return pad, message(msg, 4)
 
 
 def _runs(start: int, end: int, skip: set[int]) -> list[tuple[int, int]]:

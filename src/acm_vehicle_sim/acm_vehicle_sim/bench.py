@@ -12,7 +12,10 @@
 - batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
   and wall time per scenario;
 - controller: one step of P and LQG (Kalman update included) through the Python API the
-  node calls, median and 99th percentile.
+  node calls, median and 99th percentile;
+- under load: with four busy-loop processes on the machine's cores, consecutive default
+  graph runs (ice lane change, LQG, recorder), tuned and untuned: how many give the
+  in-process digest with no wall-clock fallback ("bit-identical under load: 10/10").
 
 Timings are wall-clock on a machine that should be otherwise idle; ``--smoke`` runs every
 part once at a tiny size (for CI: it checks that the command works, not the figures).
@@ -118,6 +121,47 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
 
 
 @contextlib.contextmanager
+def cpu_hogs(n: int = 4) -> Iterator[None]:
+    """``n`` busy-loop processes (a loaded machine) while the block runs."""
+    import subprocess
+    import sys
+
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+
+
+def under_load(runs: int, duration: float, out: Path) -> dict[str, Any]:
+    """``runs`` default graph runs, tuned then untuned, with four CPU hogs running."""
+    from .cli import build_parser, configure, run_graph
+
+    argv = ["run", "lane_change", "--mu", str(ICE), "--controller", "lqg", "--duration",
+            str(duration), "--out", str(out), "--timeout", str(max(600.0, 60 * duration))]
+    args = build_parser().parse_args(argv)
+    expected = simulate(configure(args)).digest
+    report: dict[str, Any] = {"runs": runs, "hogs": 4, "load_average_1min_before":
+                              os.getloadavg()[0]}
+    with cpu_hogs():
+        for label, context in (("tuned", contextlib.nullcontext), ("untuned", untuned)):
+            identical, walls, fallbacks = 0, [], 0
+            with context():
+                for _ in range(runs):
+                    result = run_graph(configure(args), args)
+                    clean = not result.fallbacks
+                    identical += int(result.digest == expected and clean)
+                    fallbacks += len(result.fallbacks)
+                    walls.append(result.wall_time_s)
+            report[label] = {"bit_identical": identical, "wall_clock_fallbacks": fallbacks,
+                             "wall_time_s_median": statistics.median(walls)}
+    report["load_average_1min_after"] = os.getloadavg()[0]
+    return report
+
+
+@contextlib.contextmanager
 def untuned() -> Iterator[None]:
     """The graph started with the middleware and scheduler defaults (``TUNING_ENV`` unset)."""
     from .launcher import TUNING_ENV
@@ -173,6 +217,7 @@ def bench(args: argparse.Namespace) -> int:
         baseline = graph(200.0, duration, noop=False, out=args.out)
     report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
                          / baseline["steps_per_s"]}
+    report["under_load"] = under_load(1 if smoke else 10, duration, args.out)
     if args.json:
         print(json.dumps(report))
     else:
@@ -209,3 +254,11 @@ def print_report(r: dict[str, Any]) -> None:
     print("\ncontroller step (YawController.step):")
     for kind, s in r["controller_step"].items():
         print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs")
+    load = r["under_load"]
+    print(f"\nunder load ({load['hogs']} busy loops, load average "
+          f"{load['load_average_1min_after']:.1f} after):")
+    for label in ("tuned", "untuned"):
+        u = load[label]
+        print(f"  {label:>7}: bit-identical under load: {u['bit_identical']}/{load['runs']} "
+              f"(wall-clock fallbacks {u['wall_clock_fallbacks']}, median wall "
+              f"{u['wall_time_s_median']:.1f} s)")

@@ -17,33 +17,38 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, MultiDOFJointState
+from std_msgs.msg import String
 
-from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.wire import CornerReport
 
 from .chassis_sim import ChassisSim, warm_up
 from .results import RunResult
 
+PACE_SLACK_S = 0.05  # --rtf: how far behind its schedule the graph may run to catch up
+
 
 class ChassisNode(Node):
     def __init__(self) -> None:
         super().__init__("chassis")
         params = ros_io.declare_vehicle_params(self)
-        duration = float(self.declare_parameter("duration", 10.0).value)
+        duration = ros_io.float_parameter(self, "duration", 10.0)
         if not math.isfinite(duration) or duration <= 0.0:
             raise ValueError(f"duration: must be > 0 s, got {duration!r}")
         self.result_file = str(self.declare_parameter("result_file", "").value)
         self.scenario = str(self.declare_parameter("scenario", "").value)
-        self.step_timeout = float(self.declare_parameter("step_timeout", 10.0).value)
-        self.startup_timeout = float(self.declare_parameter("startup_timeout", 60.0).value)
+        self.step_timeout = ros_io.positive_parameter(self, "step_timeout", 10.0)
+        self.startup_timeout = ros_io.positive_parameter(self, "startup_timeout", 60.0)
         self.expected_nodes = [
             n for n in self.declare_parameter("expected_nodes", [""]).value if n]
+        # Nodes that answer a step: step 0 waits until each has announced that it can.
+        self.ready_nodes = [n for n in self.declare_parameter("ready_nodes", [""]).value if n]
         # > 0: never run faster than this multiple of real time (0 = as fast as possible).
-        self.rtf = float(self.declare_parameter("real_time_factor", 0.0).value)
+        self.rtf = ros_io.float_parameter(self, "real_time_factor", 0.0)
         if not math.isfinite(self.rtf) or self.rtf < 0.0:
             raise ValueError(f"real_time_factor: must be >= 0, got {self.rtf!r}")
-        noise = float(self.declare_parameter("gyro_noise_std", 0.0).value)
+        noise = ros_io.float_parameter(self, "gyro_noise_std", 0.0)
         seed = int(self.declare_parameter("noise_seed", 0).value)
         self.params = params
         self.steps = round(duration / params.simulation.dt)
@@ -69,6 +74,11 @@ class ChassisNode(Node):
             self.create_subscription(
                 MultiDOFJointState, contract.corner_state(c.label).name,
                 lambda data, i=int(c): self.on_report(i, data), lockstep, raw=True)
+        self.announced: set[str] = set()
+        self.create_subscription(String, contract.READY.name,
+                                 lambda msg: self.announced.add(msg.data),
+                                 ros_io.qos(contract.READY_QOS))
+        self.guard = graph_guard.RunGuard(self)
         self.odom_io = ros_io.OdometryIO()
         self.imu_io = ros_io.ImuIO()
         self.clock_io = ros_io.ClockIO()
@@ -78,6 +88,7 @@ class ChassisNode(Node):
         self.t_start = time.monotonic()
         self.t_wait = time.monotonic()
         self.t_run = 0.0
+        self.t_pace = 0.0  # wall time of sim time 0 on the --rtf schedule
         self.last_progress = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.watchdog, clock=steady)
@@ -90,6 +101,8 @@ class ChassisNode(Node):
         missing = []
         names = {n for n, _ in self.get_node_names_and_namespaces()}
         missing += [f"node {n!r}" for n in self.expected_nodes if n not in names]
+        missing += [f"{n!r} ready" for n in self.ready_nodes
+                    if n in names and n not in self.announced]
         for c in CORNERS:
             topic = contract.corner_state(c.label).name
             if self.count_publishers(topic) < 1:
@@ -102,13 +115,19 @@ class ChassisNode(Node):
         now = time.monotonic()
         if not self.started:
             missing = self.graph_ready()
+            if not self.guard.check():
+                return  # a foreign publisher: refused (exit 6) before step 0
             if not missing:
                 self.started = True
-                self.t_run = now
+                self.t_run = self.t_pace = now
+                print("started: every node ready, step 0 published", flush=True)
                 self.publish_step()
             elif now - self.t_start > self.startup_timeout:
                 self.fail(f"graph not ready after {self.startup_timeout:g} s: missing "
                           + ", ".join(missing))
+            elif now - self.last_progress >= 2.0:
+                self.last_progress = now
+                print(f"waiting for: {', '.join(missing)}", flush=True)
             return
         if self.finished:
             return
@@ -185,22 +204,37 @@ class ChassisNode(Node):
     def publish_when_due(self) -> None:
         if not self.paced_step_due:
             return
-        if time.monotonic() - self.t_run >= self.sim.time_ns * 1e-9 / self.rtf:
+        now = time.monotonic()
+        due = self.t_pace + self.sim.time_ns * 1e-9 / self.rtf
+        if now >= due:
+            # At most rtf x real time, also after a stall (a node waiting out a wall-clock
+            # timeout): the schedule slips instead of catching up faster than rtf.
+            self.t_pace += max(0.0, now - due - PACE_SLACK_S)
             self.paced_step_due = False
             self.publish_step()
 
     def finish(self) -> None:
         wall = time.monotonic() - self.t_run
         if self.result_file:
-            RunResult(
-                series=self.sim.series(), digest=self.sim.digest, wall_time_s=wall,
-                scenario=self.scenario, mode="graph", params=self.params,
-                mu=self.params.environment.friction_coefficient,
-                speed=self.params.simulation.speed,
-                rate_hz=self.params.simulation.exchange_rate,
-            ).save(self.result_file)
+            try:
+                self.save_result(wall)
+            except OSError as exc:  # a full disk: one line naming the file, exit 2
+                self.get_logger().error(f"cannot write {self.result_file}: {exc.strerror}")
+                print(f"error: cannot write {self.result_file}: {exc.strerror}", flush=True)
+                self.exit_code = 2
+                self.finished = True
+                return
         print(f"done steps={self.steps} wall_t={wall:.3f} digest={self.sim.digest}", flush=True)
         self.finished = True
+
+    def save_result(self, wall: float) -> None:
+        RunResult(
+            series=self.sim.series(), digest=self.sim.digest, wall_time_s=wall,
+            scenario=self.scenario, mode="graph", params=self.params,
+            mu=self.params.environment.friction_coefficient,
+            speed=self.params.simulation.speed,
+            rate_hz=self.params.simulation.exchange_rate,
+        ).save(self.result_file)
 
 
 def main(args: list[str] | None = None) -> None:

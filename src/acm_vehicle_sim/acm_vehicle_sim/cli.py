@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -27,20 +28,29 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from acm_corner_modules.corner_module import Fault
+from acm_corner_modules.corner_module import CornerModule, Fault
+from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design
 
-from .inprocess import RunConfig, Swap, simulate
+from .chassis_sim import N_COLUMNS
+from .inprocess import RunConfig, Swap, activations, schedules, simulate
 from .launcher import (
+    DOMAIN_ID_RANGE,
     SAFE_DDS_ENV,
     Graph,
     LaunchError,
     NodeSpec,
+    Process,
     domain_id,
+    new_run_id,
+    parse_progress,
+    progress_line,
+    read_fallbacks,
+    remove_orphan_shm,
     ros_environment,
     wait_for,
 )
@@ -50,16 +60,53 @@ if TYPE_CHECKING:
     from .supervisor import Supervisor
 
 DEFAULT_OUT = Path("out")
+# Largest run: its recorded series (N_COLUMNS float64 per step, held by the chassis and the
+# in-process engine) stays within this; longer runs are refused before anything starts.
+MAX_SERIES_BYTES = 2 * 2**30
+MAX_STEPS = MAX_SERIES_BYTES // (8 * N_COLUMNS)
+# Ranges of the options the vehicle schema does not check (it checks --mu, --speed-kmh,
+# --rate). Documented in README "Options and their ranges".
+GYRO_NOISE_MAX = 1.0  # rad/s
+TIMEOUT_MAX = 1e6  # s wall
+RTF_MAX = 1e4
+EVENT_TIME_MAX = 1e7  # s sim (every event must also lie within the run)
 
 
-def _positive(name: str) -> Any:
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # one line, exit 2 (argparse prints usage first)
+        print(f"acm-sim: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _number(name: str, lo: float, hi: float, *, lo_open: bool = True) -> Any:
+    """A float option in (lo, hi] (or [lo, hi] with ``lo_open=False``)."""
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: {text!r} is not a number") from None
-        if not math.isfinite(value) or value <= 0.0:
-            raise argparse.ArgumentTypeError(f"{name}: must be a finite number > 0, got {text}")
+        below = value <= lo if lo_open else value < lo
+        if not math.isfinite(value) or below or value > hi:
+            interval = (f"> {lo:g}" if math.isinf(hi) and lo_open
+                        else f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+            raise argparse.ArgumentTypeError(f"{name}: must be a finite number {interval}, "
+                                             f"got {text}")
+        return value
+    return parse
+
+
+def _positive(name: str) -> Any:
+    return _number(name, 0.0, math.inf)
+
+
+def _integer(name: str, lo: int, hi: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: {text!r} is not an integer") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{name}: must be in {lo}..{hi}, got {text}")
         return value
     return parse
 
@@ -71,13 +118,19 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate", type=_positive("--rate"), help="exchange rate [Hz] (default 200)")
     p.add_argument("--duration", type=_positive("--duration"), help="sim time [s]")
     p.add_argument("--vehicle", type=Path, help="vehicle parameter file (default: packaged V70)")
-    p.add_argument("--gyro-noise", type=float, default=0.0, help="gyro noise std [rad/s]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the gyro noise")
+    p.add_argument("--gyro-noise", type=_number("--gyro-noise", 0.0, GYRO_NOISE_MAX,
+                                                lo_open=False),
+                   default=0.0, help="gyro noise std [rad/s]")
+    p.add_argument("--seed", type=_integer("--seed", 0, 2**63 - 1), default=0,
+                   help="seed of the gyro noise")
     p.add_argument("--controller", choices=("none", *CONTROLLERS), default="none",
                    help="yaw controller active from the start")
     p.add_argument("--swap-at", type=_event("--swap-at", need_name=True), action="append",
                    default=[], metavar="T:NAME",
                    help="hot-standby swap to controller NAME at sim time T (repeatable)")
+    p.add_argument("--standby", choices=CONTROLLERS, action="append", default=[],
+                   help="run controller NAME as a hot standby (inactive; `acm-sim "
+                        "swap-controller NAME` activates it) (repeatable)")
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--fault", type=_fault, action="append", default=[],
                    metavar="T:CORNER:KIND[:VALUE]",
@@ -87,14 +140,17 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="acm-sim", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="acm-sim", description=__doc__,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run through the ROS 2 node graph (one process per node)")
     _add_run_options(run)
     run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output root (logs, results)")
-    run.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
-    run.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    run.add_argument("--domain-id", type=_integer("--domain-id", DOMAIN_ID_RANGE.start,
+                                                  DOMAIN_ID_RANGE.stop - 1),
+                     help="ROS_DOMAIN_ID (default: a free one); refused if another run holds it")
+    run.add_argument("--timeout", type=_number("--timeout", 0.0, TIMEOUT_MAX), default=600.0,
+                     help="wall-time limit [s]")
     run.add_argument("--bag", type=Path,
                      help="record every topic to this rosbag2 directory (default: the run's "
                           "directory/bag)")
@@ -103,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--noop", action="store_true",
                      help="middleware ceiling: every node sends its messages with the model "
                           "and the control law replaced by constants (see acm-sim bench)")
-    run.add_argument("--rtf", type=_positive("--rtf"),
+    run.add_argument("--rtf", type=_number("--rtf", 0.0, RTF_MAX),
                      help="pace the graph to at most RTF x real time (default: flat out)")
     run.add_argument("--kill-at", type=_event("--kill-at", need_name=False), action="append",
                      default=[], metavar="T[:NAME]",
@@ -119,7 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("calibrate", help="solve the tire load factor for the thesis's Kr")
     swap = sub.add_parser("swap-controller", help="activate controller NAME in a running graph")
     swap.add_argument("name", choices=CONTROLLERS)
-    swap.add_argument("--domain-id", type=int, required=True, help="the run's ROS_DOMAIN_ID")
+    swap.add_argument("--domain-id", type=_integer("--domain-id", DOMAIN_ID_RANGE.start,
+                                                   DOMAIN_ID_RANGE.stop - 1),
+                      required=True, help="the run's ROS_DOMAIN_ID")
     ev = sub.add_parser("evaluate", help="the thesis's four-run evaluation (section 7.4)")
     ev.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ev.add_argument("--json", action="store_true")
@@ -158,8 +216,9 @@ def _event(flag: str, *, need_name: bool) -> Any:
             t = float(head)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not T[:NAME]") from None
-        if not math.isfinite(t) or t < 0.0:
-            raise argparse.ArgumentTypeError(f"{flag}: time must be >= 0 s, got {head}")
+        if not math.isfinite(t) or not 0.0 <= t <= EVENT_TIME_MAX:
+            raise argparse.ArgumentTypeError(f"{flag}: time must be in [0, {EVENT_TIME_MAX:g}] "
+                                             f"s, got {head}")
         if name and name not in CONTROLLERS:
             raise argparse.ArgumentTypeError(
                 f"{flag}: unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
@@ -170,6 +229,7 @@ def _event(flag: str, *, need_name: bool) -> Any:
 
 
 def configure(args: argparse.Namespace) -> RunConfig:
+    """The run's configuration, every value checked (ParameterError naming the option)."""
     manoeuvre = manoeuvres.get(args.scenario)
     params: VehicleParams = load(args.vehicle).with_overrides(
         mu=args.mu,
@@ -178,12 +238,43 @@ def configure(args: argparse.Namespace) -> RunConfig:
     )
     if not math.isfinite(args.gyro_noise) or args.gyro_noise < 0.0:
         raise ParameterError(f"--gyro-noise: must be >= 0 rad/s, got {args.gyro_noise}")
+    duration = args.duration or manoeuvre.duration
+    check_run_length("--duration", duration, params)
     gains = Design.load(args.design) if args.design is not None else None
-    return RunConfig(params, manoeuvre, args.duration or manoeuvre.duration,
+    faults = tuple(args.fault)
+    for corner, fault in faults:  # the corner module's own check (offset within range)
+        try:
+            CornerModule(params, corner).set_fault(fault)
+        except ValueError as exc:
+            raise ParameterError(f"--fault {corner.label}: {exc}") from None
+    for flag, times in (("--swap-at", [t for t, _ in args.swap_at]),
+                        ("--fault", [f.start for _, f in faults]),
+                        ("--kill-at", [t for t, _ in getattr(args, "kill_at", [])]),
+                        ("--start-at", [t for t, _ in getattr(args, "start_at", [])])):
+        late = [t for t in times if t > duration]
+        if late:
+            raise ParameterError(f"{flag}: time {late[0]:g} s is after the end of the run "
+                                 f"({duration:g} s)")
+    return RunConfig(params, manoeuvre, duration,
                      gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
                      controller=None if args.controller == "none" else args.controller,
                      swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
-                     faults=tuple(args.fault))
+                     faults=faults, standby=tuple(args.standby))
+
+
+def check_run_length(flag: str, duration: float, params: VehicleParams) -> None:
+    """At least one exchange step; at most MAX_STEPS (the series' memory bound)."""
+    dt = params.simulation.dt
+    ratio = duration / dt
+    steps = round(ratio) if ratio <= MAX_STEPS else MAX_STEPS + 1
+    if steps < 1:
+        raise ParameterError(f"{flag}: {duration:g} s is shorter than one exchange step "
+                             f"(dt = {dt:g} s)")
+    if steps > MAX_STEPS:
+        raise ParameterError(
+            f"{flag}: {duration:g} s is {ratio:.3g} steps at {1 / dt:g} Hz; a run records its "
+            f"series in memory and is limited to {MAX_STEPS} steps "
+            f"({MAX_STEPS * dt:.0f} s at this rate, {MAX_SERIES_BYTES >> 30} GiB)")
 
 
 def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
@@ -205,11 +296,14 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
                          "wait_for_rear_command": with_controller and not c.is_front,
                          "fault": _fault_param(faults.get(c))})
                for c in CORNERS]
+    schedule = schedules(config)
     controllers = [controller_spec(name, config, args, common,
-                                   "active" if name == config.controller else "inactive")
+                                   "active" if name == config.controller else "inactive",
+                                   schedule=schedule[name])
                    for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
                       {**common, "scenario": config.manoeuvre.name})
+    answering = [s.name for s in (*corners, driver, *controllers)]
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
         "scenario": config.manoeuvre.name,
@@ -218,7 +312,8 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         "gyro_noise_std": config.gyro_noise_std,
         "noise_seed": config.noise_seed,
         "real_time_factor": getattr(args, "rtf", None) or 0.0,
-        "expected_nodes": [s.name for s in (*corners, driver, *controllers)],
+        "expected_nodes": list(answering),
+        "ready_nodes": answering,
     })
     return [*corners, driver, *controllers, chassis]
 
@@ -230,9 +325,24 @@ def _fault_param(fault: Fault | None) -> str:
     return f"{fault.kind.value}{value}@{fault.start!r}"
 
 
-def recorder_spec(config: RunConfig, args: argparse.Namespace, bag: Path) -> NodeSpec:
+def step_topics(config: RunConfig, script: Script | None = None) -> list[str]:
+    """The topics that carry exactly one message per exchange step in this run."""
+    names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
+             contract.FRONT_STEER_CMD.name, *(contract.corner_state(c.label).name
+                                              for c in CORNERS)]
+    if script is None or not any(action != "swap" for _, action, _ in script.events):
+        names += [contract.controller_signals(controller_node_name(n)).name
+                  for n in config.controllers]
+        if config.controller is not None:
+            names.append(contract.REAR_STEER_CMD.name)
+    return names
+
+
+def recorder_spec(config: RunConfig, args: argparse.Namespace, bag: Path,
+                  script: Script | None = None) -> NodeSpec:
     """The bag recorder; it creates the node ``recorder_ready`` once it has matched every
-    publisher of step 0, and the chassis waits for that before it starts."""
+    publisher of step 0, and the chassis waits for that before it starts. It knows how
+    many messages each per-step topic must end with (``expected_steps``)."""
     p = config.params
     parameters: dict[str, object] = {
         "bag_path": str(bag), "storage": getattr(args, "bag_storage", "mcap"),
@@ -240,6 +350,7 @@ def recorder_spec(config: RunConfig, args: argparse.Namespace, bag: Path) -> Nod
         "mu": p.environment.friction_coefficient, "speed": p.simulation.speed,
         "exchange_rate": p.simulation.exchange_rate,
         "controller": config.controller or "none", "duration": config.duration,
+        "expected_steps": config.steps + 1, "expected_topics": step_topics(config, script),
     }
     if getattr(args, "vehicle", None) is not None:
         parameters["vehicle_file"] = str(args.vehicle.resolve())
@@ -247,9 +358,12 @@ def recorder_spec(config: RunConfig, args: argparse.Namespace, bag: Path) -> Nod
 
 
 def controller_spec(name: str, config: RunConfig, args: argparse.Namespace,
-                    common: dict[str, object], initial_state: str) -> NodeSpec:
+                    common: dict[str, object], initial_state: str, *,
+                    schedule: Sequence[str] = (), join: bool = False) -> NodeSpec:
     parameters: dict[str, object] = {**common, "controller": name,
-                                     "initial_state": initial_state}
+                                     "initial_state": initial_state, "join": join}
+    if schedule:
+        parameters["schedule"] = list(schedule)
     if getattr(args, "design", None) is not None:
         parameters["design_file"] = str(args.design.resolve())
     return NodeSpec(controller_node_name(name), "yaw_controller", "yaw_controller", parameters)
@@ -259,33 +373,56 @@ def controller_node_name(name: str) -> str:
     return f"yaw_{name}"
 
 
-def run_graph(config: RunConfig, args: argparse.Namespace,
-              monitor: Callable[[Graph], None] | None = None) -> RunResult:
+def _run_dir(out: Path, config: RunConfig) -> Path:
+    """A new directory for the run's logs, result and bag (checked writable up front)."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     mu = config.params.environment.friction_coefficient
     unique = time.monotonic_ns() % 1_000_000
-    run_dir = args.out / "runs" / f"{stamp}-{config.manoeuvre.name}-mu{mu:g}-{unique:06d}"
-    run_dir.mkdir(parents=True, exist_ok=True)
-    result_file = run_dir / "result.npz"
-    design_file = getattr(args, "design", None)
-    if design_file is None and (config.controllers or getattr(args, "start_at", [])):
-        # Designed once here, so every controller process starts without python-control.
-        from yaw_controller.design import design as compute_design
-        design_file = run_dir / "design.json"
-        (config.design or compute_design(config.params)).save(design_file)
-    args = argparse.Namespace(**{**vars(args), "design": design_file})
-    specs = node_specs(config, args, result_file.resolve())
-    bag = None
-    if not getattr(args, "no_bag", True):
-        bag = (args.bag or run_dir / "bag").resolve()
-        specs.insert(0, recorder_spec(config, args, bag))
-        specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
+    run_dir = out / "runs" / f"{stamp}-{config.manoeuvre.name}-mu{mu:g}-{unique:06d}"
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / ".writable"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise LaunchError(f"--out {out}: cannot write {run_dir}: {exc.strerror}") from None
+    return run_dir
+
+
+def run_graph(config: RunConfig, args: argparse.Namespace,
+              monitor: Callable[[Graph], None] | None = None) -> RunResult:
+    """Run ``config`` through the node graph. Everything that can be checked is checked
+    before a node starts; the result reports every wall-clock fallback (``degraded`` lists
+    those no --kill-at scripted: the numbers are then not reproducible)."""
     script = Script.from_args(config, args)
-    with domain_id(args.domain_id) as domain:
-        env = ros_environment(domain)
+    bag = None
+    if not getattr(args, "no_bag", True) and args.bag is not None:
+        bag = args.bag.resolve()
+        if bag.exists():
+            raise LaunchError(f"--bag {args.bag}: exists already (a bag is never overwritten)")
+    run_id = new_run_id()
+    deaths: list[dict[str, Any]] = []
+    with domain_id(args.domain_id) as domain:  # first: a held domain is refused (exit 6)
+        run_dir = _run_dir(args.out, config)
+        if not getattr(args, "no_bag", True) and bag is None:
+            bag = (run_dir / "bag").resolve()
+        result_file = run_dir / "result.npz"
+        design_file = getattr(args, "design", None)
+        if design_file is None and (config.controllers or getattr(args, "start_at", [])):
+            # Designed once here, so every controller process starts without python-control.
+            from yaw_controller.design import design as compute_design
+            design_file = run_dir / "design.json"
+            (config.design or compute_design(config.params)).save(design_file)
+        args = argparse.Namespace(**{**vars(args), "design": design_file})
+        specs = node_specs(config, args, result_file.resolve())
+        if bag is not None:
+            specs.insert(0, recorder_spec(config, args, bag, script))
+            specs[-1].parameters["expected_nodes"].append(  # type: ignore[union-attr]
+                "recorder_ready")
+        env = ros_environment(domain, run_id=run_id, events_dir=run_dir)
         graph = Graph(run_dir, env)
-        print(f"acm-sim: graph on ROS_DOMAIN_ID={domain}, logs in {run_dir}", file=sys.stderr,
-              flush=True)
+        print(f"acm-sim: graph on ROS_DOMAIN_ID={domain} (enclave {contract.run_enclave(run_id)}"
+              f"), logs in {run_dir}", file=sys.stderr, flush=True)
         supervisor = None
         try:
             if script.events:
@@ -296,6 +433,7 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
             chassis = processes[-1]
             if bag is not None:
                 print(f"acm-sim: recording to {bag}", file=sys.stderr, flush=True)
+
             def tick() -> None:
                 if supervisor is not None:
                     script.tick(supervisor, graph, config, args)
@@ -303,21 +441,44 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                     monitor(graph)
 
             def pause(seconds: float) -> None:
-                if supervisor is None or not script.events:
+                if supervisor is None or not script.pending:
                     time.sleep(seconds)
                 else:  # wake at the next event's sim time, not up to 10 ms (many steps) late
-                    supervisor.wait_until(script.events[0][0], seconds)
+                    supervisor.wait_until(script.pending[0][0], seconds)
 
+            def on_death(process: Process) -> None:
+                code = process.popen.returncode
+                if not _started(chassis):
+                    raise LaunchError(f"node {process.spec.name!r} exited with code {code} "
+                                      f"before the run started; its log:\n{process.tail()}",
+                                      contract.EXIT_STOPPED)
+                if process.spec.name == "recorder" and code == contract.EXIT_BAD_INPUT:
+                    raise LaunchError(f"the recorder stopped (its bag cannot be written): "
+                                      f"{_last_error(process)}; what it flushed is kept: "
+                                      f"`bag-tools salvage {bag}`")
+                step = _sim_step(chassis, config)
+                deaths.append({"step": step, "node": process.spec.name, "kind": "node_died",
+                               "detail": f"exited with code {code}"})
+                print(f"acm-sim: {process.spec.name} died (code {code}) at about step {step}; "
+                      "the car drives on", file=sys.stderr, flush=True)
+
+            survivable = {s.name for s in specs if s.package in ("yaw_controller", "bag_tools")}
             wait_for(graph, chassis, timeout=args.timeout, tick=tick,
-                     expendable=script.expendable, pause=pause)
+                     expendable=script.expendable, survivable=survivable, on_death=on_death,
+                     pause=pause)
         finally:
             graph.stop()
             if supervisor is not None:
                 supervisor.close()
+            remove_orphan_shm(graph.started_at)  # the supervisor's too, now it is closed
     data = np.load(result_file)
     rear = np.zeros((0, 2))
     if supervisor is not None and supervisor.rear_commands:
         rear = np.asarray(supervisor.rear_commands, dtype=np.float64)
+    fallbacks = [*read_fallbacks(run_dir), *deaths, *_bag_fallbacks(graph, bag)]
+    for event in fallbacks:
+        event["scripted"] = script.explains(event, config)
+    fallbacks.sort(key=lambda e: (int(e["step"]), str(e["node"])))
     return RunResult(series=data["series"], digest=str(data["digest"]),
                      wall_time_s=_wall_time(chassis.log_path), scenario=config.manoeuvre.name,
                      mode="graph", params=config.params,
@@ -325,43 +486,147 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
                      controller=config.controller, events=script.log, rear_commands=rear,
-                     bag=bag)
+                     bag=bag, fallbacks=fallbacks)
+
+
+def _last_error(process: Process) -> str:
+    lines = [line for line in process.tail(20).splitlines() if "rror" in line]
+    return lines[-1].strip() if lines else f"exit code {process.popen.returncode}"
+
+
+def _started(chassis: Process) -> bool:
+    """Whether the chassis has published step 0 (its log says so)."""
+    chassis.log.flush()
+    text = chassis.log_path.read_text(encoding="utf-8", errors="replace")
+    return any(line.startswith("started:") for line in text.splitlines())
+
+
+def _sim_step(chassis: Process, config: RunConfig) -> int:
+    """The step the chassis reported last (its progress line, about once a second)."""
+    line = progress_line(chassis.log_path)
+    if line is None:
+        return 0
+    return round(parse_progress(line)["sim_t"] / config.params.simulation.dt)
+
+
+def _bag_fallbacks(graph: Graph, bag: Path | None) -> list[dict[str, Any]]:
+    """The recorder's losses: a killed recorder's bag is salvaged in place; a bag that
+    misses messages (its metadata says so) is an event too."""
+    if bag is None:
+        return []
+    try:
+        recorder = graph.find("recorder")
+    except KeyError:
+        return []
+    events: list[dict[str, Any]] = []
+    from bag_tools.bag_reader import BagError, custom_data
+
+    if not (bag / "metadata.yaml").is_file():
+        from bag_tools.salvage import salvage
+
+        try:
+            report = salvage(bag, in_place=True)
+            detail = (f"recorder exited with code {recorder.popen.returncode}; bag salvaged: "
+                      f"{sum(report.counts.values())} messages kept")
+        except BagError as exc:
+            detail = f"recorder exited with code {recorder.popen.returncode}; salvage: {exc}"
+        print(f"acm-sim: {detail}", file=sys.stderr, flush=True)
+        events.append({"step": 0, "node": "recorder", "kind": "bag_salvaged", "detail": detail})
+    try:
+        data = custom_data(bag)
+    except BagError:
+        return events
+    if data.get("acm.complete") == "false":
+        missing = json.loads(data.get("acm.missing", "{}") or "{}")
+        expected = int(data.get("acm.expected_steps", "0") or 0)
+        first = min((expected - n for n in missing.values()), default=0)
+        detail = "bag incomplete: " + ", ".join(f"{t} misses {n}" for t, n in missing.items())
+        print(f"acm-sim: {detail}", file=sys.stderr, flush=True)
+        events.append({"step": max(0, first), "node": "recorder", "kind": "bag_incomplete",
+                       "detail": detail})
+    return events
 
 
 @dataclass
 class Script:
-    """Scripted controller events of a graph run, executed as sim time passes them."""
+    """Scripted controller events of a graph run. Swaps are scheduled in sim time inside the
+    controllers (``schedules``); kills and starts are executed here as sim time passes
+    them (their effect depends on wall time: a process dies or starts)."""
 
     events: list[tuple[float, str, str | None]]  # (sim time, action, controller)
     active: str | None
+    pending: list[tuple[float, str, str | None]] = field(default_factory=list)
     expendable: set[str] = field(default_factory=set)
     log: list[dict[str, Any]] = field(default_factory=list)
 
     @classmethod
     def from_args(cls, config: RunConfig, args: argparse.Namespace) -> Script:
+        """The script, checked against the run before anything starts (LaunchError)."""
         events = [(s.time, "swap", s.controller) for s in config.swaps]
         events += [(t, "kill", name) for t, name in getattr(args, "kill_at", [])]
         events += [(t, "start", name) for t, name in getattr(args, "start_at", [])]
-        script = cls(sorted(events, key=lambda e: e[0]), config.controller)
+        events.sort(key=lambda e: e[0])
+        script = cls(events, config.controller)
+        script.check(config)
+        dt = config.params.simulation.dt
+        for step, name, _ in activations(config)[1 if config.controller else 0:]:
+            t = next(t for t, a, n in events if a == "swap" and n == name
+                     and config.params.simulation.step_at(t) == step)
+            script.log.append({"action": "swap", "controller": name, "at_s": t,
+                               "sim_time_s": round(step * dt, 9), "step": step})
+        script.pending = [e for e in events if e[1] != "swap"]
         script.expendable = {controller_node_name(n) for _, a, n in events if a == "kill" and n}
         if any(a == "kill" and n is None for _, a, n in events):
             script.expendable |= {controller_node_name(n) for n in CONTROLLERS}
         return script
 
+    def check(self, config: RunConfig) -> None:
+        """Every kill has a running controller to kill; every start has its node name free
+        and no other controller active (two would command the rear at once)."""
+        running = set(config.controllers)
+        active = config.controller
+        for t, action, name in self.events:
+            if action == "swap":
+                if name not in running:
+                    raise LaunchError(f"--swap-at {t:g}:{name}: controller {name} is not "
+                                      f"running then (killed before?)")
+                active = name
+            elif action == "kill":
+                victim = name or active
+                if victim is None or victim not in running:
+                    raise LaunchError(f"--kill-at {t:g}{':' + name if name else ''}: no "
+                                      f"{'controller ' + name if name else 'active controller'}"
+                                      f" is running then (--controller, --swap-at, --start-at)")
+                running.discard(victim)
+                if victim == active:
+                    active = None
+            else:
+                assert name is not None
+                if name in running:
+                    raise LaunchError(f"--start-at {t:g}:{name}: {controller_node_name(name)} "
+                                      f"is still running then; --kill-at it first")
+                if active is not None:
+                    raise LaunchError(f"--start-at {t:g}:{name}: controller {active} is "
+                                      f"active then; --kill-at it first")
+                running.add(name)
+                active = name
+
+    def explains(self, event: dict[str, Any], config: RunConfig) -> bool:
+        """True if a fallback follows from a scripted kill: the rear corners' command miss,
+        the controllers' passed-over steps, at or after the first kill's step."""
+        kills = [config.params.simulation.step_at(t) for t, a, _ in self.events if a == "kill"]
+        node = str(event.get("node", ""))
+        rear = node in ("corner_rl", "corner_rr") or node.startswith("yaw_")
+        return bool(kills) and rear and int(event["step"]) >= min(kills) - 1
+
     def tick(self, supervisor: Supervisor, graph: Graph, config: RunConfig,
              args: argparse.Namespace) -> None:
-        while self.events and supervisor.sim_time >= self.events[0][0]:
-            t, action, name = self.events.pop(0)
+        while self.pending and supervisor.sim_time >= self.pending[0][0]:
+            t, action, name = self.pending.pop(0)
             sim = supervisor.sim_time
-            if action == "swap":
-                assert name is not None
-                old = None if self.active is None else controller_node_name(self.active)
-                supervisor.swap(old, controller_node_name(name))
-                self.active = name
-            elif action == "kill":
+            if action == "kill":
                 victim = name or self.active
-                if victim is None:
-                    raise LaunchError(f"--kill-at {t:g}: no controller is active")
+                assert victim is not None  # Script.check
                 process = graph.find(controller_node_name(victim))
                 os.killpg(process.popen.pid, signal.SIGKILL)
                 if victim == self.active:
@@ -371,8 +636,8 @@ class Script:
                 assert name is not None
                 common = node_specs(config, args, Path(os.devnull))[0].parameters
                 common = {k: v for k, v in common.items()
-                          if k not in ("corner", "wait_for_rear_command")}
-                graph.start(controller_spec(name, config, args, common, "active"))
+                          if k not in ("corner", "wait_for_rear_command", "fault")}
+                graph.start(controller_spec(name, config, args, common, "active", join=True))
                 self.active = name
             self.log.append({"action": action, "controller": name, "at_s": t,
                              "sim_time_s": round(sim, 6), "wall": time.time()})
@@ -394,8 +659,11 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
     rows = [
         ("scenario", f"{summary['scenario']} ({summary['mode']})"),
         ("mu / speed", f"{summary['mu']:g} / {summary['speed_kmh']:.1f} km/h"),
+        ("controller", summary["controller"]),
         ("front steer peak", f"{summary['front_steer_peak_deg']:.4f} deg"),
         ("yaw-rate peak", f"{summary['yaw_rate_peak_deg_s']:.4f} deg/s"),
+        ("RMS yaw-rate error", f"{summary['yaw_rate_error_rms_deg_s']:.4f} deg/s"),
+        ("rear steer peak", f"{summary['rear_steer_peak_deg']:.4f} deg"),
         ("body slip peak", f"{summary['beta_peak_deg']:.4f} deg"),
         ("lateral offset (final Y)", f"{summary['lateral_offset_m']:.4f} m"),
         ("friction use peak F/R",
@@ -406,8 +674,13 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
     ]
     if summary["steady_state_yaw_gain"] is not None:
         rows.append(("steady-state yaw gain", f"{summary['steady_state_yaw_gain']:.4f} 1/s"))
+    fallbacks = summary["wall_clock_fallbacks"]
+    listed = "; ".join(f"step {e['step']} {e['node']} {e['kind']}"
+                       f"{' (scripted)' if e.get('scripted') else ''}"
+                       for e in fallbacks["first"])
     rtf = summary["sim_time_s"] / summary["wall_time_s"] if summary["wall_time_s"] else math.nan
     rows += [
+        ("wall-clock fallbacks", f"{fallbacks['count']}" + (f": {listed}" if listed else "")),
         ("steps / sim time", f"{summary['steps']} / {summary['sim_time_s']:.3f} s"),
         ("wall time", f"{summary['wall_time_s']:.3f} s (real-time factor {rtf:.1f}x)"),
         ("digest", summary["digest"]),
@@ -417,8 +690,32 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(f"{key:<{width}}  {value}")
 
 
+def degraded_message(result: RunResult) -> str | None:
+    """Why the run is not reproducible (unscripted wall-clock fallbacks), or None."""
+    unscripted = [e for e in result.fallbacks if not e.get("scripted")]
+    if not unscripted:
+        return None
+    first = unscripted[0]
+    return (f"degraded: {len(unscripted)} wall-clock fallback(s) that no --kill-at scripted "
+            f"(first: step {first['step']}, {first['node']}, {first['kind']}: "
+            f"{first.get('detail', '')}); the run finished but its result is not "
+            f"reproducible")
+
+
 def _terminate(signum: int, _frame: object) -> None:
     raise KeyboardInterrupt  # SIGTERM stops the graph the way Ctrl-C does (finally: stop all)
+
+
+def writable_dir(path: Path, flag: str = "--out") -> Path:
+    """``path`` created if needed and checked writable before any work (LaunchError)."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".acm-sim-probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise LaunchError(f"{flag} {path}: cannot write there: {exc.strerror}") from None
+    return path
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -427,10 +724,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "calibrate":
             return calibrate()
-        if args.command == "demo":
-            return demo(args)
         if args.command == "swap-controller":
             return swap_controller(args)
+        if args.command in ("demo", "evaluate", "soak", "bench", "design"):
+            writable_dir(args.out)
+        if args.command == "demo":
+            return demo(args)
         if args.command == "evaluate":
             from .evaluation import evaluate
             return evaluate(args)
@@ -455,28 +754,53 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{result.wall_time_s:.3f} s, {rate:.0f} steps/s")
             return 0
         print_summary(result.summarize(), args.json)
+        message = degraded_message(result)
+        if message is not None:
+            print(f"acm-sim: {message}", file=sys.stderr)
+            return contract.EXIT_DEGRADED
         return 0
-    except (ParameterError, ValueError, LaunchError) as exc:
+    except LaunchError as exc:
         print(f"acm-sim: error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code
+    except (ParameterError, ValueError) as exc:
+        print(f"acm-sim: error: {exc}", file=sys.stderr)
+        return contract.EXIT_BAD_INPUT
+    except OSError as exc:  # e.g. a disk that fills while results are written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"acm-sim: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return contract.EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("acm-sim: interrupted; all nodes stopped", file=sys.stderr)
-        return 130
+        return contract.EXIT_INTERRUPTED
 
 
 def swap_controller(args: argparse.Namespace) -> int:
-    """Hot swap in a running graph (`acm-sim run` prints its domain id at start)."""
+    """Hot swap in a running graph (`acm-sim run` prints its domain id at start): activate
+    the standby NAME (a controller node of the run, inactive). Without one it fails at once:
+    a new process would start cold, which is what `--start-at` does."""
     from .supervisor import Supervisor
 
     os.environ.update({k: v for k, v in ros_environment(args.domain_id).items()
                        if k in (*SAFE_DDS_ENV, "ROS_DOMAIN_ID")})
     supervisor = Supervisor(load().simulation.dt_ns)
     try:
-        deadline = time.monotonic() + 5.0
-        while not supervisor.announcements and time.monotonic() < deadline:
-            time.sleep(0.05)
-        current = supervisor.announcements[-1][2] if supervisor.announcements else "none"
         new = controller_node_name(args.name)
+        nodes = supervisor.wait_for_nodes({"chassis", new}, timeout=3.0)
+        if "chassis" not in nodes:
+            raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {args.domain_id} (no chassis "
+                              f"node found within 3 s)")
+        if new not in nodes:
+            controllers = sorted(n for n in nodes if n.startswith("yaw_")) or ["none"]
+            raise LaunchError(
+                f"no standby {new} in the run on ROS_DOMAIN_ID {args.domain_id} (controllers: "
+                f"{', '.join(controllers)}); a hot swap needs one started with the run: "
+                f"`acm-sim run ... --standby {args.name}` (then swap-controller) or "
+                f"`--swap-at T:{args.name}` (scheduled)")
+        states = {}  # every controller the run has (asked: discovery may not list it yet)
+        for name in sorted(controller_node_name(c) for c in CONTROLLERS):
+            with contextlib.suppress(LaunchError):
+                states[name] = supervisor.state(name, timeout=1.0 if name not in nodes else 10.0)
+        current = next((n for n, state in states.items() if state == "active"), "none")
         if current == new:
             print(f"{new} is already active")
             return 0

@@ -51,6 +51,7 @@ class RunConfig:
     design: Design | None = None
     handover_time: float = 0.1
     faults: Sequence[tuple[Corner, Fault]] = field(default_factory=tuple)
+    standby: Sequence[str] = field(default_factory=tuple)  # inactive unless swapped in
 
     @property
     def steps(self) -> int:
@@ -60,9 +61,9 @@ class RunConfig:
     def controllers(self) -> list[str]:
         """Every controller of the run, in start order."""
         names = [] if self.controller is None else [self.controller]
-        for swap in self.swaps:
-            if swap.controller not in names:
-                names.append(swap.controller)
+        for name in (*(swap.controller for swap in self.swaps), *self.standby):
+            if name not in names:
+                names.append(name)
         return names
 
 
@@ -120,22 +121,41 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
     )
 
 
-def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int, int, int]]:
-    """(step, controller, previous) of every activation, in order: the initial controller
-    at step 0, then each swap at the first step with t >= its time."""
-    events: list[tuple[int, int, int]] = []
-    active = -1
-    if config.controller is not None:
-        active = names.index(config.controller)
-        events.append((0, active, -1))
+def activations(config: RunConfig) -> list[tuple[int, str, str | None]]:
+    """(step, controller, previous or None) of every activation, in order: the initial
+    controller at step 0, then each swap at the step of its time (``step_at``), if the
+    run gets there."""
+    events: list[tuple[int, str, str | None]] = []
+    active = config.controller
+    if active is not None:
+        events.append((0, active, None))
     for swap in sorted(config.swaps, key=lambda s: s.time):
-        step = next((k for k in range(config.steps + 1) if k * dt_ns * 1e-9 >= swap.time), None)
-        if step is None:
+        step = config.params.simulation.step_at(swap.time)
+        if step > config.steps:
             break
-        new = names.index(swap.controller)
-        events.append((step, new, active))
-        active = new
+        events.append((step, swap.controller, active))
+        active = swap.controller
     return events
+
+
+def schedules(config: RunConfig) -> dict[str, list[str]]:
+    """Each controller node's ``schedule`` parameter for the swaps of ``activations``."""
+    out: dict[str, list[str]] = {name: [] for name in config.controllers}
+    for step, name, previous in activations(config):
+        if step == 0:
+            continue  # the initial controller starts active
+        if previous is not None and previous != name:
+            out[previous].append(f"{step}:inactive")
+        if previous != name:
+            out[name].append(f"{step}:active" + (":from" if previous is not None else ""))
+    return out
+
+
+def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int, int, int]]:
+    """(step, controller, previous) of every activation as the engine takes them (indices
+    into ``names``; -1: none)."""
+    return [(step, names.index(name), -1 if previous is None else names.index(previous))
+            for step, name, previous in activations(config)]
 
 
 def simulate(config: RunConfig) -> RunResult:

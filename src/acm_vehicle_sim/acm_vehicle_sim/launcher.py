@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import json
 import os
 import random
-import re
+import secrets
 import signal
 import subprocess
 import sys
@@ -28,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from acm_vehicle_model import contract
 from acm_vehicle_model.contract import FASTDDS_PROFILE
 
 SAFE_DDS_ENV = {
@@ -43,10 +45,21 @@ TUNING_ENV = {
 }
 DOMAIN_LOCK_DIR = Path(os.environ.get("ACM_SIM_LOCK_DIR", "/tmp/acm-sim-domains"))
 DOMAIN_IDS = range(1, 101)  # valid for Fast DDS with the default port mapping
+DOMAIN_ID_RANGE = range(0, 102)  # what --domain-id admits (ROS 2: 0-101 on Linux)
 
 
 class LaunchError(RuntimeError):
-    """A node could not be resolved, started, or it died; the message names it."""
+    """A node could not be resolved, started, or it died; the message names it.
+    ``exit_code``: what `acm-sim` exits with (contract.EXIT_*)."""
+
+    def __init__(self, message: str, exit_code: int = contract.EXIT_BAD_INPUT) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def new_run_id() -> str:
+    """A run id (contract.RUN_ENV): the run's enclave tells its nodes from any other's."""
+    return secrets.token_hex(4)
 
 
 def resolve_executable(package: str, executable: str) -> Path:
@@ -64,21 +77,36 @@ def resolve_executable(package: str, executable: str) -> Path:
     return path
 
 
+def _lock(candidate: int) -> int | None:
+    """The held lock file of domain ``candidate`` (an fd), or None if another run holds it."""
+    try:
+        DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        fd = os.open(DOMAIN_LOCK_DIR / f"{candidate}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+    except OSError as exc:
+        raise LaunchError(f"cannot lock a ROS domain id in {DOMAIN_LOCK_DIR}: {exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
 @contextlib.contextmanager
 def domain_id(explicit: int | None = None) -> Iterator[int]:
-    """Hold a ROS domain id for the run: the explicit one, or a free one from the lock dir."""
+    """Hold a ROS domain id for the run (an advisory lock per id): the explicit one — refused
+    (exit 6) if another run holds it — or a free one."""
     if explicit is not None:
-        yield explicit
-        return
-    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    candidates = list(DOMAIN_IDS)
-    random.shuffle(candidates)
+        if explicit not in DOMAIN_ID_RANGE:
+            raise LaunchError(f"--domain-id: must be in {DOMAIN_ID_RANGE.start}.."
+                              f"{DOMAIN_ID_RANGE.stop - 1}, got {explicit}")
+        candidates = [explicit]
+    else:
+        candidates = list(DOMAIN_IDS)
+        random.shuffle(candidates)
     for candidate in candidates:
-        fd = os.open(DOMAIN_LOCK_DIR / f"{candidate}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
+        fd = _lock(candidate)
+        if fd is None:
             continue
         try:
             yield candidate
@@ -86,14 +114,27 @@ def domain_id(explicit: int | None = None) -> Iterator[int]:
             fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
         return
+    if explicit is not None:
+        raise LaunchError(f"ROS_DOMAIN_ID {explicit} is held by another acm-sim run (lock "
+                          f"{DOMAIN_LOCK_DIR / f'{explicit}.lock'}); a run never shares its "
+                          f"domain: pick another id or leave --domain-id out",
+                          contract.EXIT_ISOLATION)
     raise LaunchError(f"no free ROS domain id in {DOMAIN_IDS} (all locked in {DOMAIN_LOCK_DIR})")
 
 
-def ros_environment(domain: int, base: dict[str, str] | None = None) -> dict[str, str]:
+def ros_environment(domain: int, base: dict[str, str] | None = None, *,
+                    run_id: str | None = None, events_dir: Path | None = None
+                    ) -> dict[str, str]:
     """The environment of every node: the caller's, with the safe DDS settings unless the
-    caller set them explicitly (ACM_SIM_DDS_OVERRIDE=1 keeps the caller's values), and the
-    throughput defaults (TUNING_ENV) where the caller has not chosen."""
+    caller set them explicitly (ACM_SIM_DDS_OVERRIDE=1 keeps the caller's values), the
+    throughput defaults (TUNING_ENV) where the caller has not chosen, the run id (a new one
+    unless given: the nodes' enclave) and where the nodes record their fallbacks."""
     env = dict(os.environ if base is None else base)
+    env[contract.RUN_ENV] = run_id or new_run_id()
+    if events_dir is not None:
+        env[contract.EVENTS_ENV] = str(events_dir.absolute())
+    else:
+        env.pop(contract.EVENTS_ENV, None)
     keep = env.get("ACM_SIM_DDS_OVERRIDE") == "1"
     for key, value in SAFE_DDS_ENV.items():
         if not keep or key not in env:
@@ -126,8 +167,8 @@ def _param_literal(value: object) -> str:
         return "true" if value else "false"
     if isinstance(value, list | tuple):
         return "[" + ",".join(_param_literal(v) for v in value) + "]"
-    if isinstance(value, str):
-        return f"'{value}'" if value == "" or re.fullmatch(r"[-+0-9.eE]+", value) else value
+    if isinstance(value, str):  # YAML single-quoted: never read as a number, list or map
+        return "'" + value.replace("'", "''") + "'"
     return repr(value)
 
 
@@ -155,6 +196,10 @@ class Graph:
 
     def start(self, spec: NodeSpec) -> Process:
         log_path = self.run_dir / f"{spec.name}.log"
+        restart = 1
+        while log_path.exists():  # a node started again (--start-at) keeps the old log
+            restart += 1
+            log_path = self.run_dir / f"{spec.name}.{restart}.log"
         log = open(log_path, "wb")  # closed in stop()
         try:
             popen = subprocess.Popen(spec.argv(), stdout=log, stderr=subprocess.STDOUT,
@@ -252,6 +297,18 @@ def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
     return removed
 
 
+@contextlib.contextmanager
+def shm_cleaned() -> Iterator[None]:
+    """For rclpy used in this process (a test, a tool): on exit, delete the Fast DDS files
+    created meanwhile that nothing uses any more (Fast DDS leaves its port files and their
+    mutexes behind even after a clean shutdown)."""
+    since = time.time()
+    try:
+        yield
+    finally:
+        remove_orphan_shm(since)
+
+
 def _shm_in_use(shm_dir: Path) -> set[str]:
     prefix = str(shm_dir) + "/"
     used: set[str] = set()
@@ -304,25 +361,39 @@ def report_progress(line: str | None, stream: IO[str] = sys.stderr) -> None:
 
 def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = None,
              timeout: float = 600.0, tick: Callable[[], None] | None = None,
-             expendable: Collection[str] = (),
+             expendable: Collection[str] = (), survivable: Collection[str] = (),
+             on_death: Callable[[Process], None] | None = None,
              pause: Callable[[float], object] = time.sleep) -> None:
-    """Wait until ``main`` exits; fail with the dead node's log if any other node dies before
-    it (``others``: default every other process of the graph, less the ``expendable`` ones,
-    e.g. a controller the script kills). ``tick`` runs after each ``pause(0.01)``, which may
-    return early (a scripted event that is due)."""
+    """Wait until ``main`` exits; fail (exit 3) with the dead node's log if any other node
+    dies before it (``others``: default every other process of the graph, less the
+    ``expendable`` ones, e.g. a controller the script kills). A node in ``survivable`` (a
+    controller, the recorder: the car drives on without them) that dies is passed to
+    ``on_death`` once instead. ``tick`` runs after each ``pause(0.01)``, which may return
+    early (a scripted event that is due)."""
     deadline = time.monotonic() + timeout
     chassis_log = main.log_path
     last_progress = 0.0
+    gone: set[int] = set()
     while main.popen.poll() is None:
         watched = others if others is not None else [
             p for p in graph.processes if p is not main and p.spec.name not in expendable]
         for p in watched:
-            if p.popen.poll() is not None:
-                raise LaunchError(f"node {p.spec.name!r} exited with code {p.popen.returncode} "
-                                  f"before the run ended; its log:\n{p.tail()}")
+            if p.popen.poll() is None or id(p) in gone:
+                continue
+            if p.popen.returncode == contract.EXIT_ISOLATION:
+                raise LaunchError(f"node {p.spec.name!r} refused to go on: {_refusal(p)}",
+                                  contract.EXIT_ISOLATION)
+            if p.spec.name in survivable:
+                gone.add(id(p))
+                if on_death is not None:
+                    on_death(p)
+                continue
+            raise LaunchError(f"node {p.spec.name!r} exited with code {p.popen.returncode} "
+                              f"before the run ended; its log:\n{p.tail()}",
+                              contract.EXIT_STOPPED)
         if time.monotonic() > deadline:
             raise LaunchError(f"run did not finish within {timeout:g} s wall time; "
-                              f"{main.spec.name} log:\n{main.tail()}")
+                              f"{main.spec.name} log:\n{main.tail()}", contract.EXIT_STOPPED)
         if tick is not None:
             tick()
         now = time.monotonic()
@@ -332,6 +403,29 @@ def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = Non
         pause(0.01)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
-    if main.popen.returncode != 0:
-        raise LaunchError(f"node {main.spec.name!r} failed with code {main.popen.returncode}; "
-                          f"its log:\n{main.tail()}")
+    code = main.popen.returncode
+    if code != 0:
+        known = code in (contract.EXIT_BAD_INPUT, contract.EXIT_STOPPED,
+                         contract.EXIT_ISOLATION)
+        raise LaunchError(f"node {main.spec.name!r} failed with code {code}; "
+                          f"its log:\n{main.tail()}", code if known else contract.EXIT_STOPPED)
+
+
+def _refusal(process: Process) -> str:
+    lines = [line for line in process.tail(40).splitlines() if line.startswith("error: ")]
+    return lines[-1].removeprefix("error: ") if lines else process.tail(5)
+
+
+def read_fallbacks(directory: Path) -> list[dict[str, object]]:
+    """Every wall-clock fallback the nodes recorded under ``directory`` (the run dir, see
+    ``graph_guard.FallbackLog``), ordered by step."""
+    events: list[dict[str, object]] = []
+    for path in sorted(directory.glob("*.events.jsonl")):
+        for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+            try:
+                event = json.loads(line)
+            except ValueError:
+                continue  # a line cut short by a kill
+            if isinstance(event, dict) and isinstance(event.get("step"), int):
+                events.append(event)
+    return sorted(events, key=lambda e: (int(str(e["step"])), str(e.get("node"))))

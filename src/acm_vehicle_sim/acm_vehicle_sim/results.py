@@ -46,6 +46,9 @@ class RunResult:
     events: list[dict[str, Any]] = field(default_factory=list)  # scripted swaps, kills, starts
     rear_commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # step, δr
     bag: Path | None = None  # the run's rosbag2 recording (graph runs)
+    # Wall-clock fallbacks of a graph run (launcher.read_fallbacks + node deaths + bag
+    # losses), each {"step", "node", "kind", "detail", "scripted"}, ordered by step.
+    fallbacks: list[dict[str, Any]] = field(default_factory=list)
 
     def column(self, name: str) -> np.ndarray:
         return self.series[:, COL[name]]
@@ -121,6 +124,10 @@ class RunResult:
             "linear_demand_peak": demand,
             "axles_at_friction_limit": [k for k, v in demand.items() if v > 1.0],
             **self.event_summary(),
+            "wall_clock_fallbacks": {
+                "count": len(self.fallbacks),
+                "first": [{k: e[k] for k in ("step", "node", "kind", "scripted") if k in e}
+                          for e in self.fallbacks[:10]]},
             "sim_time_s": float(t[-1]),
             "wall_time_s": self.wall_time_s,
             "steps": int(len(t) - 1),

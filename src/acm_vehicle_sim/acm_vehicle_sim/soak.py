@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -33,10 +34,16 @@ def rss_kib(pid: int) -> int:
 
 
 class Sampler:
-    def __init__(self) -> None:
+    """Samples once per wall second; every ``report_every`` s it prints a progress line to
+    stderr (an hour's soak is otherwise an hour of silence)."""
+
+    def __init__(self, end_t: float = 0.0, report_every: float = 10.0) -> None:
         self.samples: dict[str, list[tuple[float, float, int]]] = {}  # node -> (wall, sim, KiB)
         self.progress: list[tuple[float, float]] = []  # (wall, sim)
         self._next = 0.0
+        self.end_t = end_t
+        self.report_every = report_every
+        self._next_report = time.monotonic() + report_every
 
     def __call__(self, graph: Graph) -> None:
         now = time.monotonic()
@@ -54,6 +61,13 @@ class Sampler:
             rss = rss_kib(process.popen.pid) if process.popen.poll() is None else 0
             if rss > 0:  # 0: the process is exiting (its memory is already gone)
                 self.samples.setdefault(process.spec.name, []).append((now, p["sim_t"], rss))
+        if now >= self._next_report:
+            self._next_report = now + self.report_every
+            rss = {name: rows[-1][2] for name, rows in self.samples.items() if rows}
+            biggest = max(rss, key=rss.__getitem__, default="-")
+            print(f"soak: sim t = {p['sim_t']:.0f} / {self.end_t:.0f} s, wall {p['wall_t']:.0f} "
+                  f"s, largest node {biggest} {rss.get(biggest, 0) / 1024:.1f} MiB",
+                  file=sys.stderr, flush=True)
 
     def report(self, sim_time: float, dt: float) -> dict[str, object]:
         warm = min(60.0, 0.1 * sim_time)
@@ -88,19 +102,31 @@ def _last_progress(path: Path) -> str | None:
 
 
 def soak(args: argparse.Namespace) -> int:
-    from .cli import build_parser, configure, run_graph
+    from .cli import build_parser, configure, degraded_message, run_graph
 
     argv = ["run", "soak", "--duration", str(args.sim_time), "--controller", args.controller,
             "--out", str(args.out), "--timeout", str(max(600.0, 10.0 * args.sim_time))]
     run_args = build_parser().parse_args(argv)
-    sampler = Sampler()
+    sampler = Sampler(end_t=args.sim_time)
     config = configure(run_args)
     result = run_graph(config, run_args, monitor=sampler)
     report = {**sampler.report(args.sim_time, config.params.simulation.dt),
               "wall_time_s": result.wall_time_s,
-              "steps": int(len(result.series) - 1), "digest": result.digest}
+              "steps": int(len(result.series) - 1), "digest": result.digest,
+              "wall_clock_fallbacks": len(result.fallbacks)}
+    degraded = degraded_message(result)
+    if degraded is not None:
+        print(f"acm-sim: {degraded}", file=sys.stderr)
     if args.json:
         print(json.dumps(report))
-    else:
-        print(json.dumps(report, indent=1))
-    return 0
+        return 0 if degraded is None else 5
+    rate = report["steps_per_s"]
+    print(f"soak: {report['steps']} steps, {args.sim_time:g} s sim in "
+          f"{report['wall_time_s']:.0f} s wall; steps/s mean {rate['mean'] or 0:.0f} "
+          f"(p5 {rate['p5'] or 0:.0f}, p95 {rate['p95'] or 0:.0f})")
+    print(f"memory after the {report['warmup_sim_s']:g} s warm-up -> end:")
+    for name, m in sorted(report["memory"].items()):
+        print(f"  {name:<10} {m['rss_after_warmup_mib']:8.1f} -> {m['rss_end_mib']:8.1f} MiB "
+              f"({m['growth_pct']:+.2f} %)")
+    print(f"digest {report['digest']}")
+    return 0 if degraded is None else 5

@@ -162,6 +162,15 @@ class Supervisor:
         finally:
             self.node.destroy_client(client)
 
+    def wait_for_nodes(self, wanted: set[str], timeout: float) -> set[str]:
+        """The graph's node names once ``wanted`` are all there, or after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while True:
+            names = {name for name, _ in self.node.get_node_names_and_namespaces()}
+            if wanted <= names or time.monotonic() > deadline:
+                return names
+            time.sleep(0.05)
+
     def swap(self, old: str | None, new: str) -> None:
         """Deactivate ``old`` then activate ``new``: the rear corners wait for the step's
         command in between, so no sim time passes without a controller."""

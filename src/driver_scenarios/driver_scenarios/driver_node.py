@@ -10,7 +10,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.wire import SteerCommand
 
 from . import manoeuvres
@@ -28,18 +28,20 @@ class DriverNode(Node):
         self.last_step = -1
         self.finished = False
         self.exit_code = 0
-        self.idle = ros_io.IdleWatch(self)
+        self.idle = ros_io.IdleWatch(self, f"{contract.CLOCK.name} from the chassis")
         self.pub = self.create_publisher(
             JointState, contract.FRONT_STEER_CMD.name, ros_io.qos(contract.LOCKSTEP_QOS))
         self.clock_io = ros_io.ClockIO()
         self.command_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
-        self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
-                                 ros_io.qos(contract.CLOCK_QOS), raw=True)
+        clock_sub = self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
+                                             ros_io.qos(contract.CLOCK_QOS), raw=True)
+        self.guard = graph_guard.RunGuard(self)
+        self.ready = graph_guard.ReadyAnnouncer(self, [clock_sub], on_ready=self.idle.touch)
 
     def on_clock(self, data: bytes) -> None:
         self.idle.touch()
         step = round(self.clock_io.decode_ns(data) / self.dt_ns)
-        if step <= self.last_step:
+        if step <= self.last_step or self.guard.refused is not None:
             return
         self.last_step = step
         angle = 0.0 if self.noop else self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)

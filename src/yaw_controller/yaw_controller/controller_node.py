@@ -4,11 +4,20 @@
 
 It answers exchange step k once it has the gyro (sensor_msgs/Imu), the driver's front-steer
 command and both rear corners' steering states of step k; a step still incomplete when a
-later one is complete is passed over (logged). Configured but inactive it keeps computing —
-the estimator tracks the rear angle actually applied — and publishes only its signals
-(Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command. On activation it takes
-over from the command in force (bumpless) and, if the previous controller left the latest
-step unanswered, answers it at once, so a swap never leaves the rear corners waiting.
+later one is complete is passed over (a wall-clock fallback, recorded). Configured but
+inactive it keeps computing — the estimator tracks the rear angle actually applied — and
+publishes only its signals (Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command.
+
+Handovers, all bumpless (the command starts from the one in force and fades to the law):
+- scheduled (``schedule``, the launcher's ``--swap-at``): the node makes its own lifecycle
+  transition at the exchange step, before answering it; an activation takes over from the
+  previous controller's command of the step before, which it waits for. Sim time only: the
+  graph gives the in-process bits.
+- requested (``/<node>/change_state``, ``acm-sim swap-controller``): at whatever step the
+  request arrives; the pending step is answered at once if the previous controller left it.
+- cold join (``join``: a process started into a running graph): it lets the topics' history
+  arrive, replays it through the core (the estimator and Ψ̇des start from what happened,
+  not from zero) and takes over from the rear angle the corners report.
 """
 
 from __future__ import annotations
@@ -25,7 +34,7 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
-from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.wire import SteerCommand
 
@@ -33,7 +42,29 @@ from .controllers import ControllerInput, ControllerOutput, YawController, creat
 from .gains import Design
 
 INITIAL_STATES = ("unconfigured", "inactive", "active")
-JOIN_SETTLE_TIME = 0.3  # s wall, see try_step
+# s wall: a joining controller lets the topics' history arrive once its subscriptions
+# have all matched (the history comes right after matching: a few ms of SHM transfers).
+JOIN_SETTLE_TIME = 0.1
+STEP_INPUTS = ("r", "front", "rl", "rr")
+PREVIOUS = "previous"  # input key: the previous controller's command of the step before
+
+
+def parse_schedule(items: list[str]) -> dict[int, tuple[str, bool]]:
+    """``["STEP:active[:from]", "STEP:inactive", ...]`` -> {step: (state, takes over)}:
+    ``:from`` = another controller was active before, its command is taken over."""
+    out: dict[int, tuple[str, bool]] = {}
+    for item in items:
+        parts = item.split(":")
+        try:
+            step = int(parts[0])
+        except ValueError:
+            step = -1
+        if step < 0 or len(parts) not in (2, 3) or parts[1] not in ("active", "inactive") \
+                or (len(parts) == 3 and (parts[1] != "active" or parts[2] != "from")):
+            raise ValueError(f"schedule: expected 'STEP:active[:from]' or 'STEP:inactive' "
+                             f"with STEP >= 0, got {item!r}")
+        out[step] = (parts[1], len(parts) == 3)
+    return out
 
 
 class YawControllerNode(LifecycleNode):
@@ -45,10 +76,13 @@ class YawControllerNode(LifecycleNode):
             raise ValueError(f"initial_state: {self.initial_state!r} is not one of "
                              f"{', '.join(INITIAL_STATES)}")
         self.design_file = str(self.declare_parameter("design_file", "").value)
-        self.p_gain = float(self.declare_parameter("p_gain", 1.3).value)
-        self.kr = float(self.declare_parameter("kr", 7.9963).value)
-        self.tau_r = float(self.declare_parameter("tau_r", 0.1).value)
-        self.handover_time = float(self.declare_parameter("handover_time", 0.1).value)
+        self.p_gain = ros_io.float_parameter(self, "p_gain", 1.3)
+        self.kr = ros_io.float_parameter(self, "kr", 7.9963)
+        self.tau_r = ros_io.float_parameter(self, "tau_r", 0.1)
+        self.handover_time = ros_io.float_parameter(self, "handover_time", 0.1)
+        self.schedule = parse_schedule(
+            [s for s in self.declare_parameter("schedule", [""]).value if s])
+        self.join = bool(self.declare_parameter("join", False).value)
         self.params = ros_io.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -57,7 +91,10 @@ class YawControllerNode(LifecycleNode):
         self.active = False
         self.finished = False
         self.exit_code = 0
-        self.idle = ros_io.IdleWatch(self)
+        self.idle = ros_io.IdleWatch(self, "the lockstep inputs (gyro, driver, rear corners)",
+                                     start=False)
+        self.guard = graph_guard.RunGuard(self)
+        self.fallbacks = graph_guard.FallbackLog(self)
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
         self.first_input: float | None = None
@@ -65,6 +102,7 @@ class YawControllerNode(LifecycleNode):
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
         self.command_sub: Subscription | None = None
+        self.scheduled_handover: float | None = None  # set while a scheduled activation runs
 
     # --- lifecycle ---------------------------------------------------------------------------
     def on_configure(self, state: State) -> TransitionCallbackReturn:
@@ -86,16 +124,20 @@ class YawControllerNode(LifecycleNode):
         self.rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
         self.corner_io = {c: ros_io.CornerStateIO(c) for c in ("rl", "rr")}
         self.signal_io = ros_io.Vector3IO()
-        self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True)
-        self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
-                                 lockstep, raw=True)
+        subs = [
+            self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True),
+            self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
+                                     lockstep, raw=True)]
         self.watch_commands(True)
         for corner in ("rl", "rr"):
-            self.create_subscription(
+            subs.append(self.create_subscription(
                 MultiDOFJointState, contract.corner_state(corner).name,
-                lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True)
-        self.create_timer(0.05, self.try_step,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))  # JOIN_SETTLE_TIME
+                lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True))
+        self.ready = graph_guard.ReadyAnnouncer(self, subs, on_ready=self.idle.touch)
+        self.idle.start()
+        if self.join:
+            self.create_timer(0.05, self.try_step,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))  # JOIN_SETTLE_TIME
         self.get_logger().info(f"configured: {self.core.name} controller, "
                                f"dt = {self.params.simulation.dt:g} s")
         return TransitionCallbackReturn.SUCCESS
@@ -130,14 +172,21 @@ class YawControllerNode(LifecycleNode):
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None
         result = super().on_activate(state)
-        previous = self.last_command_seen
-        self.core.handover(None if previous is None else previous.angle)
+        if self.scheduled_handover is not None:  # take over the command of the step before
+            self.core.handover(self.scheduled_handover)
+            self.scheduled_handover = None
+            pending = None
+        else:
+            previous = self.last_command_seen
+            self.core.handover(None if previous is None else previous.angle)
+            out = self.last_output  # answered at once if the previous controller left it
+            pending = out if out is not None and (previous is None or previous.step < out.step) \
+                else None
         self.active = True
         self.watch_commands(False)
         self.announce(self.get_name())
-        out = self.last_output
-        if out is not None and (previous is None or previous.step < out.step):
-            self.publish_command(out)  # the previous controller left this step unanswered
+        if pending is not None:
+            self.publish_command(pending)
         return result
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
@@ -179,25 +228,24 @@ class YawControllerNode(LifecycleNode):
         cmd = self.rear_io.decode(data, self.dt_ns)
         if self.last_command_seen is None or cmd.step >= self.last_command_seen.step:
             self.last_command_seen = cmd
+        if self.schedule.get(cmd.step + 1) == ("active", True):
+            self.store(cmd.step + 1, PREVIOUS, cmd.angle)  # what a scheduled takeover needs
+
+    def complete(self, step: int, values: dict[str, float]) -> bool:
+        if any(key not in values for key in STEP_INPUTS):
+            return False
+        return PREVIOUS in values or self.schedule.get(step) != ("active", True)
 
     def try_step(self) -> None:
+        if self.guard.refused is not None or self.core is None:
+            return
         if self.next_step is None:
-            # A controller that joins a running graph first receives the topics' history
-            # (transient-local): let it arrive, then start at the newest step instead of
-            # replaying seconds of the past. At the start of a run only step 0 exists.
-            if self.first_input is None:
-                self.first_input = time.monotonic()
-            if time.monotonic() - self.first_input < JOIN_SETTLE_TIME:
+            if not self.join:
+                self.next_step = 0  # started with the run: every step from the first
+            elif not self.join_lockstep():
                 return
-            complete = [s for s, v in self.inputs.items() if len(v) == 4]
-            if not complete:
-                self.report_waiting()
-                return
-            self.next_step = max(complete)
-            self.inputs = {s: v for s, v in self.inputs.items() if s >= self.next_step}
-            self.get_logger().info(f"joined the lockstep at step {self.next_step}")
         while True:
-            complete = [s for s, v in self.inputs.items() if len(v) == 4]
+            complete = [s for s, v in self.inputs.items() if self.complete(s, v)]
             if not complete:
                 return
             # Each topic arrives in order (reliable), so once a later step is complete, the
@@ -205,13 +253,61 @@ class YawControllerNode(LifecycleNode):
             # while nobody answered): go on from it rather than wait for them forever.
             step = min(complete)
             if step > self.next_step:
-                self.get_logger().warning(
-                    f"inputs of steps {self.next_step}..{step - 1} incomplete; resuming")
+                self.fallbacks.record(self.next_step, "passed_over",
+                                      f"inputs of steps {self.next_step}..{step - 1} "
+                                      f"incomplete while step {step} is complete; resuming")
             values = self.inputs.pop(step)
             for old in [s for s in self.inputs if s < step]:
                 del self.inputs[old]
+            self.run_schedule(step, values)
             self.answer(step, values)
             self.next_step = step + 1
+
+    def join_lockstep(self) -> bool:
+        """A cold join: once the history has arrived, replay it (no output) up to the newest
+        complete step, take over from the rear angle in force and answer from there."""
+        assert self.core is not None
+        if self.first_input is None:
+            if not self.ready.ready:  # every subscription matched
+                return False
+            self.first_input = time.monotonic()
+        if time.monotonic() - self.first_input < JOIN_SETTLE_TIME:
+            return False
+        complete = sorted(s for s, v in self.inputs.items() if self.complete(s, v))
+        if not complete:
+            self.report_waiting()
+            return False
+        newest = complete[-1]
+        for step in complete[:-1]:
+            v = self.inputs[step]
+            self.last_output = self.core.step(self.core_input(step, v))
+        self.inputs = {s: v for s, v in self.inputs.items() if s >= newest}
+        seen = self.last_command_seen
+        if seen is not None and seen.step >= newest - 1:
+            in_force = seen.angle  # a live controller's command
+        else:  # none alive: the corners' angle (on its way to the watchdog's neutral)
+            v = self.inputs[newest]
+            in_force = 0.5 * (v["rl"] + v["rr"])
+        if self.active:
+            self.core.handover(in_force)
+        self.next_step = newest
+        self.get_logger().info(
+            f"joined the lockstep at step {newest} after replaying {len(complete) - 1} steps "
+            f"of history; taking over from {math.degrees(in_force):.4f} deg")
+        return True
+
+    def run_schedule(self, step: int, values: dict[str, float]) -> None:
+        """Scheduled lifecycle transitions take effect at their step, before it is answered."""
+        entry = self.schedule.get(step)
+        if entry is None:
+            return
+        state, takes_over = entry
+        if state == "active" and not self.active:
+            self.scheduled_handover = values[PREVIOUS] if takes_over else math.nan
+            self.trigger_activate()
+            self.scheduled_handover = None
+        elif state == "inactive" and self.active:
+            self.trigger_deactivate()
 
     def report_waiting(self) -> None:
         """Inputs arrive but never a whole step (a topic not matched?): say which, every 2 s."""
@@ -220,17 +316,21 @@ class YawControllerNode(LifecycleNode):
             return
         self.last_report = now
         newest = {key: max((s for s, v in self.inputs.items() if key in v), default=None)
-                  for key in ("r", "front", "rl", "rr")}
+                  for key in STEP_INPUTS}
         self.get_logger().warning(f"no step with all four inputs yet; newest step per input: "
                                   f"{newest}")
 
+    @staticmethod
+    def core_input(step: int, v: dict[str, float]) -> ControllerInput:
+        return ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"]))
+
     def answer(self, step: int, v: dict[str, float]) -> None:
         assert self.core is not None
-        if not all(math.isfinite(x) for x in v.values()):
-            self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
-            return
+        rejected = self.core.rejected_inputs
         out = (ControllerOutput(step, 0.0, 0.0, 0.0, None) if self.noop else
-               self.core.step(ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"]))))
+               self.core.step(self.core_input(step, v)))
+        if self.core.rejected_inputs != rejected:  # the core holds its state and command
+            self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
         self.last_output = out
         if self.active:
             self.publish_command(out)

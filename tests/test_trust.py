@@ -1,0 +1,256 @@
+"""No run may be silently wrong: isolation, determinism, faults the car survives.
+
+Each test runs real graphs (`acm-sim run` in a subprocess, real node processes over DDS).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acm_vehicle_sim import cli
+from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id
+
+from .conftest import assert_bag_sane, run_args
+
+
+def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["acm-sim", *argv], capture_output=True, text=True, timeout=timeout)
+
+
+def start_acm_sim(*argv: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(["acm-sim", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def free_domain() -> int:
+    """A domain id no run holds now (the run then takes it with --domain-id)."""
+    with domain_id() as domain:
+        return domain
+
+
+def stock_node(domain: int, body: str, seconds: float) -> subprocess.Popen[str]:
+    """A stock rclpy process on ``domain`` (default enclave: not part of any run)."""
+    env = {**os.environ, **SAFE_DDS_ENV, "ROS_DOMAIN_ID": str(domain)}
+    env.pop("ACM_SIM_RUN", None)
+    code = textwrap.dedent(f"""
+        import time, rclpy
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile
+        rclpy.init()
+        node = Node("intruder")
+        {textwrap.indent(textwrap.dedent(body), "        ").strip()}
+        end = time.monotonic() + {seconds}
+        while time.monotonic() < end and rclpy.ok():
+            step()
+            rclpy.spin_once(node, timeout_sec=0.02)
+        """)
+    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def wait_for_line(proc: subprocess.Popen[str], needle: str, timeout: float) -> str:
+    """Read ``proc``'s stderr until a line contains ``needle``; that line."""
+    assert proc.stderr is not None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if needle in line:
+            return line
+        if not line and proc.poll() is not None:
+            break
+    raise AssertionError(f"{needle!r} not seen")
+
+
+def wait_until_stepping(proc: subprocess.Popen[str], timeout: float = 90) -> None:
+    """Until the run's chassis has published step 0 (its log says so)."""
+    run_dir = Path(wait_for_line(proc, "logs in", 30).split("logs in ")[1].strip())
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        log = run_dir / "chassis.log"
+        if log.exists() and "started:" in log.read_text(errors="replace"):
+            return
+        time.sleep(0.1)
+    raise AssertionError("the run did not start")
+
+
+# --- 1. domain cross-talk ---------------------------------------------------------------------
+
+def test_an_explicit_domain_another_run_holds_is_refused_before_any_node_starts(
+        tmp_path: Path) -> None:
+    with domain_id() as held:
+        t0 = time.monotonic()
+        proc = acm_sim("run", "straight", "--duration", "1", "--domain-id", str(held),
+                       "--out", str(tmp_path))
+        assert proc.returncode == 6, proc.stderr
+        assert time.monotonic() - t0 < 10.0
+        assert f"ROS_DOMAIN_ID {held} is held by another acm-sim run" in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "runs").exists()  # nothing started, nothing written
+    assert (DOMAIN_LOCK_DIR / f"{held}.lock").exists()
+
+
+def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not(
+        tmp_path: Path) -> None:
+    domain = free_domain()
+    viewer = stock_node(domain, """
+        from nav_msgs.msg import Odometry
+        seen = []
+        node.create_subscription(Odometry, "/vehicle/odom", seen.append, 10)
+        def step():
+            pass
+        """, 60)
+    try:
+        proc = acm_sim("run", "lane_change", "--duration", "3", "--domain-id", str(domain),
+                       "--no-bag", "--json", "--out", str(tmp_path / "a"))
+    finally:
+        viewer.kill()
+    assert proc.returncode == 0, proc.stderr  # subscribers from outside are welcome
+    args = run_args("lane_change", "--duration", "3", out=tmp_path)
+    assert json.loads(proc.stdout)["digest"] == simulate(cli.configure(args)).digest
+
+    run = start_acm_sim("run", "lane_change", "--duration", "10", "--rtf", "1", "--no-bag",
+                        "--domain-id", str(domain), "--out", str(tmp_path / "b"))
+    intruder = None
+    try:
+        wait_until_stepping(run)
+        time.sleep(1.0)
+        intruder = stock_node(domain, """
+            from sensor_msgs.msg import JointState
+            pub = node.create_publisher(JointState, "/driver/front_steer_cmd", 10)
+            def step():
+                pub.publish(JointState(name=["front_steer"], position=[0.1]))
+            """, 30)
+        _, err = run.communicate(timeout=60)
+    finally:
+        run.kill()
+        if intruder is not None:
+            intruder.kill()
+    assert run.returncode == 6, err
+    assert "'/intruder' (enclave '/') on /driver/front_steer_cmd" in err
+
+
+# --- 2. results independent of load and of wall time -------------------------------------------
+
+def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> None:
+    argv = ["lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
+            "--duration", "5"]
+    expected = simulate(cli.configure(run_args(*argv, out=tmp_path))).digest
+    for i in range(3):
+        proc = acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
+        assert proc.returncode == 0, proc.stderr
+        s = json.loads(proc.stdout)
+        assert s["digest"] == expected, i
+        assert s["events"][0]["sim_time_s"] == 4.0 and s["events"][0]["step"] == 800
+        assert s["wall_clock_fallbacks"] == {"count": 0, "first": []}
+
+
+# --- 5-7. faults the car survives ---------------------------------------------------------------
+
+def _kill(node: str) -> None:
+    """SIGKILL every process of ``node`` (the ROS wheels' launcher and its Python)."""
+    out = subprocess.run(["pgrep", "-f", f"__node:={node}( |$)"], capture_output=True,
+                         text=True).stdout.split()
+    assert out, f"no process of {node}"
+    for pid in out:
+        os.kill(int(pid), signal.SIGKILL)
+
+
+@pytest.mark.parametrize("victim", ["yaw_lqg", "recorder"])
+def test_an_unscripted_kill_of_the_controller_or_the_recorder_degrades_but_finishes(
+        victim: str, tmp_path: Path) -> None:
+    domain = free_domain()
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf",
+                        "2", "--duration", "6", "--json", "--domain-id", str(domain), "--out",
+                        str(tmp_path))
+    try:
+        wait_until_stepping(run)
+        time.sleep(1.5)  # 3 s of driving
+        _kill(victim)
+        out, err = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 5, err
+    assert "not reproducible" in err
+    s = json.loads(out)
+    assert s["steps"] == 1200  # the drive went on to the end
+    kinds = {(e["node"], e["kind"]) for e in s["wall_clock_fallbacks"]["first"]}
+    assert (victim, "node_died") in kinds, kinds
+    if victim == "yaw_lqg":
+        assert ("corner_rl", "command_timeout") in kinds
+    else:
+        assert ("recorder", "bag_salvaged") in kinds
+    run_dir = next((tmp_path / "runs").iterdir())
+    assert assert_bag_sane(run_dir / "bag") > 1000  # salvaged in place, or complete
+
+
+def _takeover(result: cli.RunResult, kill_step: int) -> tuple[int, np.ndarray]:
+    """The new controller's first command step and its commands from there on."""
+    cmds = result.command_series()
+    new = cmds[cmds[:, 0] > kill_step + 1]
+    return int(new[0, 0]), new[:, 1]
+
+
+def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
+        tmp_path: Path) -> None:
+    """Killed at 2 s, a new LQG started at 2.5 s (the issue's 3 s / 4 s, measured in the
+    README, leave less of the manoeuvre for it when the machine is slow to start a process)."""
+    base = ["lane_change", "--mu", "0.07", "--controller", "lqg", "--kill-at", "2", "--rtf",
+            "1", "--duration", "8", "--no-bag"]
+    args = run_args(*base, "--start-at", "2.5:lqg", out=tmp_path / "joined")
+    joined = cli.run_graph(cli.configure(args), args)
+    args = run_args(*base, out=tmp_path / "killed")
+    killed = cli.run_graph(cli.configure(args), args)
+    first, commands = _takeover(joined, 400)
+    rear = 0.5 * (joined.column("rl_steer_angle") + joined.column("rr_steer_angle"))
+    jumps = np.abs(np.diff(np.concatenate([[rear[first]], commands[:11]])))
+    assert math.degrees(float(np.max(jumps))) <= 0.05, np.degrees(jumps)
+    s = joined.summarize()
+    assert s["rear_steer_peak_deg"] <= 0.5
+    assert s["yaw_rate_error_rms_deg_s"] < killed.summarize()["yaw_rate_error_rms_deg_s"]
+    assert all(e["scripted"] for e in s["wall_clock_fallbacks"]["first"])
+    log = next((tmp_path / "joined" / "runs").iterdir()) / "yaw_lqg.2.log"
+    assert "joined the lockstep at step" in log.read_text()
+
+
+def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: Path) -> None:
+    domain = free_domain()
+    run = start_acm_sim("run", "straight", "--duration", "20", "--rtf", "1", "--no-bag",
+                        "--controller", "p", "--standby", "lqg", "--domain-id", str(domain),
+                        "--out", str(tmp_path))
+    try:
+        wait_until_stepping(run)
+        t0 = time.monotonic()
+        swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
+        assert swap.returncode == 0, swap.stderr
+        assert "swapped yaw_p -> yaw_lqg" in swap.stdout
+        again = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
+        assert "yaw_lqg is already active" in again.stdout
+        assert time.monotonic() - t0 < 20
+    finally:
+        run.send_signal(signal.SIGINT)
+        run.communicate(timeout=60)
+    other = free_domain()
+    run = start_acm_sim("run", "straight", "--duration", "20", "--rtf", "1", "--no-bag",
+                        "--controller", "p", "--domain-id", str(other), "--out", str(tmp_path))
+    try:
+        wait_until_stepping(run)
+        t0 = time.monotonic()
+        swap = acm_sim("swap-controller", "lqg", "--domain-id", str(other), timeout=60)
+        assert time.monotonic() - t0 < 6.0  # not the 11 s of waiting for a node
+        assert swap.returncode == 2
+        assert "no standby yaw_lqg" in swap.stderr and "--standby lqg" in swap.stderr
+    finally:
+        run.send_signal(signal.SIGINT)
+        run.communicate(timeout=60)
