@@ -61,6 +61,9 @@ def test_absurd_numbers_are_refused_in_one_line(argv: list[str], needle: str) ->
     (["--domain-id", "500"], "--domain-id"),
     (["--kill-at", "3"], "no active controller is running"),
     (["--controller", "p", "--start-at", "4:lqg"], "controller p is active then"),
+    (["--controller", "p", "--swap-at", "0:lqg"], "lands on step 0"),
+    (["--controller", "p", "--swap-at", "3.999:lqg", "--swap-at", "4:p"], "same step 800"),
+    (["--controller", "p", "--kill-at", "3", "--swap-at", "4:lqg"], "put swaps first"),
 ])
 def test_bad_run_options_are_refused_before_the_graph_starts(
         argv: list[str], needle: str, tmp_path: Path) -> None:
@@ -179,7 +182,7 @@ def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> Non
 
 
 def test_a_hand_started_corner_says_what_it_waits_for_and_exits_when_idle() -> None:
-    with domain_id() as domain:
+    with domain_id() as domain, shm_cleaned():
         env = ros_environment(domain)
         t0 = time.monotonic()
         proc = subprocess.run(

@@ -1,10 +1,11 @@
 """Every message the graph publishes is canonical CDR: a recorded bag, read with stock rosbags
 only, decodes, and re-serialising each message gives back the recorded bytes.
 
-On the wire, Fast DDS pads a delivered message to a multiple of 4 bytes (the per-step
-messages already are), and rcl's own lifecycle events carry stale padding bytes; the
-recorder stores the canonical bytes of those (``bag_writer.canonical_cdr``), so the check
-here is exact for every message.
+On the wire, Fast DDS pads a delivered message with up to 3 zero bytes to a multiple of 4
+(the per-step messages already are one), and rcl's own lifecycle events carry stale padding
+bytes: the recorder drops the transport's padding and rewrites rcl's events
+(``bag_writer.canonical_cdr``), and keeps everything else as received — so the check here is
+exact and still sees a publisher of ours that sends stale padding (``/diagnostics`` did).
 """
 
 from __future__ import annotations

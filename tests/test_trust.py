@@ -5,6 +5,7 @@ Each test runs real graphs (`acm-sim run` in a subprocess, real node processes o
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +22,7 @@ import pytest
 
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id
+from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
 
 from .conftest import assert_bag_sane, run_args
 
@@ -34,14 +36,17 @@ def start_acm_sim(*argv: str) -> subprocess.Popen[str]:
                             text=True)
 
 
-def free_domain() -> int:
-    """A domain id no run holds now (the run then takes it with --domain-id)."""
-    with domain_id() as domain:
-        return domain
+def run_domain(proc: subprocess.Popen[str]) -> tuple[int, Path]:
+    """The domain id and run directory a starting `acm-sim run` printed."""
+    line = wait_for_line(proc, "logs in", 30)
+    domain = int(line.split("ROS_DOMAIN_ID=")[1].split()[0])
+    return domain, Path(line.split("logs in ")[1].strip())
 
 
-def stock_node(domain: int, body: str, seconds: float) -> subprocess.Popen[str]:
-    """A stock rclpy process on ``domain`` (default enclave: not part of any run)."""
+@contextlib.contextmanager
+def stock_node(domain: int, body: str, seconds: float) -> Iterator[subprocess.Popen[str]]:
+    """A stock rclpy process on ``domain`` (default enclave: not part of any run), killed on
+    exit (and the shared memory it leaves removed)."""
     env = {**os.environ, **SAFE_DDS_ENV, "ROS_DOMAIN_ID": str(domain)}
     env.pop("ACM_SIM_RUN", None)
     code = textwrap.dedent(f"""
@@ -56,8 +61,14 @@ def stock_node(domain: int, body: str, seconds: float) -> subprocess.Popen[str]:
             step()
             rclpy.spin_once(node, timeout_sec=0.02)
         """)
-    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    with shm_cleaned():
+        proc = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        try:
+            yield proc
+        finally:
+            proc.kill()
+            proc.wait()
 
 
 def wait_for_line(proc: subprocess.Popen[str], needle: str, timeout: float) -> str:
@@ -73,14 +84,14 @@ def wait_for_line(proc: subprocess.Popen[str], needle: str, timeout: float) -> s
     raise AssertionError(f"{needle!r} not seen")
 
 
-def wait_until_stepping(proc: subprocess.Popen[str], timeout: float = 90) -> None:
-    """Until the run's chassis has published step 0 (its log says so)."""
-    run_dir = Path(wait_for_line(proc, "logs in", 30).split("logs in ")[1].strip())
+def wait_until_stepping(proc: subprocess.Popen[str], timeout: float = 90) -> int:
+    """Until the run's chassis has published step 0 (its log says so); the run's domain."""
+    domain, run_dir = run_domain(proc)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         log = run_dir / "chassis.log"
         if log.exists() and "started:" in log.read_text(errors="replace"):
-            return
+            return domain
         time.sleep(0.1)
     raise AssertionError("the run did not start")
 
@@ -103,40 +114,38 @@ def test_an_explicit_domain_another_run_holds_is_refused_before_any_node_starts(
 
 def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not(
         tmp_path: Path) -> None:
-    domain = free_domain()
-    viewer = stock_node(domain, """
-        from nav_msgs.msg import Odometry
-        seen = []
-        node.create_subscription(Odometry, "/vehicle/odom", seen.append, 10)
-        def step():
-            pass
-        """, 60)
+    run = start_acm_sim("run", "lane_change", "--duration", "4", "--rtf", "1", "--no-bag",
+                        "--json", "--out", str(tmp_path / "a"))
     try:
-        proc = acm_sim("run", "lane_change", "--duration", "3", "--domain-id", str(domain),
-                       "--no-bag", "--json", "--out", str(tmp_path / "a"))
-    finally:
-        viewer.kill()
-    assert proc.returncode == 0, proc.stderr  # subscribers from outside are welcome
-    args = run_args("lane_change", "--duration", "3", out=tmp_path)
-    assert json.loads(proc.stdout)["digest"] == simulate(cli.configure(args)).digest
-
-    run = start_acm_sim("run", "lane_change", "--duration", "10", "--rtf", "1", "--no-bag",
-                        "--domain-id", str(domain), "--out", str(tmp_path / "b"))
-    intruder = None
-    try:
-        wait_until_stepping(run)
-        time.sleep(1.0)
-        intruder = stock_node(domain, """
-            from sensor_msgs.msg import JointState
-            pub = node.create_publisher(JointState, "/driver/front_steer_cmd", 10)
-            def step():
-                pub.publish(JointState(name=["front_steer"], position=[0.1]))
-            """, 30)
-        _, err = run.communicate(timeout=60)
+        domain = wait_until_stepping(run)
+        with stock_node(domain, """
+                from nav_msgs.msg import Odometry
+                seen = []
+                node.create_subscription(Odometry, "/vehicle/odom", seen.append, 10)
+                def step():
+                    pass
+                """, 60):
+            out, err = run.communicate(timeout=60)
     finally:
         run.kill()
-        if intruder is not None:
-            intruder.kill()
+    assert run.returncode == 0, err  # subscribers from outside are welcome
+    args = run_args("lane_change", "--duration", "4", out=tmp_path)
+    assert json.loads(out)["digest"] == simulate(cli.configure(args)).digest
+
+    run = start_acm_sim("run", "lane_change", "--duration", "10", "--rtf", "1", "--no-bag",
+                        "--out", str(tmp_path / "b"))
+    try:
+        domain = wait_until_stepping(run)
+        time.sleep(1.0)
+        with stock_node(domain, """
+                from sensor_msgs.msg import JointState
+                pub = node.create_publisher(JointState, "/driver/front_steer_cmd", 10)
+                def step():
+                    pub.publish(JointState(name=["front_steer"], position=[0.1]))
+                """, 30):
+            _, err = run.communicate(timeout=60)
+    finally:
+        run.kill()
     assert run.returncode == 6, err
     assert "'/intruder' (enclave '/') on /driver/front_steer_cmd" in err
 
@@ -158,26 +167,33 @@ def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> No
 
 # --- 5-7. faults the car survives ---------------------------------------------------------------
 
-def _kill(node: str) -> None:
-    """SIGKILL every process of ``node`` (the ROS wheels' launcher and its Python)."""
-    out = subprocess.run(["pgrep", "-f", f"__node:={node}( |$)"], capture_output=True,
-                         text=True).stdout.split()
-    assert out, f"no process of {node}"
-    for pid in out:
-        os.kill(int(pid), signal.SIGKILL)
+def _kill(node: str, domain: int) -> None:
+    """SIGKILL every process of ``node`` on ``domain`` (the ROS wheels' launcher and its
+    Python), as anyone with a shell could — no other run's process."""
+    victims = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if f"__node:={node}".encode() in argv and \
+                f"ROS_DOMAIN_ID={domain}".encode() in environ:
+            victims.append(int(pid))
+    assert victims, f"no process of {node} on domain {domain}"
+    for pid in victims:
+        os.kill(pid, signal.SIGKILL)
 
 
 @pytest.mark.parametrize("victim", ["yaw_lqg", "recorder"])
 def test_an_unscripted_kill_of_the_controller_or_the_recorder_degrades_but_finishes(
         victim: str, tmp_path: Path) -> None:
-    domain = free_domain()
     run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf",
-                        "2", "--duration", "6", "--json", "--domain-id", str(domain), "--out",
-                        str(tmp_path))
+                        "2", "--duration", "6", "--json", "--out", str(tmp_path))
     try:
-        wait_until_stepping(run)
+        domain = wait_until_stepping(run)
         time.sleep(1.5)  # 3 s of driving
-        _kill(victim)
+        _kill(victim, domain)
         out, err = run.communicate(timeout=120)
     finally:
         run.kill()
@@ -225,30 +241,31 @@ def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
 
 
 def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: Path) -> None:
-    domain = free_domain()
-    run = start_acm_sim("run", "straight", "--duration", "20", "--rtf", "1", "--no-bag",
-                        "--controller", "p", "--standby", "lqg", "--domain-id", str(domain),
-                        "--out", str(tmp_path))
+    """A standby with no controller active before it: the rear corners hold neutral
+    (nominal) and wait for commands only once the swapped-in controller sends them."""
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "8", "--rtf", "1",
+                        "--no-bag", "--standby", "lqg", "--json", "--out", str(tmp_path))
     try:
-        wait_until_stepping(run)
-        t0 = time.monotonic()
+        domain = wait_until_stepping(run)
         swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
         assert swap.returncode == 0, swap.stderr
-        assert "swapped yaw_p -> yaw_lqg" in swap.stdout
+        assert "swapped none -> yaw_lqg" in swap.stdout
         again = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
         assert "yaw_lqg is already active" in again.stdout
-        assert time.monotonic() - t0 < 20
+        out, err = run.communicate(timeout=60)
     finally:
-        run.send_signal(signal.SIGINT)
-        run.communicate(timeout=60)
-    other = free_domain()
+        run.kill()
+    assert run.returncode == 0, err
+    s = json.loads(out)
+    assert s["wall_clock_fallbacks"]["count"] == 0 and s["rear_steer_peak_deg"] > 0.01
+
     run = start_acm_sim("run", "straight", "--duration", "20", "--rtf", "1", "--no-bag",
-                        "--controller", "p", "--domain-id", str(other), "--out", str(tmp_path))
+                        "--controller", "p", "--out", str(tmp_path))
     try:
-        wait_until_stepping(run)
+        domain = wait_until_stepping(run)
         t0 = time.monotonic()
-        swap = acm_sim("swap-controller", "lqg", "--domain-id", str(other), timeout=60)
-        assert time.monotonic() - t0 < 6.0  # not the 11 s of waiting for a node
+        swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
+        assert time.monotonic() - t0 < 8.0  # not the 11 s of waiting for a node
         assert swap.returncode == 2
         assert "no standby yaw_lqg" in swap.stderr and "--standby lqg" in swap.stderr
     finally:

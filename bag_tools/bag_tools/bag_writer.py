@@ -109,19 +109,26 @@ def typestore() -> Typestore:
     return _TYPESTORE
 
 
-def canonical_cdr(msgtype: str, data: bytes) -> bytes:
-    """``data`` as rosbags serialises it (``serialize_cdr`` of ``deserialize_cdr``): what a
-    bag should hold. The wire may differ from it in two ways that change no value: Fast DDS
-    pads a delivered message to a multiple of 4 bytes, and messages serialised by rcl itself
-    (lifecycle ``transition_event``) carry stale bytes in their alignment padding. A message
-    rosbags cannot decode is kept as received."""
+def canonical_cdr(msgtype: str, data: bytes, *, rewrite: bool = False) -> bytes:
+    """``data`` without the transport's padding: Fast DDS pads a delivered message with up to
+    3 zero bytes to a multiple of 4, which change no value but make the bytes differ from the
+    message's CDR (rosbags' ``serialize_cdr`` of it). ``rewrite``: the whole message as rosbags
+    serialises it — for messages rcl serialises itself (lifecycle ``transition_event``), which
+    carry stale bytes in their alignment padding. Anything else is kept as received, so a
+    publisher that sends non-canonical bytes shows in the bag."""
     store = typestore()
     if msgtype not in store.fielddefs:
         return data
     try:
-        return bytes(store.serialize_cdr(store.deserialize_cdr(data, msgtype), msgtype))
+        canonical = bytes(store.serialize_cdr(store.deserialize_cdr(data, msgtype), msgtype))
     except Exception:  # rosbags raises several kinds on a malformed message: keep it as is
         return data
+    if rewrite:
+        return canonical
+    tail = data[len(canonical):]
+    if data[:len(canonical)] == canonical and len(tail) <= 3 and not any(tail):
+        return canonical
+    return data
 
 
 def _metadata_map(pairs: Mapping[str, str]) -> bytes:

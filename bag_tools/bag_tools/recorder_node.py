@@ -75,6 +75,8 @@ from .bag_writer import (
 )
 from .topics import codec_topics, contract_topics, startup_topics
 
+# Topics whose messages rcl serialises itself (not our code): the recorder rewrites them.
+RCL_SERIALISED = "/transition_event"
 CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
                       "duration")
 
@@ -106,7 +108,8 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
-        # Written as received (canonical on the wire); every other topic is re-serialised.
+        # Written as received (canonical and 4-byte aligned on the wire); every other topic
+        # loses the transport's padding (bag_writer.canonical_cdr).
         self.raw_topics = codec_topics()
         self.ignored: set[str] = set()
         self.bag: BagRecorder | None = None
@@ -298,7 +301,9 @@ class RecorderNode(Node):
             return  # bag None: closed, nothing can be written any more
         raw, subs = self.raw_topics, self.subs
         batch = [m if m[0] in raw or m[0] not in subs
-                 else (m[0], m[1], canonical_cdr(subs[m[0]][2], m[2])) for m in batch]
+                 else (m[0], m[1], canonical_cdr(subs[m[0]][2], m[2],
+                                                 rewrite=m[0].endswith(RCL_SERIALISED)))
+                 for m in batch]
         try:
             self.write_batch(bag, batch)
         except BagWriteError as exc:

@@ -41,7 +41,7 @@ def startup_topics() -> list[str]:
 def codec_topics() -> frozenset[str]:
     """The per-step topics the nodes publish through their raw codecs: canonical CDR with a
     4-byte-aligned length, so they reach the recorder exactly as rosbags would serialise
-    them (every other topic the recorder re-serialises, see ``bag_writer.canonical_cdr``)."""
+    them (every other topic loses the transport's padding, ``bag_writer.canonical_cdr``)."""
     names = [*startup_topics(), contract.REAR_STEER_CMD.name]
     names += [contract.controller_signals(node).name for node in CONTROLLER_NODES]
     return frozenset(names)

@@ -46,6 +46,13 @@ class CornerNode(Node):
         self.idle = ros_io.IdleWatch(self, f"{contract.ODOM.name} from the chassis")
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
+        # The first step whose answer waits for the command of the step before: 1 when a
+        # controller (or the driver) commands from step 0, k + 1 for a controller scheduled
+        # to start at step k, -1 = from the first command that arrives (a process started
+        # later, a standby swapped in by hand).
+        self.command_from = 1 if self.corner.is_front else int(
+            self.declare_parameter("rear_command_from_step", 1).value)
+        self.commands_seen = False
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(
             params, self.corner,
@@ -79,8 +86,9 @@ class CornerNode(Node):
         self.guard = graph_guard.RunGuard(self)
         self.fallbacks = graph_guard.FallbackLog(self)
         # Ready once it hears the chassis and, if it waits for them, its commands' source.
+        commanded_from_start = self.waits_for_command and self.command_from == 1
         self.ready = graph_guard.ReadyAnnouncer(
-            self, [odom_sub, command_sub] if self.waits_for_command else [odom_sub],
+            self, [odom_sub, command_sub] if commanded_from_start else [odom_sub],
             on_ready=self.idle.touch)
         self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | None = None
@@ -102,6 +110,7 @@ class CornerNode(Node):
         self.idle.touch()
         command = self.command_io.decode(data, self.dt_ns)
         self.commands[command.step] = command
+        self.commands_seen = True
         if self.command_lost:
             self.command_lost = False
             self.get_logger().info(f"steering commands from the {self.command_source} again "
@@ -122,9 +131,9 @@ class CornerNode(Node):
             command = self.commands.pop(state.step - 1, None)
             if command is not None:
                 self.module.set_command(command.angle, command.step)
-            elif self.waits_for_command and not self.command_lost and not timed_out:
+            elif self.expects_command(state.step) and not self.command_lost and not timed_out:
                 return  # wait for the command of the previous step
-            elif self.waits_for_command:
+            elif self.expects_command(state.step):
                 self.module.missed_commands += 1
                 if not self.command_lost:
                     self.command_lost = True
@@ -141,6 +150,13 @@ class CornerNode(Node):
                   else self.module.step(state))
         self.state_pub.publish(self.report_io.encode(report, self.dt_ns))
         self.report_status(state.step)
+
+    def expects_command(self, step: int) -> bool:
+        """Whether the answer to the state of ``step`` waits for a command (see
+        ``command_from``)."""
+        if not self.waits_for_command:
+            return False
+        return step >= self.command_from if self.command_from >= 0 else self.commands_seen
 
     def report_status(self, step: int) -> None:
         status = self.module.status(step)
@@ -162,8 +178,8 @@ class CornerNode(Node):
         message = "ok"
         if s.fault != "none":
             level, message = DiagnosticStatus.ERROR, f"actuator fault: {s.fault}"
-        elif s.fallback and not self.waits_for_command:
-            message = "no controller in this run: neutral"  # the nominal rear state
+        elif s.fallback and not self.expects_command(step):
+            message = "no controller active: neutral"  # the nominal rear state
         elif s.fallback:
             level = DiagnosticStatus.ERROR if s.fallback == "neutral" else DiagnosticStatus.WARN
             message = f"no valid command: {s.fallback}"

@@ -53,26 +53,27 @@ class RunGuard:
         self.enclave = own_enclave()
         self.refused: str | None = None
         self._unknown_since: dict[tuple[str, str], float] = {}
-        self._counts: list[int] = []
+        self._seen: frozenset[tuple[str, bytes]] = frozenset()
         _steady(node, period, self.check)
 
-    def foreign(self) -> list[str]:
-        """Each foreign publisher as 'node NAME (enclave E) on TOPIC'."""
+    def foreign(self, force: bool = False) -> list[str]:
+        """Each foreign publisher as 'node NAME (enclave E) on TOPIC'. The nodes' enclaves
+        are looked up only when the set of publishers (by endpoint GID) changed."""
         node = self.node
-        counts = [node.count_publishers(t) for t in self.topics]
-        if counts == self._counts and not self._unknown_since:
-            return []  # nothing changed since the last full check
-        self._counts = counts
+        publishers = {t: node.get_publishers_info_by_topic(t) for t in self.topics}
+        seen = frozenset((t, bytes(i.endpoint_gid)) for t, infos in publishers.items()
+                         for i in infos)
+        if seen == self._seen and not self._unknown_since and not force:
+            return []  # the same publishers as at the last full check
+        self._seen = seen
         enclaves: dict[tuple[str, str], set[str]] = {}
         for name, namespace, enclave in node.get_node_names_and_namespaces_with_enclaves():
             enclaves.setdefault((name, namespace), set()).add(enclave)
         now = time.monotonic()
         unknown: dict[tuple[str, str], float] = {}
         out = []
-        for topic, count in zip(self.topics, counts, strict=True):
-            if not count:
-                continue
-            for info in node.get_publishers_info_by_topic(topic):
+        for topic, infos in publishers.items():
+            for info in infos:
                 key = (info.node_name, info.node_namespace)
                 found = enclaves.get(key)
                 full = f"{key[1].rstrip('/')}/{key[0]}"
@@ -89,11 +90,12 @@ class RunGuard:
         self._unknown_since = unknown
         return out
 
-    def check(self) -> bool:
-        """True if the node may go on; on the first foreign publisher: log, stop, exit 6."""
+    def check(self, force: bool = False) -> bool:
+        """True if the node may go on; on the first foreign publisher: log, stop, exit 6.
+        ``force``: look every publisher up again (the chassis does before it reports)."""
         if self.refused is not None:
             return False
-        found = self.foreign()
+        found = self.foreign(force)
         if not found:
             return True
         self.refused = "; ".join(found)

@@ -215,6 +215,8 @@ class ChassisNode(Node):
 
     def finish(self) -> None:
         wall = time.monotonic() - self.t_run
+        if not self.guard.check(force=True):
+            return  # a foreign publisher appeared since the last check: no result (exit 6)
         if self.result_file:
             try:
                 self.save_result(wall)

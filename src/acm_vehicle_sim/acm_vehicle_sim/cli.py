@@ -46,12 +46,14 @@ from .launcher import (
     NodeSpec,
     Process,
     domain_id,
+    last_error,
     new_run_id,
     parse_progress,
     progress_line,
     read_fallbacks,
     remove_orphan_shm,
     ros_environment,
+    shm_cleaned,
     wait_for,
 )
 from .results import RunResult
@@ -291,9 +293,10 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         common["vehicle_file"] = str(args.vehicle.resolve())
     with_controller = bool(config.controllers) or bool(getattr(args, "start_at", []))
     faults = {corner: fault for corner, fault in config.faults}
+    rear: dict[str, object] = {"wait_for_rear_command": with_controller,
+                               "rear_command_from_step": rear_command_from_step(config)}
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
-                        {**common, "corner": c.label,
-                         "wait_for_rear_command": with_controller and not c.is_front,
+                        {**common, "corner": c.label, **({} if c.is_front else rear),
                          "fault": _fault_param(faults.get(c))})
                for c in CORNERS]
     schedule = schedules(config)
@@ -316,6 +319,15 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
         "ready_nodes": answering,
     })
     return [*corners, driver, *controllers, chassis]
+
+
+def rear_command_from_step(config: RunConfig) -> int:
+    """The first step whose rear-corner answer waits for a rear command (the corner node's
+    ``rear_command_from_step``): 1 with a controller active from step 0, k + 1 for the first
+    one scheduled at step k, -1 (from the first command) for one a shell or --start-at
+    brings."""
+    first = activations(config)
+    return first[0][0] + 1 if first else -1
 
 
 def _fault_param(fault: Fault | None) -> str:
@@ -379,14 +391,7 @@ def _run_dir(out: Path, config: RunConfig) -> Path:
     mu = config.params.environment.friction_coefficient
     unique = time.monotonic_ns() % 1_000_000
     run_dir = out / "runs" / f"{stamp}-{config.manoeuvre.name}-mu{mu:g}-{unique:06d}"
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        probe = run_dir / ".writable"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise LaunchError(f"--out {out}: cannot write {run_dir}: {exc.strerror}") from None
-    return run_dir
+    return writable_dir(run_dir)
 
 
 def run_graph(config: RunConfig, args: argparse.Namespace,
@@ -453,19 +458,21 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                                       f"before the run started; its log:\n{process.tail()}",
                                       contract.EXIT_STOPPED)
                 if process.spec.name == "recorder" and code == contract.EXIT_BAD_INPUT:
-                    raise LaunchError(f"the recorder stopped (its bag cannot be written): "
-                                      f"{_last_error(process)}; what it flushed is kept: "
-                                      f"`bag-tools salvage {bag}`")
+                    raise LaunchError(_unwritable_bag(process, bag))
                 step = _sim_step(chassis, config)
                 deaths.append({"step": step, "node": process.spec.name, "kind": "node_died",
                                "detail": f"exited with code {code}"})
                 print(f"acm-sim: {process.spec.name} died (code {code}) at about step {step}; "
                       "the car drives on", file=sys.stderr, flush=True)
 
-            survivable = {s.name for s in specs if s.package in ("yaw_controller", "bag_tools")}
-            wait_for(graph, chassis, timeout=args.timeout, tick=tick,
-                     expendable=script.expendable, survivable=survivable, on_death=on_death,
-                     pause=pause)
+            try:
+                wait_for(graph, chassis, timeout=args.timeout, tick=tick,
+                         expendable=script.killed, survivable=_survivable, on_death=on_death,
+                         pause=pause)
+            except LaunchError as exc:
+                if deaths and exc.exit_code > contract.EXIT_DEGRADED:
+                    exc.exit_code = contract.EXIT_DEGRADED  # the lowest code wins
+                raise
         finally:
             graph.stop()
             if supervisor is not None:
@@ -476,9 +483,8 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
     if supervisor is not None and supervisor.rear_commands:
         rear = np.asarray(supervisor.rear_commands, dtype=np.float64)
     fallbacks = [*read_fallbacks(run_dir), *deaths, *_bag_fallbacks(graph, bag)]
-    for event in fallbacks:
-        event["scripted"] = script.explains(event, config)
     fallbacks.sort(key=lambda e: (int(e["step"]), str(e["node"])))
+    script.mark_scripted(fallbacks, config)
     return RunResult(series=data["series"], digest=str(data["digest"]),
                      wall_time_s=_wall_time(chassis.log_path), scenario=config.manoeuvre.name,
                      mode="graph", params=config.params,
@@ -489,9 +495,14 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                      bag=bag, fallbacks=fallbacks)
 
 
-def _last_error(process: Process) -> str:
-    lines = [line for line in process.tail(20).splitlines() if "rror" in line]
-    return lines[-1].strip() if lines else f"exit code {process.popen.returncode}"
+def _survivable(process: Process) -> bool:
+    """A controller or the recorder: the car drives on without them."""
+    return process.spec.package in ("yaw_controller", "bag_tools")
+
+
+def _unwritable_bag(recorder: Process, bag: Path | None) -> str:
+    return (f"the recorder stopped (its bag cannot be written): {last_error(recorder)}; "
+            f"what it flushed is kept: `bag-tools salvage {bag} --out DIR`")
 
 
 def _started(chassis: Process) -> bool:
@@ -518,6 +529,8 @@ def _bag_fallbacks(graph: Graph, bag: Path | None) -> list[dict[str, Any]]:
         recorder = graph.find("recorder")
     except KeyError:
         return []
+    if recorder.popen.returncode == contract.EXIT_BAD_INPUT:  # e.g. the disk filled at close
+        raise LaunchError(_unwritable_bag(recorder, bag))
     events: list[dict[str, Any]] = []
     from bag_tools.bag_reader import BagError, custom_data
 
@@ -554,9 +567,8 @@ class Script:
     them (their effect depends on wall time: a process dies or starts)."""
 
     events: list[tuple[float, str, str | None]]  # (sim time, action, controller)
-    active: str | None
-    pending: list[tuple[float, str, str | None]] = field(default_factory=list)
-    expendable: set[str] = field(default_factory=set)
+    pending: list[tuple[float, str, str]] = field(default_factory=list)  # kills and starts
+    killed: set[int] = field(default_factory=set)  # pids the script killed
     log: list[dict[str, Any]] = field(default_factory=list)
 
     @classmethod
@@ -566,30 +578,42 @@ class Script:
         events += [(t, "kill", name) for t, name in getattr(args, "kill_at", [])]
         events += [(t, "start", name) for t, name in getattr(args, "start_at", [])]
         events.sort(key=lambda e: e[0])
-        script = cls(events, config.controller)
-        script.check(config)
+        script = cls(events)
+        script.pending = script.check(config)
         dt = config.params.simulation.dt
         for step, name, _ in activations(config)[1 if config.controller else 0:]:
             t = next(t for t, a, n in events if a == "swap" and n == name
                      and config.params.simulation.step_at(t) == step)
             script.log.append({"action": "swap", "controller": name, "at_s": t,
                                "sim_time_s": round(step * dt, 9), "step": step})
-        script.pending = [e for e in events if e[1] != "swap"]
-        script.expendable = {controller_node_name(n) for _, a, n in events if a == "kill" and n}
-        if any(a == "kill" and n is None for _, a, n in events):
-            script.expendable |= {controller_node_name(n) for n in CONTROLLERS}
         return script
 
-    def check(self, config: RunConfig) -> None:
-        """Every kill has a running controller to kill; every start has its node name free
-        and no other controller active (two would command the rear at once)."""
+    def check(self, config: RunConfig) -> list[tuple[float, str, str]]:
+        """The kills and starts with the controller each acts on. Refused: a swap at step 0
+        (that is --controller), two swaps at one step, a swap after a kill or a start (a swap
+        is exact in sim time, they are not), a kill with no controller running, a start whose
+        node name is taken or while another controller is active (two would command)."""
         running = set(config.controllers)
         active = config.controller
+        sim = config.params.simulation
+        out: list[tuple[float, str, str]] = []
+        swap_steps: set[int] = set()
         for t, action, name in self.events:
             if action == "swap":
-                if name not in running:
-                    raise LaunchError(f"--swap-at {t:g}:{name}: controller {name} is not "
-                                      f"running then (killed before?)")
+                step = sim.step_at(t)
+                if step == 0:
+                    raise LaunchError(f"--swap-at {t:g}:{name}: lands on step 0; use "
+                                      f"--controller {name}")
+                if name == active:
+                    raise LaunchError(f"--swap-at {t:g}:{name}: {name} is already active then")
+                if step in swap_steps:
+                    raise LaunchError(f"--swap-at {t:g}:{name}: another swap lands on the same "
+                                      f"step {step}")
+                if out:
+                    raise LaunchError(f"--swap-at {t:g}:{name}: after a --kill-at/--start-at; "
+                                      "a swap is scheduled in sim time, a kill or a start "
+                                      "happens in wall time: put swaps first")
+                swap_steps.add(step)
                 active = name
             elif action == "kill":
                 victim = name or active
@@ -600,6 +624,7 @@ class Script:
                 running.discard(victim)
                 if victim == active:
                     active = None
+                out.append((t, "kill", victim))
             else:
                 assert name is not None
                 if name in running:
@@ -610,14 +635,25 @@ class Script:
                                       f"active then; --kill-at it first")
                 running.add(name)
                 active = name
+                out.append((t, "start", name))
+        return out
 
-    def explains(self, event: dict[str, Any], config: RunConfig) -> bool:
-        """True if a fallback follows from a scripted kill: the rear corners' command miss,
-        the controllers' passed-over steps, at or after the first kill's step."""
-        kills = [config.params.simulation.step_at(t) for t, a, _ in self.events if a == "kill"]
-        node = str(event.get("node", ""))
-        rear = node in ("corner_rl", "corner_rr") or node.startswith("yaw_")
-        return bool(kills) and rear and int(event["step"]) >= min(kills) - 1
+    def mark_scripted(self, fallbacks: list[dict[str, Any]], config: RunConfig) -> None:
+        """Set each fallback's ``scripted``: what a scripted kill explains is each rear
+        corner's first command timeout from the step before the kill on; anything else is
+        not scripted."""
+        for event in fallbacks:
+            event["scripted"] = False
+        for t, action, _ in self.events:
+            if action != "kill":
+                continue
+            step = config.params.simulation.step_at(t)
+            for corner in ("corner_rl", "corner_rr"):
+                first = next((e for e in fallbacks if e["node"] == corner and not e["scripted"]
+                              and e["kind"] == "command_timeout" and int(e["step"]) >= step - 1),
+                             None)
+                if first is not None:
+                    first["scripted"] = True
 
     def tick(self, supervisor: Supervisor, graph: Graph, config: RunConfig,
              args: argparse.Namespace) -> None:
@@ -625,20 +661,16 @@ class Script:
             t, action, name = self.pending.pop(0)
             sim = supervisor.sim_time
             if action == "kill":
-                victim = name or self.active
-                assert victim is not None  # Script.check
-                process = graph.find(controller_node_name(victim))
-                os.killpg(process.popen.pid, signal.SIGKILL)
-                if victim == self.active:
-                    self.active = None
-                name = victim
+                process = graph.find(controller_node_name(name))
+                self.killed.add(process.popen.pid)
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(process.popen.pid, signal.SIGKILL)
             else:
-                assert name is not None
                 common = node_specs(config, args, Path(os.devnull))[0].parameters
                 common = {k: v for k, v in common.items()
-                          if k not in ("corner", "wait_for_rear_command", "fault")}
+                          if k not in ("corner", "wait_for_rear_command", "fault",
+                                       "rear_command_from_step")}
                 graph.start(controller_spec(name, config, args, common, "active", join=True))
-                self.active = name
             self.log.append({"action": action, "controller": name, "at_s": t,
                              "sim_time_s": round(sim, 6), "wall": time.time()})
             print(f"acm-sim: {action} {name} at sim t = {sim:.3f} s", file=sys.stderr,
@@ -782,10 +814,16 @@ def swap_controller(args: argparse.Namespace) -> int:
 
     os.environ.update({k: v for k, v in ros_environment(args.domain_id).items()
                        if k in (*SAFE_DDS_ENV, "ROS_DOMAIN_ID")})
-    supervisor = Supervisor(load().simulation.dt_ns)
+    with shm_cleaned():  # its own participant's files, like a run's
+        return _swap(args, Supervisor(load().simulation.dt_ns))
+
+
+def _swap(args: argparse.Namespace, supervisor: Supervisor) -> int:
     try:
         new = controller_node_name(args.name)
-        nodes = supervisor.wait_for_nodes({"chassis", new}, timeout=3.0)
+        nodes = supervisor.wait_for_nodes({"chassis"}, timeout=3.0)
+        if "chassis" in nodes and new not in nodes:  # the run's nodes are discovered together
+            nodes = supervisor.wait_for_nodes({new}, timeout=1.0)
         if "chassis" not in nodes:
             raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {args.domain_id} (no chassis "
                               f"node found within 3 s)")

@@ -213,7 +213,8 @@ class Graph:
         return process
 
     def find(self, name: str) -> Process:
-        for process in self.processes:
+        """The newest process of node ``name`` (a node may be started again)."""
+        for process in reversed(self.processes):
             if process.spec.name == name:
                 return process
         raise KeyError(name)
@@ -361,29 +362,30 @@ def report_progress(line: str | None, stream: IO[str] = sys.stderr) -> None:
 
 def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = None,
              timeout: float = 600.0, tick: Callable[[], None] | None = None,
-             expendable: Collection[str] = (), survivable: Collection[str] = (),
+             expendable: Collection[int] = (),
+             survivable: Callable[[Process], bool] | None = None,
              on_death: Callable[[Process], None] | None = None,
              pause: Callable[[float], object] = time.sleep) -> None:
     """Wait until ``main`` exits; fail (exit 3) with the dead node's log if any other node
     dies before it (``others``: default every other process of the graph, less the
-    ``expendable`` ones, e.g. a controller the script kills). A node in ``survivable`` (a
-    controller, the recorder: the car drives on without them) that dies is passed to
-    ``on_death`` once instead. ``tick`` runs after each ``pause(0.01)``, which may return
-    early (a scripted event that is due)."""
+    ``expendable`` ones by pid, e.g. a controller the script killed). A node that is
+    ``survivable`` (a controller, the recorder: the car drives on without them) and dies is
+    passed to ``on_death`` once instead. ``tick`` runs after each ``pause(0.01)``, which may
+    return early (a scripted event that is due)."""
     deadline = time.monotonic() + timeout
     chassis_log = main.log_path
     last_progress = 0.0
     gone: set[int] = set()
     while main.popen.poll() is None:
         watched = others if others is not None else [
-            p for p in graph.processes if p is not main and p.spec.name not in expendable]
+            p for p in graph.processes if p is not main and p.popen.pid not in expendable]
         for p in watched:
             if p.popen.poll() is None or id(p) in gone:
                 continue
             if p.popen.returncode == contract.EXIT_ISOLATION:
-                raise LaunchError(f"node {p.spec.name!r} refused to go on: {_refusal(p)}",
+                raise LaunchError(f"node {p.spec.name!r} refused to go on: {last_error(p)}",
                                   contract.EXIT_ISOLATION)
-            if p.spec.name in survivable:
+            if survivable is not None and survivable(p):
                 gone.add(id(p))
                 if on_death is not None:
                     on_death(p)
@@ -405,15 +407,19 @@ def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = Non
         sys.stderr.write("\n")
     code = main.popen.returncode
     if code != 0:
-        known = code in (contract.EXIT_BAD_INPUT, contract.EXIT_STOPPED,
+        known = code in (contract.EXIT_BAD_INPUT, contract.EXIT_STOPPED, contract.EXIT_IDLE,
                          contract.EXIT_ISOLATION)
         raise LaunchError(f"node {main.spec.name!r} failed with code {code}; "
                           f"its log:\n{main.tail()}", code if known else contract.EXIT_STOPPED)
 
 
-def _refusal(process: Process) -> str:
-    lines = [line for line in process.tail(40).splitlines() if line.startswith("error: ")]
-    return lines[-1].removeprefix("error: ") if lines else process.tail(5)
+def last_error(process: Process) -> str:
+    """The last error line a node printed (``error: ...`` or a logged ERROR)."""
+    lines = [line for line in process.tail(40).splitlines()
+             if line.startswith("error: ") or "[ERROR]" in line]
+    if not lines:
+        return f"exit code {process.popen.returncode}"
+    return lines[-1].removeprefix("error: ").split("]: ", 1)[-1].strip()
 
 
 def read_fallbacks(directory: Path) -> list[dict[str, object]]:

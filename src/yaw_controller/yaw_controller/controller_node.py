@@ -234,7 +234,8 @@ class YawControllerNode(LifecycleNode):
     def complete(self, step: int, values: dict[str, float]) -> bool:
         if any(key not in values for key in STEP_INPUTS):
             return False
-        return PREVIOUS in values or self.schedule.get(step) != ("active", True)
+        takes_over = not self.active and self.schedule.get(step) == ("active", True)
+        return PREVIOUS in values or not takes_over
 
     def try_step(self) -> None:
         if self.guard.refused is not None or self.core is None:
@@ -297,17 +298,18 @@ class YawControllerNode(LifecycleNode):
         return True
 
     def run_schedule(self, step: int, values: dict[str, float]) -> None:
-        """Scheduled lifecycle transitions take effect at their step, before it is answered."""
-        entry = self.schedule.get(step)
-        if entry is None:
-            return
-        state, takes_over = entry
-        if state == "active" and not self.active:
-            self.scheduled_handover = values[PREVIOUS] if takes_over else math.nan
-            self.trigger_activate()
-            self.scheduled_handover = None
-        elif state == "inactive" and self.active:
-            self.trigger_deactivate()
+        """Scheduled lifecycle transitions take effect at their step, before it is answered
+        (one of a step passed over, at the next step answered)."""
+        for due in sorted(s for s in self.schedule if s <= step):
+            state, takes_over = self.schedule.pop(due)
+            if state == "active" and not self.active:
+                seen = self.last_command_seen
+                previous = values.get(PREVIOUS, math.nan if seen is None else seen.angle)
+                self.scheduled_handover = previous if takes_over else math.nan
+                self.trigger_activate()
+                self.scheduled_handover = None
+            elif state == "inactive" and self.active:
+                self.trigger_deactivate()
 
     def report_waiting(self) -> None:
         """Inputs arrive but never a whole step (a topic not matched?): say which, every 2 s."""
