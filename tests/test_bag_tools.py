@@ -29,6 +29,7 @@ from acm_vehicle_sim.launcher import (
     domain_id,
     resolve_executable,
     ros_environment,
+    shm_cleaned,
     wait_for,
 )
 from acm_vehicle_sim.results import RunResult
@@ -351,11 +352,11 @@ def test_cli_and_recorder_refuse_bad_input_with_one_line(tmp_path: Path) -> None
     proc = bag_tools("export", str(tmp_path), "--topics", "/x", "--format", "xls")
     assert proc.returncode == 2 and "bag-tools: error:" in proc.stderr
     exe = str(resolve_executable("bag_tools", "recorder"))
-    env = ros_environment(101)
     for params, message in ((["-p", f"bag_path:={tmp_path}"], "exists already"),
                             (["-p", f"bag_path:={tmp_path}/b", "-p", "storage:=zip"],
                              "storage: 'zip' is not one of")):
-        proc = subprocess.run([exe, "--ros-args", *params], env=env, capture_output=True,
-                              text=True, timeout=60)
+        with domain_id() as domain, shm_cleaned():
+            proc = subprocess.run([exe, "--ros-args", *params], env=ros_environment(domain),
+                                  capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
         assert "Traceback" not in proc.stderr

@@ -22,8 +22,10 @@ from acm_vehicle_sim.launcher import (
     LaunchError,
     _shm_in_use,
     descendants,
+    domain_id,
     resolve_executable,
     ros_environment,
+    shm_cleaned,
     wait_for,
 )
 
@@ -54,10 +56,9 @@ def test_executables_resolve_like_ros2_run_and_refuse_bad_parameters(
     path = resolve_executable(package, exe)
     assert path.parent == Path(os.environ["AMENT_PREFIX_PATH"].split(":")[0]).parent / (
         package) / "lib" / package or path.parts[-3:] == ("lib", package, exe)
-    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "101"}
-    proc = subprocess.run([str(path), "--ros-args", *ros_args], env=env, capture_output=True,
-                          text=True, timeout=60)
+    with domain_id() as domain, shm_cleaned():
+        proc = subprocess.run([str(path), "--ros-args", *ros_args], env=ros_environment(domain),
+                              capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr

@@ -90,6 +90,7 @@ class ChassisNode(Node):
         self.t_run = 0.0
         self.t_pace = 0.0  # wall time of sim time 0 on the --rtf schedule
         self.last_progress = 0.0
+        self.last_waiting = time.monotonic()  # "waiting for: ..." at start-up, every 2 s
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.watchdog, clock=steady)
         self.paced_step_due = False
@@ -125,8 +126,8 @@ class ChassisNode(Node):
             elif now - self.t_start > self.startup_timeout:
                 self.fail(f"graph not ready after {self.startup_timeout:g} s: missing "
                           + ", ".join(missing))
-            elif now - self.last_progress >= 2.0:
-                self.last_progress = now
+            elif now - self.last_waiting >= 2.0:
+                self.last_waiting = now
                 print(f"waiting for: {', '.join(missing)}", flush=True)
             return
         if self.finished:

@@ -246,6 +246,25 @@ def _stop(processes: Sequence[Process], timeout: float) -> None:
         for p in alive:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 p.popen.wait(max(0.0, deadline - time.monotonic()))
+    _reap_groups(processes)
+
+
+def _reap_groups(processes: Sequence[Process], timeout: float = 3.0) -> None:
+    """Wait until every process of each node's group is gone (the executable's own
+    children may outlive it by a moment), SIGKILLing what remains after ``timeout``: only
+    then are its shared-memory files unused, and removable."""
+    deadline = time.monotonic() + timeout
+    for p in processes:
+        while True:
+            try:
+                os.killpg(p.popen.pid, 0)
+            except (ProcessLookupError, PermissionError):
+                break
+            if time.monotonic() > deadline:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.popen.pid, signal.SIGKILL)
+                deadline = time.monotonic() + 1.0
+            time.sleep(0.01)
 
 
 def descendants(pid: int) -> list[int]:
