@@ -212,3 +212,24 @@ def test_rear_neutral_without_a_controller_is_nominal(ros_context: None) -> None
             node.destroy_node()
         finally:
             rclpy.shutdown()
+
+
+def test_a_disk_that_fills_during_a_run_ends_it_with_one_line_and_a_salvageable_bag(
+        tmp_path: Path) -> None:
+    from bag_tools.salvage import salvage
+
+    from .test_bag_integrity import small_fs
+
+    with small_fs(tmp_path / "disk", "1536k") as mounted:
+        if not mounted:
+            pytest.skip("this process may not mount a tmpfs")
+        bag = tmp_path / "disk" / "bag"
+        proc = acm_sim("run", "lane_change", "--bag", str(bag), "--out", str(tmp_path / "out"),
+                       timeout=300)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert lines[-1].startswith("acm-sim: error: the recorder stopped (its bag cannot be "
+                                    "written)"), lines[-1]
+        assert "No space left on device" in lines[-1] and "Traceback" not in proc.stderr
+        report = salvage(bag, out=tmp_path / "salvaged")
+        assert sum(report.counts.values()) > 1000  # what it had flushed
