@@ -71,6 +71,17 @@ def stock_node(domain: int, body: str, seconds: float) -> Iterator[subprocess.Po
             proc.wait()
 
 
+def stop_run(run: subprocess.Popen[str]) -> None:
+    """End a run the way a user does (Ctrl-C: it stops its nodes and cleans up)."""
+    if run.poll() is None:
+        run.send_signal(signal.SIGINT)
+        try:
+            run.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            run.kill()
+            run.communicate()
+
+
 def wait_for_line(proc: subprocess.Popen[str], needle: str, timeout: float) -> str:
     """Read ``proc``'s stderr until a line contains ``needle``; that line."""
     assert proc.stderr is not None
@@ -127,7 +138,7 @@ def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not
                 """, 60):
             out, err = run.communicate(timeout=60)
     finally:
-        run.kill()
+        stop_run(run)
     assert run.returncode == 0, err  # subscribers from outside are welcome
     args = run_args("lane_change", "--duration", "4", out=tmp_path)
     assert json.loads(out)["digest"] == simulate(cli.configure(args)).digest
@@ -145,7 +156,7 @@ def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not
                 """, 30):
             _, err = run.communicate(timeout=60)
     finally:
-        run.kill()
+        stop_run(run)
     assert run.returncode == 6, err
     assert "'/intruder' (enclave '/') on /driver/front_steer_cmd" in err
 
@@ -196,7 +207,7 @@ def test_an_unscripted_kill_of_the_controller_or_the_recorder_degrades_but_finis
         _kill(victim, domain)
         out, err = run.communicate(timeout=120)
     finally:
-        run.kill()
+        stop_run(run)
     assert run.returncode == 5, err
     assert "not reproducible" in err
     s = json.loads(out)
@@ -254,7 +265,7 @@ def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: P
         assert "yaw_lqg is already active" in again.stdout
         out, err = run.communicate(timeout=60)
     finally:
-        run.kill()
+        stop_run(run)
     assert run.returncode == 0, err
     s = json.loads(out)
     assert s["wall_clock_fallbacks"]["count"] == 0 and s["rear_steer_peak_deg"] > 0.01
@@ -269,5 +280,4 @@ def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: P
         assert swap.returncode == 2
         assert "no standby yaw_lqg" in swap.stderr and "--standby lqg" in swap.stderr
     finally:
-        run.send_signal(signal.SIGINT)
-        run.communicate(timeout=60)
+        stop_run(run)

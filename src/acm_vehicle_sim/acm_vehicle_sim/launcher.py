@@ -433,12 +433,13 @@ def wait_for(graph: Graph, main: Process, others: Sequence[Process] | None = Non
 
 
 def last_error(process: Process) -> str:
-    """The last error line a node printed (``error: ...`` or a logged ERROR)."""
-    lines = [line for line in process.tail(40).splitlines()
-             if line.startswith("error: ") or "[ERROR]" in line]
-    if not lines:
-        return f"exit code {process.popen.returncode}"
-    return lines[-1].removeprefix("error: ").split("]: ", 1)[-1].strip()
+    """The last error a node printed: a line ``[who: ]error: ...`` or a logged ERROR."""
+    for line in reversed(process.tail(200).splitlines()):
+        if "[ERROR]" in line:
+            return line.split("]: ", 1)[-1].strip()
+        if "error: " in line:
+            return line.split("error: ", 1)[1].strip()
+    return f"exit code {process.popen.returncode}"
 
 
 def read_fallbacks(directory: Path) -> list[dict[str, object]]:
