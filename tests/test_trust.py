@@ -223,9 +223,12 @@ def test_an_unscripted_kill_of_the_controller_or_the_recorder_degrades_but_finis
 
 
 def _takeover(result: cli.RunResult, kill_step: int) -> tuple[int, np.ndarray]:
-    """The new controller's first command step and its commands from there on."""
+    """The new controller's first command step (the first after the silence the kill left)
+    and its commands from there on."""
     cmds = result.command_series()
-    new = cmds[cmds[:, 0] > kill_step + 1]
+    gaps = np.flatnonzero(np.diff(cmds[:, 0]) > 1)
+    assert len(gaps) == 1 and cmds[gaps[0], 0] >= kill_step - 1, cmds[gaps, 0]
+    new = cmds[gaps[0] + 1:]
     return int(new[0, 0]), new[:, 1]
 
 

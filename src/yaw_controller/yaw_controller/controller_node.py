@@ -103,6 +103,8 @@ class YawControllerNode(LifecycleNode):
         self.last_command_seen: SteerCommand | None = None
         self.command_sub: Subscription | None = None
         self.scheduled_handover: float | None = None  # set while a scheduled activation runs
+        self.catching_up = False  # a joiner replaying the history (join_lockstep)
+        self.replayed = 0
 
     # --- lifecycle ---------------------------------------------------------------------------
     def on_configure(self, state: State) -> TransitionCallbackReturn:
@@ -261,13 +263,22 @@ class YawControllerNode(LifecycleNode):
             for old in [s for s in self.inputs if s < step]:
                 del self.inputs[old]
             self.run_schedule(step, values)
-            self.answer(step, values)
+            if self.stale(step):
+                assert self.core is not None
+                self.last_output = self.core.step(self.core_input(step, values))
+                self.replayed += 1
+            else:
+                if self.catching_up:
+                    self.take_over(step, values)
+                self.answer(step, values)
             self.next_step = step + 1
 
     def join_lockstep(self) -> bool:
-        """A cold join: once the history has arrived, replay it (no output) up to the newest
-        complete step, take over from the rear angle in force and answer from there."""
-        assert self.core is not None
+        """A cold join: once the subscriptions have matched and the history had time to
+        arrive, start from its oldest complete step; the steps the graph has already passed
+        are replayed (``catching_up``: computed, not sent), so the estimator and Ψ̇des start
+        from what happened, and the first command sent takes over from the rear angle in
+        force then."""
         if self.first_input is None:
             if not self.ready.ready:  # every subscription matched
                 return False
@@ -278,24 +289,30 @@ class YawControllerNode(LifecycleNode):
         if not complete:
             self.report_waiting()
             return False
-        newest = complete[-1]
-        for step in complete[:-1]:
-            v = self.inputs[step]
-            self.last_output = self.core.step(self.core_input(step, v))
-        self.inputs = {s: v for s, v in self.inputs.items() if s >= newest}
+        self.next_step = complete[0]
+        self.catching_up = True
+        return True
+
+    def stale(self, step: int) -> bool:
+        """While catching up: the chassis has already published a later state, so a command
+        for ``step`` would come too late for the corners."""
+        return self.catching_up and any(s > step and "r" in v for s, v in self.inputs.items())
+
+    def take_over(self, step: int, v: dict[str, float]) -> None:
+        """The first step a joining controller answers live: fade from the command in force
+        (a live controller's, else the corners' angle on its way to neutral)."""
+        assert self.core is not None
+        self.catching_up = False
         seen = self.last_command_seen
-        if seen is not None and seen.step >= newest - 1:
-            in_force = seen.angle  # a live controller's command
-        else:  # none alive: the corners' angle (on its way to the watchdog's neutral)
-            v = self.inputs[newest]
+        if seen is not None and seen.step >= step - 1:
+            in_force = seen.angle
+        else:
             in_force = 0.5 * (v["rl"] + v["rr"])
         if self.active:
             self.core.handover(in_force)
-        self.next_step = newest
         self.get_logger().info(
-            f"joined the lockstep at step {newest} after replaying {len(complete) - 1} steps "
-            f"of history; taking over from {math.degrees(in_force):.4f} deg")
-        return True
+            f"joined the lockstep at step {step} after replaying {self.replayed} steps of "
+            f"history; taking over from {math.degrees(in_force):.4f} deg")
 
     def run_schedule(self, step: int, values: dict[str, float]) -> None:
         """Scheduled lifecycle transitions take effect at their step, before it is answered
