@@ -821,7 +821,9 @@ def swap_controller(args: argparse.Namespace) -> int:
 def _swap(args: argparse.Namespace, supervisor: Supervisor) -> int:
     try:
         new = controller_node_name(args.name)
-        nodes = supervisor.wait_for_nodes({"chassis", new}, timeout=5.0)
+        nodes = supervisor.wait_for_nodes({"chassis"}, timeout=5.0)
+        if "chassis" in nodes and new not in nodes:  # until the run's discovery settles
+            nodes = supervisor.wait_for_nodes({new}, timeout=3.0, settle=1.0)
         if "chassis" not in nodes:
             raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {args.domain_id} (no chassis "
                               f"node found)")

@@ -162,7 +162,7 @@ class Supervisor:
         finally:
             self.node.destroy_client(client)
 
-    def wait_for_nodes(self, wanted: set[str], timeout: float, settle: float = 1.0
+    def wait_for_nodes(self, wanted: set[str], timeout: float, settle: float = math.inf
                        ) -> set[str]:
         """The graph's node names once ``wanted`` are all there, or once the list has not
         changed for ``settle`` s (discovery is done), or after ``timeout`` s."""
