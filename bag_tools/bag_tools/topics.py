@@ -33,9 +33,7 @@ def contract_topics() -> list[KnownTopic]:
 def startup_topics() -> list[str]:
     """What chassis, corners and driver publish from the first exchange step on: a recorder
     that has matched their publishers on all of these misses nothing of a run."""
-    names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
-             contract.FRONT_STEER_CMD.name]
-    return names + [contract.corner_state(c.label).name for c in CORNERS]
+    return contract.per_step_topics()
 
 
 def codec_topics() -> frozenset[str]:

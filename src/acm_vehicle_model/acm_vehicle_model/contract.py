@@ -134,11 +134,15 @@ EXIT_ISOLATION = 6  # domain held by another run, or a foreign publisher on a lo
 EXIT_INTERRUPTED = 130
 
 
-def lockstep_topics() -> list[str]:
-    """Every topic a lockstep node publishes or reads: the run-membership checks watch them."""
+def per_step_topics() -> list[str]:
+    """What chassis, corners and driver publish once per exchange step, from step 0 on,
+    whatever the controllers do."""
     from .corners import CORNERS  # corners -> numba: only when asked
 
-    names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name, REAR_STEER_CMD.name,
-             READY.name]
-    names += [corner_state(c.label).name for c in CORNERS]
-    return names
+    names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name]
+    return names + [corner_state(c.label).name for c in CORNERS]
+
+
+def lockstep_topics() -> list[str]:
+    """Every topic a lockstep node publishes or reads: the run-membership checks watch them."""
+    return [*per_step_topics(), REAR_STEER_CMD.name, READY.name]

@@ -238,8 +238,6 @@ def configure(args: argparse.Namespace) -> RunConfig:
         speed=None if args.speed_kmh is None else args.speed_kmh / 3.6,
         exchange_rate=args.rate,
     )
-    if not math.isfinite(args.gyro_noise) or args.gyro_noise < 0.0:
-        raise ParameterError(f"--gyro-noise: must be >= 0 rad/s, got {args.gyro_noise}")
     duration = args.duration or manoeuvre.duration
     check_run_length("--duration", duration, params)
     gains = Design.load(args.design) if args.design is not None else None
@@ -279,7 +277,8 @@ def check_run_length(flag: str, duration: float, params: VehicleParams) -> None:
             f"({MAX_STEPS * dt:.0f} s at this rate, {MAX_SERIES_BYTES >> 30} GiB)")
 
 
-def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
+def common_params(config: RunConfig, args: argparse.Namespace) -> dict[str, object]:
+    """The parameters every node of the run gets."""
     p = config.params
     # No use_sim_time: every node stamps from the exchange step, none reads its ROS clock, so
     # none needs a /clock subscription (one delivery per node and step saved).
@@ -291,6 +290,11 @@ def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -
     }
     if args.vehicle is not None:
         common["vehicle_file"] = str(args.vehicle.resolve())
+    return common
+
+
+def node_specs(config: RunConfig, args: argparse.Namespace, result_file: Path) -> list[NodeSpec]:
+    common = common_params(config, args)
     with_controller = bool(config.controllers) or bool(getattr(args, "start_at", []))
     faults = {corner: fault for corner, fault in config.faults}
     rear: dict[str, object] = {"wait_for_rear_command": with_controller,
@@ -339,9 +343,7 @@ def _fault_param(fault: Fault | None) -> str:
 
 def step_topics(config: RunConfig, script: Script | None = None) -> list[str]:
     """The topics that carry exactly one message per exchange step in this run."""
-    names = [contract.CLOCK.name, contract.ODOM.name, contract.IMU.name,
-             contract.FRONT_STEER_CMD.name, *(contract.corner_state(c.label).name
-                                              for c in CORNERS)]
+    names = contract.per_step_topics()
     if script is None or not any(action != "swap" for _, action, _ in script.events):
         names += [contract.controller_signals(controller_node_name(n)).name
                   for n in config.controllers]
@@ -666,11 +668,8 @@ class Script:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(process.popen.pid, signal.SIGKILL)
             else:
-                common = node_specs(config, args, Path(os.devnull))[0].parameters
-                common = {k: v for k, v in common.items()
-                          if k not in ("corner", "wait_for_rear_command", "fault",
-                                       "rear_command_from_step")}
-                graph.start(controller_spec(name, config, args, common, "active", join=True))
+                graph.start(controller_spec(name, config, args, common_params(config, args),
+                                            "active", join=True))
             self.log.append({"action": action, "controller": name, "at_s": t,
                              "sim_time_s": round(sim, 6), "wall": time.time()})
             print(f"acm-sim: {action} {name} at sim t = {sim:.3f} s", file=sys.stderr,

@@ -444,7 +444,7 @@ def last_error(process: Process) -> str:
 
 def read_fallbacks(directory: Path) -> list[dict[str, object]]:
     """Every wall-clock fallback the nodes recorded under ``directory`` (the run dir, see
-    ``graph_guard.FallbackLog``), ordered by step."""
+    ``graph_guard.FallbackLog``), node by node (the caller orders them with its others)."""
     events: list[dict[str, object]] = []
     for path in sorted(directory.glob("*.events.jsonl")):
         for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
@@ -454,4 +454,4 @@ def read_fallbacks(directory: Path) -> list[dict[str, object]]:
                 continue  # a line cut short by a kill
             if isinstance(event, dict) and isinstance(event.get("step"), int):
                 events.append(event)
-    return sorted(events, key=lambda e: (int(str(e["step"])), str(e.get("node"))))
+    return events

@@ -46,6 +46,7 @@ INITIAL_STATES = ("unconfigured", "inactive", "active")
 # have all matched (the history comes right after matching: a few ms of SHM transfers).
 JOIN_SETTLE_TIME = 0.1
 STEP_INPUTS = ("r", "front", "rl", "rr")
+_STEP_KEYS = frozenset(STEP_INPUTS)  # a subset test per message: the hot path
 PREVIOUS = "previous"  # input key: the previous controller's command of the step before
 
 
@@ -234,7 +235,7 @@ class YawControllerNode(LifecycleNode):
             self.store(cmd.step + 1, PREVIOUS, cmd.angle)  # what a scheduled takeover needs
 
     def complete(self, step: int, values: dict[str, float]) -> bool:
-        if any(key not in values for key in STEP_INPUTS):
+        if not values.keys() >= _STEP_KEYS:
             return False
         takes_over = not self.active and self.schedule.get(step) == ("active", True)
         return PREVIOUS in values or not takes_over
