@@ -821,22 +821,22 @@ def _swap(args: argparse.Namespace, supervisor: Supervisor) -> int:
     try:
         new = controller_node_name(args.name)
         nodes = supervisor.wait_for_nodes({"chassis"}, timeout=5.0)
-        if "chassis" in nodes and new not in nodes:  # until the run's discovery settles
-            nodes = supervisor.wait_for_nodes({new}, timeout=3.0, settle=1.0)
         if "chassis" not in nodes:
             raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {args.domain_id} (no chassis "
                               f"node found)")
-        if new not in nodes:
-            controllers = sorted(n for n in nodes if n.startswith("yaw_")) or ["none"]
+        # Each controller of the run, asked through its lifecycle service: services are
+        # discovered with their endpoints, node names may come later.
+        states = {}
+        for name in sorted(controller_node_name(c) for c in CONTROLLERS):
+            with contextlib.suppress(LaunchError):
+                states[name] = supervisor.state(name, timeout=3.0 if name not in nodes else 10.0)
+        if new not in states:
+            controllers = sorted(states) or ["none"]
             raise LaunchError(
                 f"no standby {new} in the run on ROS_DOMAIN_ID {args.domain_id} (controllers: "
                 f"{', '.join(controllers)}); a hot swap needs one started with the run: "
                 f"`acm-sim run ... --standby {args.name}` (then swap-controller) or "
                 f"`--swap-at T:{args.name}` (scheduled)")
-        states = {}  # every controller the run has (asked: discovery may not list it yet)
-        for name in sorted(controller_node_name(c) for c in CONTROLLERS):
-            with contextlib.suppress(LaunchError):
-                states[name] = supervisor.state(name, timeout=1.0 if name not in nodes else 10.0)
         current = next((n for n, state in states.items() if state == "active"), "none")
         if current == new:
             print(f"{new} is already active")

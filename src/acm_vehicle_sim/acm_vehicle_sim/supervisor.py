@@ -162,19 +162,12 @@ class Supervisor:
         finally:
             self.node.destroy_client(client)
 
-    def wait_for_nodes(self, wanted: set[str], timeout: float, settle: float = math.inf
-                       ) -> set[str]:
-        """The graph's node names once ``wanted`` are all there, or once the list has not
-        changed for ``settle`` s (discovery is done), or after ``timeout`` s."""
+    def wait_for_nodes(self, wanted: set[str], timeout: float) -> set[str]:
+        """The graph's node names once ``wanted`` are all there, or after ``timeout`` s."""
         deadline = time.monotonic() + timeout
-        names: set[str] = set()
-        changed = time.monotonic()
         while True:
-            now_names = {name for name, _ in self.node.get_node_names_and_namespaces()}
-            now = time.monotonic()
-            if now_names != names:
-                names, changed = now_names, now
-            if wanted <= names or now > deadline or (names and now - changed > settle):
+            names = {name for name, _ in self.node.get_node_names_and_namespaces()}
+            if wanted <= names or time.monotonic() > deadline:
                 return names
             time.sleep(0.05)
 
