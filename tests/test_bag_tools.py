@@ -21,6 +21,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.launcher import (
     Graph,
@@ -32,7 +33,6 @@ from acm_vehicle_sim.launcher import (
     shm_cleaned,
     wait_for,
 )
-from acm_vehicle_sim.results import RunResult
 from bag_tools.bag_reader import decode
 
 from .conftest import run_args
@@ -104,7 +104,8 @@ def record(tmp: Path, argv: list[str], storage: str, kill: bool = False) -> Reco
     result = RunResult(series=data["series"], digest=str(data["digest"]), wall_time_s=0.0,
                        scenario=config.manoeuvre.name, mode="graph", params=p,
                        mu=p.environment.friction_coefficient, speed=p.simulation.speed,
-                       rate_hz=p.simulation.exchange_rate, controller=config.controller)
+                       rate_hz=p.simulation.exchange_rate, controller=config.controller,
+                       front=config.front_commands())
     return Recording(bag, result, recorder.popen.returncode, recorder.log_path.read_text(),
                      kill_ns, tmp / "witness" if kill else None)
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from acm_vehicle_model import params as vp
+from acm_vehicle_model.reference_model import THESIS_KR, ReferenceParams
 from acm_vehicle_sim.evaluation import linear_vs_nonlinear
 from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design, error_system, lqg_gains, lqg_loop, lqry, p_loop
 from yaw_controller.gains import Design, LqgWeights
 from yaw_controller.linearize import linearize
-from yaw_controller.reference_model import THESIS_KR, ReferenceParams
 
 PARAMS = vp.load()
 OMEGA = np.logspace(-1, 4, 400)

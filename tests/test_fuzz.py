@@ -22,11 +22,11 @@ from acm_vehicle_model import tire
 from acm_vehicle_model.actuator import ActuatorStep
 from acm_vehicle_model.chassis import ChassisModel, State, WheelLoad, initial_state, to_wire
 from acm_vehicle_model.corners import CORNERS, Corner
+from acm_vehicle_model.reference_model import ReferenceParams
 from driver_scenarios import manoeuvres
 from yaw_controller import controllers, design
 from yaw_controller.controllers import ControllerInput, ControllerOutput
 from yaw_controller.gains import Design
-from yaw_controller.reference_model import ReferenceParams
 
 Draw = Callable[[st.SearchStrategy[Any]], Any]
 

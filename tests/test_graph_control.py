@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from acm_vehicle_model.series import COL
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.results import COL
 
 from .conftest import assert_bag_sane, run_args
 

@@ -9,7 +9,7 @@ import pytest
 
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference import simulate_reference
-from acm_vehicle_sim.calibrate import THESIS_KR
+from acm_vehicle_model.reference_model import THESIS_KR
 from acm_vehicle_sim.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange, StepSteer, get
 
@@ -79,6 +79,8 @@ def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
     designs: dict[float, object] = {}
     result = sweep.sweep(PARAMS, m, scenarios, designs=designs)  # type: ignore[arg-type]
     assert result.series.shape == (20, 401, len(result.series[0, 0]))
+    metrics = result.metrics()
+    assert set(metrics) >= {"yaw_rate_error_rms_deg_s", "rear_steer_peak_deg"}
     for i in (0, 1, 2, 8, 19):
         s = scenarios[i]
         config = RunConfig(PARAMS.with_overrides(mu=s.mu, speed=s.speed), m, 2.0,
@@ -86,8 +88,8 @@ def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
         single = simulate(config)
         assert result.digest(i) == single.digest, s
         assert np.array_equal(result.series[i], single.series, equal_nan=True)
-    metrics = result.metrics()
-    assert np.isnan(metrics["yaw_rate_error_rms_deg_s"][0])  # no controller
-    assert np.all(metrics["yaw_rate_peak_deg_s"] > 0.0)
+        summary = single.summarize()  # the figures of `acm-sim run --json`, bit for bit
+        assert {k: float(v[i]) for k, v in metrics.items()} == {k: summary[k] for k in metrics}
+    assert scenarios[0].controller is None and metrics["yaw_rate_error_rms_deg_s"][0] > 0.0
     with pytest.raises(ValueError, match="at least one"):
         sweep.grid(0)

@@ -3,7 +3,7 @@
 
 Every signal is keyed by its exchange step k = round(stamp / dt) from the header stamp (sim
 time), never by the bag's receive time; the first message of a step wins (a hot swap may
-publish a step twice). The series columns are ``acm_vehicle_sim.results.COLUMNS``: t from the
+publish a step twice). The series columns are ``acm_vehicle_model.series.COLUMNS``: t from the
 odometry stamps, X..r and β = atan2(vy, vx) from /vehicle/odom (Euler angles through
 ``quaternion_to_euler``) and per corner δ, F_N, F_y from /corner/<c>/state (δ as every reader
 of the topic gets it, ``steer_angle`` of the joint rotation), one row per step present on all
@@ -15,12 +15,11 @@ bit-exact: the Euler angles (quaternion round trip, ~1e-16 rad), hence not the d
 
 from __future__ import annotations
 
-import importlib
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -28,9 +27,11 @@ from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry, corner_params
 from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.reference_model import ReferenceParams, desired_yaw_rate
+from acm_vehicle_model.results import RunResult
+from acm_vehicle_model.series import COL, COLUMNS
 from acm_vehicle_model.wire import ChassisState
-from acm_vehicle_sim.results import COL, COLUMNS, RunResult
-from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
+from driver_scenarios import manoeuvres
 
 from .bag_reader import BagError, custom_data, read_messages, stamp_ns, topic_names
 from .topics import CONTROLLER_NODES
@@ -208,24 +209,15 @@ def run_result(run: BagRun) -> RunResult:
     if REAR_CMD in run.signals:
         cmd = run.signals[REAR_CMD]
         rear = np.column_stack([cmd.steps.astype(np.float64), cmd.values[:, 0]])
+    try:
+        manoeuvre = manoeuvres.get(run.scenario)
+    except ValueError as exc:
+        raise BagError(f"{run.path}: {exc}") from None
+    front = np.array([manoeuvre.front_steer(t) for t in data[:, COL["t"]].tolist()])
     return RunResult(series=data, digest="", wall_time_s=wall, scenario=run.scenario,
                      mode="bag", params=p, mu=p.environment.friction_coefficient,
                      speed=p.simulation.speed, rate_hz=p.simulation.exchange_rate,
-                     controller=run.controller, rear_commands=rear)
-
-
-def evaluation_metrics(result: RunResult, reference: RunResult | None) -> dict[str, float]:
-    """``acm_vehicle_sim.evaluation.metrics`` of a run, as ``acm-sim evaluate`` computes it.
-
-    Imported when needed: that module pulls in python-control and matplotlib (≈ 2.5 s), and
-    through the CLI the ROS shells, which are outside the typed cores.
-    """
-    module = importlib.import_module("acm_vehicle_sim.evaluation")
-    metrics = cast("Callable[..., dict[str, float]]", module.metrics)
-    rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
-    ref = None if reference is None else (reference.column("X"), reference.column("Y"))
-    return metrics(result.column("t"), result.column("r"), result.yaw_rate_desired(),
-                   result.column("beta"), rear, result.column("X"), result.column("Y"), ref)
+                     controller=run.controller, front=front, rear_commands=rear)
 
 
 def bag_metrics(path: Path, reference: Path | None = None,
@@ -237,7 +229,7 @@ def bag_metrics(path: Path, reference: Path | None = None,
     summary["digest_note"] = DIGEST_NOTE
     summary["wall_time_note"] = "receive-time span of /vehicle/odom in the bag"
     summary["bag"] = str(path)
-    summary["evaluation"] = evaluation_metrics(result, ref)
+    summary["evaluation"] = result.evaluation(ref)
     if reference is not None:
         summary["reference_bag"] = str(reference)
     return summary

@@ -21,12 +21,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from acm_vehicle_model.corners import CORNERS
-from acm_vehicle_sim.results import RunResult
+from acm_vehicle_model.corners import CORNERS, axle_angle
+from acm_vehicle_model.results import RunResult
 
 from .analysis import (
     BagRun,
-    evaluation_metrics,
     load_run,
     run_result,
     signals_topic,
@@ -131,11 +130,11 @@ def figures(runs: Sequence[Loaded], out: Path) -> list[tuple[str, Path]]:
 
     def front(lr: Loaded) -> Any:
         r = lr.result
-        return np.degrees(0.5 * (r.column("fl_steer_angle") + r.column("fr_steer_angle")))
+        return np.degrees(axle_angle(r.column("fl_steer_angle"), r.column("fr_steer_angle")))
 
     def rear(lr: Loaded) -> Any:
         r = lr.result
-        return np.degrees(0.5 * (r.column("rl_steer_angle") + r.column("rr_steer_angle")))
+        return np.degrees(axle_angle(r.column("rl_steer_angle"), r.column("rr_steer_angle")))
 
     out.mkdir(parents=True, exist_ok=True)
     figs = [
@@ -207,7 +206,7 @@ def write_report(paths: Sequence[Path], out: Path, reference: Path | None = None
              + " | Ψ̇des from |",
              "|---|---|---|---|" + "---|" * len(METRIC_COLUMNS) + "---|"]
     for lr in loaded:
-        m = evaluation_metrics(lr.result, ref)
+        m = lr.result.evaluation(ref)
         steps = len(lr.result.series) - 1
         lines.append(f"| {lr.label} | `{lr.run.path.name}` | {lr.run.scenario} | {steps} | "
                      + " | ".join(f"{m[k]:.4f}" for k, _ in METRIC_COLUMNS)

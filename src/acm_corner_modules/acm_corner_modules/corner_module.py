@@ -28,8 +28,12 @@ import math
 from dataclasses import dataclass, replace
 from enum import Enum
 
+import numpy as np
+import numpy.typing as npt
+
 from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
 from acm_vehicle_model.corners import Corner, contact_forces, corner_geometry, corner_params
+from acm_vehicle_model.geometry import Quat, Vec3
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.wire import ChassisState, CornerReport
@@ -68,6 +72,24 @@ def actuate(angle: float, target: float, fault: int, fault_value: float, stuck_a
     if fault == F_REDUCED_RATE:
         return advance(angle, target, gain, max_step * fault_value, max_angle), stuck_angle
     return advance(angle, target, gain, max_step, max_angle), stuck_angle
+
+
+@kernel
+def corner_step(step: int, advance_actuator: bool, angle: float, stuck_angle: float,
+                target: float, fault: int, fault_value: float, fault_step: int, gain: float,
+                max_step: float, max_angle: float, packed: npt.NDArray[np.float64],
+                position: Vec3, orientation: Quat, velocity: Vec3, omega: Vec3
+                ) -> tuple[float, float, float, float]:
+    """The corner's part of exchange step ``step`` — in the node and in the engine alike:
+    the actuator moves over [t_{k-1}, t_k] towards ``target`` (the command in force; not at
+    the first step answered), the fault acting from ``fault_step`` on; then the tire forces
+    for the chassis state of step k. Returns (angle, stuck angle, F_N, F_y)."""
+    if advance_actuator:
+        active = fault if step >= fault_step else F_NONE
+        angle, stuck_angle = actuate(angle, target, active, fault_value, stuck_angle, gain,
+                                     max_step, max_angle)
+    fn, fy, _ = contact_forces(packed, position, orientation, velocity, omega, angle)
+    return angle, stuck_angle, fn, fy
 
 
 @dataclass(frozen=True)
@@ -187,16 +209,15 @@ class CornerModule:
     def step(self, state: ChassisState) -> CornerReport:
         """Answer exchange step ``state.step``."""
         previous = self.angle
-        if self._last_step is not None:
-            target = self._target(state.step)
-            fault = self.fault.kind.code if state.step >= self.fault_step else F_NONE
-            act = self.actuator
-            self.angle, self._stuck_angle = actuate(
-                self.angle, target, fault, self.fault.value, self._stuck_angle, act.gain,
-                act.max_step, act.max_angle)
+        advance = self._last_step is not None
+        target = self._target(state.step) if advance else self.command
+        act = self.actuator
+        self.angle, self._stuck_angle, fn, fy = corner_step(
+            state.step, advance, self.angle, self._stuck_angle, target, self.fault.kind.code,
+            self.fault.value, self.fault_step, act.gain, act.max_step, act.max_angle,
+            self.packed, state.position, state.orientation, state.linear_velocity,
+            state.angular_velocity)
         self._last_step = state.step
-        fn, fy, _ = contact_forces(self.packed, state.position, state.orientation,
-                                   state.linear_velocity, state.angular_velocity, self.angle)
         return CornerReport(
             step=state.step,
             steer_angle=self.angle,

@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .corners import CORNERS, CornerGeometry, corner_geometry, corner_params
-from .geometry import euler_to_quaternion
+from .geometry import Quat, Vec3, euler_to_quaternion
 from .jit import kernel
 from .params import VehicleParams
 from .wire import ChassisState
@@ -243,19 +243,15 @@ def _state(x: Sequence[float]) -> Array:
     return arr
 
 
+@kernel
+def corner_inputs(x: Array) -> tuple[Vec3, Quat, Vec3, Vec3]:
+    """(position, orientation quaternion, linear velocity, angular velocity) of state ``x``:
+    what the corner modules receive (the nav_msgs/Odometry fields)."""
+    return ((x[0], x[1], x[2]), euler_to_quaternion(x[3], x[4], x[5]), (x[6], x[7], x[8]),
+            (x[9], x[10], x[11]))
+
+
 def to_wire(step: int, x: Sequence[float] | Array) -> ChassisState:
-    """The chassis state as published (nav_msgs/Odometry fields)."""
-    if isinstance(x, np.ndarray):
-        x = x.tolist()  # Python floats on the wire, whatever the caller integrates with
-    return ChassisState(
-        step=step,
-        position=(x[0], x[1], x[2]),
-        orientation=euler_to_quaternion(x[3], x[4], x[5]),
-        linear_velocity=(x[6], x[7], x[8]),
-        angular_velocity=(x[9], x[10], x[11]),
-    )
-
-
-def body_slip(x: Sequence[float]) -> float:
-    """β = atan(vy / vx) (thesis eq. 6.1) [rad]."""
-    return math.atan2(x[7], x[6])
+    """The chassis state as published."""
+    position, orientation, velocity, omega = corner_inputs(np.asarray(x, dtype=np.float64))
+    return ChassisState(step, position, orientation, velocity, omega)

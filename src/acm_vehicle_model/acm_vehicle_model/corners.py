@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +55,15 @@ class Corner(IntEnum):
 
 
 CORNERS: tuple[Corner, ...] = tuple(Corner)
+
+AxleValue = TypeVar("AxleValue", float, npt.NDArray[np.float64])
+
+
+@kernel
+def axle_angle(left: AxleValue, right: AxleValue) -> AxleValue:
+    """An axle's steer angle: the mean of its two corners' (δf, δr of the single-track
+    model; what the controllers read and the metrics report)."""
+    return 0.5 * (left + right)
 
 
 @dataclass(frozen=True)

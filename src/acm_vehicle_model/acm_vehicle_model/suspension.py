@@ -8,7 +8,6 @@ is the same force: F_N = F_N0 − k·H − d·Ḣ. A corner that lifts off (F_N 
 from __future__ import annotations
 
 from .jit import kernel
-from .params import Suspension
 
 
 @kernel
@@ -17,9 +16,3 @@ def spring_damper_force(static_load: float, stiffness: float, damping: float, he
     """F_N = F_N0 − k·H − d·Ḣ, floored at 0 (a lifted wheel carries no load) [N]."""
     force = static_load - stiffness * height - damping * height_rate
     return force if force > 0.0 else 0.0
-
-
-def normal_force(susp: Suspension, static_load: float, height: float, height_rate: float) -> float:
-    """Normal force [N] from corner height [m] and vertical velocity [m/s] (positive up)."""
-    return float(spring_damper_force(float(static_load), susp.stiffness, susp.damping,
-                                     float(height), float(height_rate)))

@@ -3,7 +3,7 @@
 The steady-state yaw-rate gain from front steer at 25 m/s is set by the understeer of the car,
 which here comes only from the load-degressive cornering stiffness (same tire on all corners,
 front axle more loaded): the load factor p_Ky2 is solved so that the step steer of the full
-nonlinear model, run in-process, gives Kr = 7.9963 1/s (thesis eq. 7.2).
+nonlinear model, run in-process, gives the thesis's Kr (``THESIS_KR``, eq. 7.2).
 """
 
 from __future__ import annotations
@@ -13,11 +13,10 @@ import dataclasses
 from scipy.optimize import brentq
 
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import THESIS_KR
 from driver_scenarios.manoeuvres import StepSteer
 
 from .inprocess import RunConfig, simulate
-
-THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
 
 
 def steady_state_yaw_gain(params: VehicleParams) -> float:

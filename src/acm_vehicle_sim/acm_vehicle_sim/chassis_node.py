@@ -21,10 +21,10 @@ from std_msgs.msg import String
 
 from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.wire import CornerReport
 
 from .chassis_sim import ChassisSim, warm_up
-from .results import RunResult
 
 PACE_SLACK_S = 0.05  # --rtf: how far behind its schedule the graph may run to catch up
 

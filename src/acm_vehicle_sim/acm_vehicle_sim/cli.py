@@ -32,11 +32,12 @@ from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.results import RunResult
+from acm_vehicle_model.series import N_COLUMNS
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design
 
-from .chassis_sim import N_COLUMNS
 from .inprocess import RunConfig, Swap, activations, schedules, simulate
 from .launcher import (
     DOMAIN_ID_RANGE,
@@ -56,7 +57,6 @@ from .launcher import (
     shm_cleaned,
     wait_for,
 )
-from .results import RunResult
 
 if TYPE_CHECKING:
     from .supervisor import Supervisor
@@ -493,7 +493,8 @@ def run_graph(config: RunConfig, args: argparse.Namespace,
                      mu=config.params.environment.friction_coefficient,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
-                     controller=config.controller, events=script.log, rear_commands=rear,
+                     controller=config.controller, front=config.front_commands(),
+                     events=script.log, rear_commands=rear,
                      bag=bag, fallbacks=fallbacks)
 
 

@@ -1,20 +1,21 @@
 """The lockstep exchange of N vehicles, compiled: what ``simulate`` and the batch sweeps run.
 
-Every vehicle steps through the graph's exchange in the graph's order (see ``inprocess``)
-with the kernels the nodes call — ``actuate`` and ``contact_forces`` of the corner modules,
-the chassis RK4 (``rk4_into``), the yaw controllers' ``control_step`` — and reads each
-corner's angle as the chassis and the controllers read it off the wire
-(``steer_angle_on_wire``), so a vehicle here computes the bits a node graph computes (tests
-compare the digests). Vehicles are independent and run in parallel over the cores
-(``prange``); the per-step loop allocates nothing but the LQG estimate update.
+Every vehicle runs the lockstep step of docs/architecture.md in the graph's order: each
+phase is the kernel the node of that role calls — ``corner_step`` (corner modules),
+``take_over`` and ``control_step`` (yaw controllers), ``gyro_reading`` and the plant's
+``corner_inputs``/``rk4_into`` (chassis, ``RigidBodyPlant``) — and each corner's angle is
+read as it comes off the wire (``steer_angle_on_wire``), so a vehicle here computes the bits
+a node graph computes (tests compare the digests). Vehicles are independent and run in
+parallel over the cores (``prange``); the per-step loop allocates nothing but the LQG
+estimate update.
 
 What the graph has and this loop leaves out: the watchdogs. In-process every command arrives
 on time, so the command in force is always the one of the previous step (a rear corner that
 never got one holds 0 rad, which is also the watchdog's neutral).
 
 Inputs are stacked over a leading vehicle axis; ``Batch.stack`` builds them from per-vehicle
-``Vehicle`` packs, and ``run`` returns per vehicle the recorded series (the columns of
-``ChassisSim``) and one controller row per step.
+``Vehicle`` packs, and ``run`` returns per vehicle the recorded series
+(``acm_vehicle_model.series``) and one controller row per step.
 """
 
 from __future__ import annotations
@@ -27,15 +28,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from acm_corner_modules.corner_module import F_NONE, actuate
+from acm_corner_modules.corner_module import corner_step
 from acm_vehicle_model.actuator import saturate_command
-from acm_vehicle_model.chassis import N_STATES, rk4_into
-from acm_vehicle_model.corners import contact_forces
-from acm_vehicle_model.geometry import euler_to_quaternion, steer_angle_on_wire
+from acm_vehicle_model.chassis import N_STATES, corner_inputs, rk4_into
+from acm_vehicle_model.corners import axle_angle
+from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.jit import kernel, parallel_kernel, prange
-from yaw_controller.controllers import S_OFFSET, S_RAW, control_step
+from acm_vehicle_model.series import N_COLUMNS, record_row
+from yaw_controller.controllers import control_step, take_over
 
-from .chassis_sim import N_COLUMNS, record_row
+from .chassis_sim import gyro_reading
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -147,6 +149,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     commands = np.zeros(4)
     stuck = np.full(4, math.nan)
     loads = np.zeros((4, 3))
+    fn = fy = 0.0
     forces = np.empty((4, 3))
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
@@ -157,35 +160,27 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     active = -1
     h = 0
     for k in range(steps + 1):
-        # Corner modules: actuator over [t_{k-1}, t_k], then forces for the state of step k.
-        position = (x[0], x[1], x[2])
-        orientation = euler_to_quaternion(x[3], x[4], x[5])
-        velocity = (x[6], x[7], x[8])
-        omega = (x[9], x[10], x[11])
+        # Corners (corner_step, as each corner node): actuator over [t_{k-1}, t_k] with the
+        # command in force, then the forces for the state of step k; the chassis and the
+        # controllers read each angle as it comes off the wire.
+        position, orientation, velocity, omega = corner_inputs(x)
         for i in range(4):
-            if k > 0:
-                fault = fault_kind[i] if k >= fault_step[i] else F_NONE
-                angles[i], stuck[i] = actuate(angles[i], commands[i], fault, fault_value[i],
-                                              stuck[i], actuators[i, 0], actuators[i, 1],
-                                              actuators[i, 2])
-            fn, fy, _ = contact_forces(corners[i], position, orientation, velocity, omega,
-                                       angles[i])
-            # The angle as the chassis and the controller read it off the corner's state.
+            angles[i], stuck[i], fn, fy = corner_step(
+                k, k > 0, angles[i], stuck[i], commands[i], fault_kind[i], fault_value[i],
+                fault_step[i], actuators[i, 0], actuators[i, 1], actuators[i, 2], corners[i],
+                position, orientation, velocity, omega)
             loads[i, 0], loads[i, 1], loads[i, 2] = steer_angle_on_wire(angles[i]), fn, fy
         record_row(series[k], (k * dt_ns) * 1e-9, x, loads)
-        # Yaw controllers: hand over where scheduled, then every controller steps (hot standby).
+        # Controllers (take_over and control_step, as each controller node): hand over where
+        # scheduled, then every controller steps (hot standby).
         while h < handovers.shape[0] and handovers[h, 0] == k:
             new, previous = handovers[h, 1], handovers[h, 2]
-            if previous >= 0 and have_last[previous]:
-                mem[new, S_OFFSET] = last[previous] - mem[new, S_RAW]
-            else:
-                mem[new, S_OFFSET] = 0.0
+            take_over(mem[new], last[previous] if previous >= 0 and have_last[previous]
+                      else math.nan)
             active = new
             h += 1
-        rear_angle = 0.5 * (loads[2, 0] + loads[3, 0])
-        yaw_rate = x[11]
-        if yaw_noise[k] != 0.0:  # as ChassisSim.imu: no noise, no addition (keeps -0.0)
-            yaw_rate = yaw_rate + yaw_noise[k]
+        rear_angle = axle_angle(loads[2, 0], loads[3, 0])
+        yaw_rate = gyro_reading(x[11], yaw_noise[k])
         for c in range(n_ctrl):
             m = n_estimate[c]
             command, desired, error, beta = control_step(
@@ -200,7 +195,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 control[k, 4] = beta
         if k == steps:
             break
+        # Plant (RigidBodyPlant.integrate, as the chassis node): loads held over the step.
         rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
+        # The commands of step k, in force from step k+1 (saturated as CornerModule does).
         for i in range(2):
             commands[i] = saturate_command(front[k], actuators[i, 2])
         if active >= 0:

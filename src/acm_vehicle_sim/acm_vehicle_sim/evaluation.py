@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -20,48 +19,27 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from acm_vehicle_model.metrics import EVALUATION_COLUMNS, evaluation_metrics
 from acm_vehicle_model.params import VehicleParams, load
+from acm_vehicle_model.reference_model import ReferenceParams, desired_yaw_rate
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design
 from yaw_controller.figures import design_figures, design_summary
 from yaw_controller.linearize import linearize
-from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
 from .inprocess import RunConfig, simulate
 from .linear_sim import LinearRun, simulate_linear
-from .results import path_deviation
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
                                               (0.07, "lqg"))
-
-
-def metrics(t: np.ndarray, r: np.ndarray, r_des: np.ndarray, beta: np.ndarray,
-            rear: np.ndarray, x: np.ndarray, y: np.ndarray,
-            reference: tuple[np.ndarray, np.ndarray] | None) -> dict[str, float]:
-    deviation = 0.0 if reference is None else path_deviation(x, y, *reference)
-    return {
-        "yaw_rate_peak_deg_s": math.degrees(float(np.max(np.abs(r)))),
-        "yaw_rate_error_rms_deg_s": math.degrees(float(np.sqrt(np.mean((r - r_des) ** 2)))),
-        "beta_peak_deg": math.degrees(float(np.max(np.abs(beta)))),
-        "rear_steer_peak_deg": math.degrees(float(np.max(np.abs(rear)))),
-        "path_deviation_max_m": deviation,
-        "final_y_m": float(y[-1]),
-    }
-
-
-def _nonlinear_row(result: Any, reference: Any) -> dict[str, float]:
-    rear = 0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle"))
-    ref = None if reference is None else (reference.column("X"), reference.column("Y"))
-    return metrics(result.column("t"), result.column("r"), result.yaw_rate_desired(),
-                   result.column("beta"), rear, result.column("X"), result.column("Y"), ref)
 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
                 front_cmd: np.ndarray) -> dict[str, float]:
     dt = float(run.t[1] - run.t[0])
     r_des = np.array(desired_yaw_rate(ref, dt, front_cmd))
-    return metrics(run.t, run.yaw_rate, r_des, run.beta, run.rear, run.x, run.y,
-                   None if reference is None else (reference.x, reference.y))
+    return evaluation_metrics(run.yaw_rate, r_des, run.beta, run.rear, run.rear, run.x, run.y,
+                              None if reference is None else (reference.x, reference.y))
 
 
 def evaluate(args: argparse.Namespace) -> int:
@@ -83,7 +61,7 @@ def evaluate(args: argparse.Namespace) -> int:
         result = simulate(config) if args.inprocess else run_graph(config, run_args)
         nl_results.append(result)
         row = {"mu": mu, "controller": controller or "none", "mode": result.mode,
-               **_nonlinear_row(result, nl_results[0] if nl_results[:-1] else None),
+               **result.evaluation(nl_results[0] if nl_results[:-1] else None),
                "digest": result.digest}
         nonlinear.append(row)
         lin_run = simulate_linear(config, linearize(config.params))  # at this run's μ
@@ -109,19 +87,15 @@ def evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("yaw_rate_error_rms_deg_s", "RMS ΔΨ̇ °/s"),
-           ("beta_peak_deg", "peak |β| °"), ("rear_steer_peak_deg", "peak |δr| °"),
-           ("path_deviation_max_m", "path dev m"), ("final_y_m", "final Y m"))
-
-
 def print_table(report: dict[str, Any]) -> None:
-    header = f"{'model':<10} {'mu':>5} {'ctrl':>5} " + " ".join(f"{h:>12}" for _, h in COLUMNS)
+    header = (f"{'model':<10} {'mu':>5} {'ctrl':>5} "
+              + " ".join(f"{h:>12}" for _, h in EVALUATION_COLUMNS))
     print(header)
     for kind in ("nonlinear", "linear"):
         for row in report[kind]:
             label = row["mode"] if kind == "nonlinear" else "linear"
             print(f"{label:<10} {row['mu']:>5g} {row['controller']:>5} "
-                  + " ".join(f"{row[k]:>12.4f}" for k, _ in COLUMNS))
+                  + " ".join(f"{row[k]:>12.4f}" for k, _ in EVALUATION_COLUMNS))
     print(f"RMS ΔΨ̇ cut on ice: P {100 * report['rms_cut_p']:.1f} %, "
           f"LQG {100 * report['rms_cut_lqg']:.1f} %")
     if report["report"]:

@@ -10,7 +10,6 @@ the chassis integrates to k+1 with the corner forces held.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -18,9 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
-from acm_vehicle_model.chassis import N_STATES, chassis_params, initial_state
+from acm_vehicle_model.chassis import chassis_params, initial_state
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.results import RunResult
+from acm_vehicle_model.series import series_digest
 from driver_scenarios.manoeuvres import Manoeuvre
 from yaw_controller.controllers import YawController, create
 from yaw_controller.gains import Design
@@ -28,7 +29,6 @@ from yaw_controller.gains import Design
 from . import engine
 from .chassis_sim import GyroNoise
 from .engine import Batch, Vehicle, pad_stack
-from .results import RunResult
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,12 @@ class RunConfig:
     @property
     def steps(self) -> int:
         return round(self.duration / self.params.simulation.dt)
+
+    def front_commands(self) -> np.ndarray:
+        """The driver's δf at every step, t_k = k·dt_ns (as the driver node evaluates it)."""
+        dt_ns = self.params.simulation.dt_ns
+        return np.array([self.manoeuvre.front_steer(k * dt_ns * 1e-9)
+                         for k in range(self.steps + 1)])
 
     @property
     def controllers(self) -> list[str]:
@@ -99,8 +105,7 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         actuators=np.array([(c.actuator.gain, c.actuator.max_step, c.actuator.max_angle)
                             for c in corners]),
         x0=np.array(initial_state(params)),
-        front=front if front is not None else np.array(
-            [config.manoeuvre.front_steer(k * dt_ns * 1e-9) for k in range(steps + 1)]),
+        front=front if front is not None else config.front_commands(),
         yaw_noise=np.array([noise.sample()[2] for _ in range(steps + 1)]) if noise.std > 0.0
         else np.zeros(steps + 1),
         fault_kind=np.array([c.fault.kind.code for c in corners]),
@@ -162,13 +167,13 @@ def simulate(config: RunConfig) -> RunResult:
     params = config.params
     controllers = make_controllers(config)
     start = time.perf_counter()
-    series, control = engine.run(Batch.stack([vehicle(config, controllers)]))
+    pack = vehicle(config, controllers)
+    series, control = engine.run(Batch.stack([pack]))
     series, control = series[0], control[0]
     active = control[:, 0] >= 0
-    states = np.ascontiguousarray(series[:, 1:1 + N_STATES], dtype="<f8")
     return RunResult(
         series=series,
-        digest=hashlib.sha256(states.data).hexdigest(),
+        digest=series_digest(series),
         wall_time_s=time.perf_counter() - start,
         scenario=config.manoeuvre.name,
         mode="inprocess",
@@ -177,5 +182,6 @@ def simulate(config: RunConfig) -> RunResult:
         speed=params.simulation.speed,
         rate_hz=params.simulation.exchange_rate,
         controller=config.controller,
+        front=pack.front,
         control=np.column_stack([series[active, 0], control[active]]),
     )

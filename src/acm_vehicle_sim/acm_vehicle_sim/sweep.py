@@ -6,7 +6,6 @@ that configuration (tests compare the digests).
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import math
 import time
@@ -15,8 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acm_vehicle_model.chassis import N_STATES
+from acm_vehicle_model.metrics import run_metrics
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.results import yaw_rate_desired
+from acm_vehicle_model.series import COL, series_digest
 from driver_scenarios.manoeuvres import Manoeuvre
 from yaw_controller.design import design
 from yaw_controller.gains import Design
@@ -24,7 +25,6 @@ from yaw_controller.gains import Design
 from . import engine
 from .engine import Batch
 from .inprocess import RunConfig, make_controllers, vehicle
-from .results import COL
 
 CONTROLLERS: tuple[str | None, ...] = (None, "p", "lqg")
 SPEEDS_KMH: tuple[float, ...] = (60.0, 75.0, 90.0, 105.0, 120.0)
@@ -53,30 +53,20 @@ class SweepResult:
     scenarios: list[Scenario]
     series: np.ndarray  # (N, steps + 1, len(COLUMNS)), as RunResult.series
     control: np.ndarray  # (N, steps + 1, engine.N_CONTROL); NaN where no controller acts
+    front: np.ndarray  # (steps + 1,) the driver's δf, the same for every scenario
     sim_time_s: float  # per scenario
     pack_time_s: float  # building the inputs (designs excluded: see design_time_s)
     run_time_s: float  # the compiled engine
     design_time_s: float  # one controller design per speed
 
     def digest(self, i: int) -> str:
-        states = np.ascontiguousarray(self.series[i, :, 1:1 + N_STATES], dtype="<f8")
-        return hashlib.sha256(states.data).hexdigest()
+        return series_digest(self.series[i])
 
     def metrics(self) -> dict[str, np.ndarray]:
-        """Per scenario: peak |Ψ̇| [°/s], RMS ΔΨ̇ of the active controller [°/s] (NaN without
-        one), peak |δr| [°], final lateral offset [m]."""
-        r = self.series[:, :, COL["r"]]
-        err = self.control[:, :, 3]
-        acting = np.count_nonzero(~np.isnan(err), axis=1)  # 0 without a controller
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rms = np.sqrt(np.nansum(err**2, axis=1) / acting)
-        rear = self.series[:, :, COL["rl_steer_angle"]]
-        return {
-            "yaw_rate_peak_deg_s": np.degrees(np.abs(r).max(axis=1)),
-            "yaw_rate_error_rms_deg_s": np.degrees(rms),
-            "rear_steer_peak_deg": np.degrees(np.abs(rear).max(axis=1)),
-            "lateral_offset_m": self.series[:, -1, COL["Y"]],
-        }
+        """Per scenario, the figures of ``acm-sim run --json`` (``metrics.run_metrics``)."""
+        r_des = yaw_rate_desired(self.series[0, :, COL["t"]], self.front)
+        rows = [run_metrics(series, r_des) for series in self.series]
+        return {key: np.array([row[key] for row in rows]) for key in rows[0]}
 
 
 def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scenario], *,
@@ -95,11 +85,11 @@ def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scena
                for s in scenarios]
     # The driver's command depends on time only: evaluate it once for the whole batch.
     dt_ns = configs[0].params.simulation.dt_ns
-    front = np.array([manoeuvre.front_steer(k * dt_ns * 1e-9)
-                      for k in range(configs[0].steps + 1)])
+    front = configs[0].front_commands()
     batch = Batch.stack([vehicle(c, make_controllers(c), front=front) for c in configs])
     t2 = time.perf_counter()
     series, control = engine.run(batch)
     t3 = time.perf_counter()
-    return SweepResult(list(scenarios), series, control, configs[0].steps * dt_ns * 1e-9,
+    return SweepResult(list(scenarios), series, control, front,
+                       configs[0].steps * dt_ns * 1e-9,
                        pack_time_s=t2 - t1, run_time_s=t3 - t2, design_time_s=t1 - t0)

@@ -35,7 +35,9 @@ from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
 from acm_vehicle_model import contract, graph_guard, ros_io
+from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.params import ParameterError
+from acm_vehicle_model.reference_model import THESIS_KR, ReferenceParams
 from acm_vehicle_model.wire import SteerCommand
 
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
@@ -78,7 +80,7 @@ class YawControllerNode(LifecycleNode):
                              f"{', '.join(INITIAL_STATES)}")
         self.design_file = str(self.declare_parameter("design_file", "").value)
         self.p_gain = ros_io.float_parameter(self, "p_gain", 1.3)
-        self.kr = ros_io.float_parameter(self, "kr", 7.9963)
+        self.kr = ros_io.float_parameter(self, "kr", THESIS_KR)
         self.tau_r = ros_io.float_parameter(self, "tau_r", 0.1)
         self.handover_time = ros_io.float_parameter(self, "handover_time", 0.1)
         self.schedule = parse_schedule(
@@ -164,7 +166,6 @@ class YawControllerNode(LifecycleNode):
                                  f"runs at {self.params.simulation.dt:g} s")
         else:  # design from the vehicle file (imports python-control: slower start)
             from .design import design
-            from .reference_model import ReferenceParams
             gains = design(self.params, ref=ReferenceParams(self.kr, self.tau_r),
                            p_gain=self.p_gain)
         core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
@@ -308,7 +309,7 @@ class YawControllerNode(LifecycleNode):
         if seen is not None and seen.step >= step - 1:
             in_force = seen.angle
         else:
-            in_force = 0.5 * (v["rl"] + v["rr"])
+            in_force = axle_angle(v["rl"], v["rr"])
         if self.active:
             self.core.handover(in_force)
         self.get_logger().info(
@@ -342,7 +343,7 @@ class YawControllerNode(LifecycleNode):
 
     @staticmethod
     def core_input(step: int, v: dict[str, float]) -> ControllerInput:
-        return ControllerInput(step, v["r"], v["front"], 0.5 * (v["rl"] + v["rr"]))
+        return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]))
 
     def answer(self, step: int, v: dict[str, float]) -> None:
         assert self.core is not None

@@ -15,9 +15,9 @@ import numpy.typing as npt
 
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import reference_update
 
 from .gains import Design
-from .reference_model import reference_update
 
 Array = npt.NDArray[np.float64]
 
@@ -82,6 +82,14 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
     return command, desired, error, beta
 
 
+@kernel
+def take_over(s: Array, previous_command: float) -> None:
+    """Becoming active at step k (node and engine alike): the first command continues from
+    ``previous_command`` — the active one's command of step k-1, NaN if there is none — and
+    the offset to our own law fades out (``control_step``)."""
+    s[S_OFFSET] = previous_command - s[S_RAW] if math.isfinite(previous_command) else 0.0
+
+
 class YawController:
     """One controller: its gains as the kernel takes them, its memory, input validation and
     the bumpless handover. The subclasses only choose the law."""
@@ -129,10 +137,7 @@ class YawController:
 
     def handover(self, previous_command: float | None) -> None:
         """Becoming active: start from the command in force, fade to our own law."""
-        if previous_command is not None and math.isfinite(previous_command):
-            self.s[S_OFFSET] = previous_command - self.s[S_RAW]
-        else:
-            self.s[S_OFFSET] = 0.0
+        take_over(self.s, math.nan if previous_command is None else float(previous_command))
 
 
 class PController(YawController):

@@ -28,10 +28,10 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import ReferenceParams
 
 from .gains import Design, LqgWeights
 from .linearize import LinearModel, linearize
-from .reference_model import ReferenceParams
 
 Array = NDArray[np.float64]
 __all__ = ["Design", "LqgWeights", "design", "error_system", "lqg_gains", "lqry", "zoh"]

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from acm_vehicle_model.reference_model import ReferenceParams
+
 from .design import (
     LqgWeights,
     error_system,
@@ -20,7 +22,6 @@ from .design import (
     p_loop,
 )
 from .linearize import LinearModel
-from .reference_model import ReferenceParams
 
 OMEGA = np.logspace(-1, 4, 600)
 P_GAINS = (0.7, 0.9, 1.1, 1.3)

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .reference_model import ReferenceParams
+from acm_vehicle_model.reference_model import ReferenceParams
 
 DESIGN_FORMAT = "acm-yaw-design-1"
 

@@ -10,7 +10,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from acm_vehicle_model.jit import kernel
+from .jit import kernel
 
 THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
 THESIS_TAU_R = 0.1  # s

@@ -1,0 +1,150 @@
+"""Every run metric, defined once: ``acm-sim run --json``, bags, sweeps, bench and
+``evaluate`` all call these functions on the recorded series (``series.COLUMNS``).
+
+Angles in the results are degrees, rates °/s, lengths m. "Over the run" means every exchange
+step recorded, step 0 included.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .chassis import to_wire
+from .corners import CORNERS, axle_angle, corner_forces, corner_geometry, corner_params
+from .params import VehicleParams
+from .series import COL
+from .tire import cornering_stiffness
+
+Array = npt.NDArray[np.float64]
+
+AXLES = (("front", ("fl", "fr")), ("rear", ("rl", "rr")))
+
+
+def yaw_rate_peak_deg_s(r: Array) -> float:
+    """Peak |Ψ̇| over the run [°/s] (true body yaw rate, not the gyro)."""
+    return math.degrees(float(np.max(np.abs(r))))
+
+
+def yaw_rate_error_rms_deg_s(r: Array, r_des: Array) -> float:
+    """RMS over every exchange step of the true Ψ̇ minus Ψ̇des [°/s] (thesis eq. 7.2's
+    reference; defined without a controller too)."""
+    return math.degrees(float(np.sqrt(np.mean((r - r_des) ** 2))))
+
+
+def rear_steer_peak_deg(rl: Array, rr: Array) -> float:
+    """Peak over the run of max(|δ_rl|, |δ_rr|) [°]."""
+    return math.degrees(float(max(np.max(np.abs(rl)), np.max(np.abs(rr)))))
+
+
+def front_steer_peak_deg(fl: Array, fr: Array) -> float:
+    """Peak |δf| over the run, δf the front axle's mean angle [°]."""
+    return math.degrees(float(np.max(np.abs(axle_angle(fl, fr)))))
+
+
+def beta_peak_deg(beta: Array) -> float:
+    """Peak |β| over the run [°]."""
+    return math.degrees(float(np.max(np.abs(beta))))
+
+
+def final_lateral_offset_m(y: Array) -> float:
+    """Y of the last step [m]."""
+    return float(y[-1])
+
+
+def path_deviation_max_m(x: Array, y: Array, x_ref: Array, y_ref: Array) -> float:
+    """Largest lateral distance [m] between a path and a reference path, at the same X."""
+    inside = (x >= x_ref[0]) & (x <= x_ref[-1])
+    return float(np.max(np.abs(y[inside] - np.interp(x[inside], x_ref, y_ref))))
+
+
+def steady_state_yaw_gain(t: Array, r: Array, delta_f: Array) -> float | None:
+    """Mean Ψ̇ over mean δf in the last second (the steady state of a step steer) [1/s];
+    None without front steer."""
+    final = t >= t[-1] - 1.0
+    mean_df = float(np.mean(delta_f[final]))
+    gain = float(np.mean(r[final]) / mean_df) if abs(mean_df) > 1e-9 else math.nan
+    return gain if math.isfinite(gain) else None
+
+
+def run_metrics(series: Array, r_des: Array) -> dict[str, float]:
+    """The per-run figures of ``acm-sim run --json`` (and of every sweep row) from the
+    recorded series and Ψ̇des per step."""
+    col = series.T
+    return {
+        "yaw_rate_peak_deg_s": yaw_rate_peak_deg_s(col[COL["r"]]),
+        "yaw_rate_error_rms_deg_s": yaw_rate_error_rms_deg_s(col[COL["r"]], r_des),
+        "rear_steer_peak_deg": rear_steer_peak_deg(col[COL["rl_steer_angle"]],
+                                                   col[COL["rr_steer_angle"]]),
+        "beta_peak_deg": beta_peak_deg(col[COL["beta"]]),
+        "front_steer_peak_deg": front_steer_peak_deg(col[COL["fl_steer_angle"]],
+                                                     col[COL["fr_steer_angle"]]),
+        "lateral_offset_m": final_lateral_offset_m(col[COL["Y"]]),
+    }
+
+
+def friction_use_peak(series: Array, mu: float) -> dict[str, float]:
+    """Peak Σ|F_y| / (μ ΣF_N) per axle: the share of the available friction in use."""
+    out: dict[str, float] = {}
+    for axle, pair in AXLES:
+        fy = sum(np.abs(series[:, COL[f"{c}_lateral_force"]]) for c in pair)
+        fn = sum(series[:, COL[f"{c}_normal_force"]] for c in pair)
+        out[axle] = float(np.max(fy / (mu * fn)))
+    return out
+
+
+def slip_angles(series: Array, params: VehicleParams) -> Array:
+    """α per step and corner (FL..RR) [rad], recomputed with the corner modules' own code."""
+    geoms = [corner_geometry(params, c) for c in CORNERS]
+    packs = [corner_params(params, g) for g in geoms]
+    x = series[:, COL["X"]:COL["r"] + 1]
+    out = np.empty((len(x), len(CORNERS)))
+    for k, row in enumerate(x):
+        state = to_wire(k, tuple(row.tolist()))
+        for i, (c, g) in enumerate(zip(CORNERS, geoms, strict=True)):
+            delta = float(series[k, COL[f"{c.label}_steer_angle"]])
+            out[k, i] = corner_forces(params, g, state, delta, packs[i]).slip_angle
+    return out
+
+
+def linear_demand_peak(series: Array, params: VehicleParams, mu: float) -> dict[str, float]:
+    """Peak Σ K|α| / (μ ΣF_N) per axle: the force a linear tire would need for the slip it
+    runs at, over what friction allows. Above 1 the slip asks for more than μ·F_N: the axle
+    is at its friction limit (its force saturates on the Magic-Formula curve)."""
+    alpha = slip_angles(series, params)
+    out: dict[str, float] = {}
+    for axle, pair in AXLES:
+        need = np.zeros(len(alpha))
+        fn_sum = np.zeros(len(alpha))
+        for c in pair:
+            i = next(j for j, corner in enumerate(CORNERS) if corner.label == c)
+            fn = series[:, COL[f"{c}_normal_force"]]
+            stiffness = np.array([cornering_stiffness(params.tire, f) for f in fn])
+            need += stiffness * np.abs(alpha[:, i])
+            fn_sum += fn
+        out[axle] = float(np.max(need / (mu * fn_sum)))
+    return out
+
+
+# The thesis's evaluation (section 7.4): key, table header.
+EVALUATION_COLUMNS = (
+    ("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("yaw_rate_error_rms_deg_s", "RMS ΔΨ̇ °/s"),
+    ("beta_peak_deg", "peak |β| °"), ("rear_steer_peak_deg", "peak |δr| °"),
+    ("path_deviation_max_m", "path dev m"), ("final_y_m", "final Y m"))
+
+
+def evaluation_metrics(r: Array, r_des: Array, beta: Array, rl: Array, rr: Array, x: Array,
+                       y: Array, reference: tuple[Array, Array] | None) -> dict[str, float]:
+    """The evaluation row of one run; ``reference``: the (X, Y) path deviations are
+    measured against (none for the reference run itself)."""
+    return {
+        "yaw_rate_peak_deg_s": yaw_rate_peak_deg_s(r),
+        "yaw_rate_error_rms_deg_s": yaw_rate_error_rms_deg_s(r, r_des),
+        "beta_peak_deg": beta_peak_deg(beta),
+        "rear_steer_peak_deg": rear_steer_peak_deg(rl, rr),
+        "path_deviation_max_m": 0.0 if reference is None else path_deviation_max_m(
+            x, y, *reference),
+        "final_y_m": final_lateral_offset_m(y),
+    }

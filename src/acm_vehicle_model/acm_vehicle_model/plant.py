@@ -1,0 +1,69 @@
+"""The plant behind the lockstep step: the body the corner modules stand on.
+
+What the lockstep step needs of a plant (``Plant``): out, the state each corner answers for
+(``corner_inputs``); in, the four corners' loads of step k, held over the exchange step
+(zero-order hold); then one exchange step of integration. ``RigidBodyPlant`` is the thesis's
+chapter-5 body on compiled kernels; the compiled engine (``acm_vehicle_sim.engine``) calls the
+very kernels it calls (``corner_inputs``, ``rk4_into``), so both paths integrate the same bits.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from .chassis import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
+from .chassis import specific_force as _specific_force
+from .geometry import Vec3
+from .params import VehicleParams
+from .wire import ChassisState
+
+Array = npt.NDArray[np.float64]
+
+
+class Plant(Protocol):
+    step: int
+
+    @property
+    def state(self) -> Array:
+        """The body's 12 states of the current step (what the digest covers)."""
+
+    def corner_inputs(self) -> ChassisState:
+        """The state of the current step as the corner modules receive it."""
+
+    def integrate(self, loads: Array) -> None:
+        """Advance one exchange step with the corners' (δ, F_N, F_y) rows (4, 3) held."""
+
+    def specific_force(self, loads: Array) -> Vec3:
+        """What an accelerometer at the CG reads with ``loads`` acting [m/s²]."""
+
+
+class RigidBodyPlant:
+    """The thesis's 3-D rigid body (chapter 5), RK4 with ``physics_substeps`` per step."""
+
+    def __init__(self, params: VehicleParams) -> None:
+        self.packed = chassis_params(params)
+        self.dt = params.simulation.dt
+        self.substeps = params.simulation.physics_substeps
+        self.x = np.array(initial_state(params))  # float64, little-endian like the digest
+        self.step = 0
+        self._forces = np.empty((4, 3))
+        self._scratch = np.empty((5, N_STATES))
+
+    @property
+    def state(self) -> Array:
+        return self.x
+
+    def corner_inputs(self) -> ChassisState:
+        position, orientation, velocity, omega = corner_inputs(self.x)
+        return ChassisState(self.step, position, orientation, velocity, omega)
+
+    def integrate(self, loads: Array) -> None:
+        rk4_into(self.packed, self.x, loads, self.dt, self.substeps, self._forces,
+                 self._scratch)
+        self.step += 1
+
+    def specific_force(self, loads: Array) -> Vec3:
+        return _specific_force(self.packed, self.x, loads)

@@ -1,0 +1,61 @@
+"""The recorded series: one row per exchange step, the same layout in every path.
+
+Columns: t, the 12 body states, β, then per corner (FL, FR, RL, RR) its reported steer
+angle, normal force and lateral force. The digest of a run is SHA-256 over the body states
+(12 float64, little-endian) of every row, in order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .chassis import N_STATES, STATE_NAMES
+from .corners import CORNERS
+from .jit import kernel
+
+CORNER_FIELDS = ("steer_angle", "normal_force", "lateral_force")
+COLUMNS: tuple[str, ...] = (
+    "t", *STATE_NAMES, "beta",
+    *(f"{c.label}_{f}" for c in CORNERS for f in CORNER_FIELDS),
+)
+COL = {name: i for i, name in enumerate(COLUMNS)}
+N_COLUMNS = len(COLUMNS)
+STATES = slice(1, 1 + N_STATES)  # the body-state columns
+
+
+@kernel
+def record_row(row: npt.NDArray[np.float64], time_s: float, x: npt.NDArray[np.float64],
+               loads: npt.NDArray[np.float64]) -> None:
+    """One row: t, the state, β = atan(vy / vx) (thesis eq. 6.1), then the (4, 3) corner
+    loads (δ, F_N, F_y) row by row."""
+    row[0] = time_s
+    row[1:1 + N_STATES] = x
+    row[1 + N_STATES] = math.atan2(x[7], x[6])
+    for i in range(4):
+        for j in range(3):
+            row[2 + N_STATES + 3 * i + j] = loads[i, j]
+
+
+class Digest:
+    """SHA-256 over body states fed step by step (or many rows at once)."""
+
+    def __init__(self) -> None:
+        self._hash = hashlib.sha256()
+
+    def add(self, states: npt.NDArray[np.float64]) -> None:
+        """Feed one state (12,) or rows of states (n, 12)."""
+        self._hash.update(np.ascontiguousarray(states, dtype="<f8").data)
+
+    def hexdigest(self) -> str:
+        return self._hash.hexdigest()
+
+
+def series_digest(series: npt.NDArray[np.float64]) -> str:
+    """The digest of a recorded series (rows of ``COLUMNS``)."""
+    digest = Digest()
+    digest.add(series[:, STATES])
+    return digest.hexdigest()
