@@ -12,7 +12,7 @@
   whole list on the event thread, every time. Heartbeats every 50 ms keep the list at ~10
   samples per reader, and a 50 ms suppression lets the event fire about once per burst.
   A sample lost on the way (SHM port overflow) is repaired within ~0.1 s instead of ~3 s.
-  Measured with `acm-sim bench` (README, Performance).
+  Measured with `acm-sim bench` (docs/performance.md).
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="acm_sim_writer" is_default_profile="true">
