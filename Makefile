@@ -104,8 +104,8 @@ CORE_MODULES := $(filter-out %/ros_io.py %/graph_guard.py,\
 	calibrate.py launcher.py linear_sim.py engine.py commonroad_mb.py sweep.py warmup.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py reference_model.py gains.py \
 	design.py controllers.py) \
-	$(addprefix bag_tools/bag_tools/,bag_writer.py scan.py salvage.py bag_reader.py topics.py \
-	analysis.py report.py cli.py completeness.py)
+	$(addprefix bag_tools/bag_tools/,storage.py qos.py write_queue.py recorder.py typestore.py \
+	scan.py salvage.py bag_reader.py topics.py analysis.py report.py cli.py completeness.py)
 
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)

@@ -34,7 +34,8 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Nodetype
 
 from acm_vehicle_sim.launcher import NodeSpec, domain_id, ros_environment, shm_cleaned
-from bag_tools.bag_writer import BagRecorder, make_qos
+from bag_tools.qos import make_qos
+from bag_tools.recorder import BagRecorder
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 DT_NS = 5_000_000  # 200 Hz
@@ -630,7 +631,7 @@ def test_full_disk_mid_run_stops_the_recorder_with_one_line_and_a_salvageable_ba
 def test_storage_error_abandons_the_bag_at_its_last_flush(tmp_path: Path, storage: str) -> None:
     """In-process, on a real full file system: BagRecorder raises BagWriteError (one line,
     the file, the OS error) and leaves a bag that salvage recovers up to the last flush."""
-    from bag_tools.bag_writer import BagWriteError
+    from bag_tools.recorder import BagWriteError
 
     with small_fs(tmp_path / "disk", "1536k") as mounted:
         if not mounted:

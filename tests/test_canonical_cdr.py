@@ -4,7 +4,7 @@ only, decodes, and re-serialising each message gives back the recorded bytes.
 On the wire, Fast DDS pads a delivered message with up to 3 zero bytes to a multiple of 4
 (the per-step messages already are one), and rcl's own lifecycle events carry stale padding
 bytes: the recorder drops the transport's padding and rewrites rcl's events
-(``bag_writer.canonical_cdr``), and keeps everything else as received — so the check here is
+(``typestore.canonical_cdr``), and keeps everything else as received — so the check here is
 exact and still sees a publisher of ours that sends stale padding (``/diagnostics`` did).
 """
 

@@ -23,9 +23,9 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 
 from . import completeness
-from .bag_writer import typestore
 from .completeness import Completeness
 from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
+from .typestore import typestore
 
 __all__ = ["BagError", "bag_completeness", "custom_data", "metadata", "open_reader",
            "read_messages", "storage", "summarize_bag", "topic_names"]

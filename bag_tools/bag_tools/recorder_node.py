@@ -13,7 +13,7 @@ still arrives), keep-last 1000; a publisher that offers less makes it re-subscri
 
 Bag timestamps are the receive time (wall clock, ns, taken in the callback: the EventsExecutor
 gives no message info), as rosbag2 does; the analysis tools use the header stamps (sim time).
-The callback only queues ``(topic, receive time, bytes)`` (``bag_writer.ReceiveQueue``); the
+The callback only queues ``(topic, receive time, bytes)`` (``write_queue.ReceiveQueue``); the
 queue goes to the bag in one batch every 0.1 s and at each flush.
 metadata.yaml keeps each topic's RIHS01 type hash (from the publisher) and the publishers'
 offered QoS. ``flush_period`` (s): the bag is flushed (MCAP chunk closed / sqlite3 committed)
@@ -29,7 +29,7 @@ custom data at open (``acm.expected_steps``, ``acm.expected_topics``), the verdi
 exits 5.
 Storage errors (disk full, ...): one line naming the file, the bag is abandoned as it was at
 the last flush (``bag-tools salvage`` recovers it), exit 2. At start, less than
-``bag_writer.MIN_FREE_BYTES`` free or a bag_path that cannot be created: one line, exit 2.
+``recorder.MIN_FREE_BYTES`` free or a bag_path that cannot be created: one line, exit 2.
 ``ready_node`` (default empty): once the subscriptions of ``ready_topics`` (default: what chassis,
 corners and driver publish from step 0) have all matched a publisher, a node of that name is
 created — put it in the chassis's ``expected_nodes`` and the run starts only then.
@@ -59,22 +59,15 @@ from rclpy.subscription import Subscription
 from acm_vehicle_model import ros_io
 
 from . import completeness
-from .bag_writer import (
-    BYTES_PER_STEP,
-    MIN_FREE_BYTES,
-    ROS_INTERNAL_TOPICS,
-    STORAGES,
-    BagRecorder,
-    BagWriteError,
-    ReceiveQueue,
-    SubscriptionQos,
-    canonical_cdr,
-    make_qos,
-    subscription_qos,
-    typestore,
-)
+from .qos import SubscriptionQos, make_qos, subscription_qos
+from .recorder import BYTES_PER_STEP, MIN_FREE_BYTES, BagRecorder, BagWriteError
+from .storage import STORAGES
 from .topics import codec_topics, contract_topics, startup_topics
+from .typestore import canonical_cdr, typestore
+from .write_queue import ReceiveQueue
 
+# Topics of every ROS graph that say nothing about the run (recorded only on request).
+ROS_INTERNAL_TOPICS = frozenset({"/rosout", "/parameter_events"})
 # Topics whose messages rcl serialises itself (not our code): the recorder rewrites them.
 RCL_SERIALISED = "/transition_event"
 CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
@@ -109,7 +102,7 @@ class RecorderNode(Node):
         super().__init__("recorder")
         self.subs: dict[str, tuple[Subscription, SubscriptionQos, str]] = {}
         # Written as received (canonical and 4-byte aligned on the wire); every other topic
-        # loses the transport's padding (bag_writer.canonical_cdr).
+        # loses the transport's padding (typestore.canonical_cdr).
         self.raw_topics = codec_topics()
         self.ignored: set[str] = set()
         self.bag: BagRecorder | None = None

@@ -21,9 +21,10 @@ from pathlib import Path
 from typing import Any
 
 from . import completeness
-from .bag_writer import BagRecorder, BagWriteError, typestore
 from .completeness import Completeness
+from .recorder import BagRecorder, BagWriteError
 from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
+from .typestore import typestore
 
 # --- the whole bag --------------------------------------------------------------------------
 

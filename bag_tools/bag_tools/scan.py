@@ -37,7 +37,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 from ruamel.yaml import YAML
 
-from .bag_writer import CUSTOM_DATA_RECORD
+from .storage import CUSTOM_DATA_RECORD
 
 
 class BagError(Exception):
