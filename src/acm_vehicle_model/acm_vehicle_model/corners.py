@@ -1,12 +1,9 @@
 """Corner geometry and the per-corner force computation shared by the corner modules and the
 fully coupled reference model (thesis sections 5.3–5.5).
 
-Slip angles use the rigid-body velocity of each contact point, v_i = v + ω × r_i. The thesis
-prints vx1..vx4 as vx ± √(a²+c²)·sin(atan(c/a))·Ψ̇ (front) and vx ± √(b²+c²)·cos(atan(c/b))·Ψ̇
-(rear), i.e. vx + c·Ψ̇ for the left front wheel and vx + b·Ψ̇ for the left rear: the correct
-values are vx − c·Ψ̇ for both left wheels (inner wheels of a left turn are slower) and
-vx + c·Ψ̇ for the right ones. Its rear slip angles α3,4 = −δ3,4 − atan(·) use a rear steering
-angle of opposite sign; here every δ_i is the rotation of wheel i about the body z axis.
+Slip angles use the rigid-body velocity of each contact point, v_i = v + ω × r_i; every δ_i
+is the rotation of wheel i about the body z axis. Where the thesis's signs differ (its wheel
+speeds vx1..vx4 and rear slip angles): docs/model.md#sign-conventions.
 """
 
 from __future__ import annotations

@@ -4,12 +4,7 @@ Each node gets the safe DDS defaults and a ROS_DOMAIN_ID that no other run on th
 holds (an advisory file lock per domain id), unless the caller overrides them. Logs of every
 node go to the run directory.
 
-Why SUBNET and not LOCALHOST: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, rmw_fastrtps_cpp
-(Jazzy) replaces the built-in transports by SHM *plus a UDPv4 transport* (bound to 0.0.0.0)
-for its 127.0.0.1 static peer, whatever FASTDDS_BUILTIN_TRANSPORTS says: every process then
-opens five UDP sockets (measured; see tests/test_graph.py). With the range left at SUBNET,
-Fast DDS keeps its built-in transports, which FASTDDS_BUILTIN_TRANSPORTS=SHM restricts to
-shared memory: discovery and data never touch a socket, so nothing can leave the machine.
+Why SUBNET and not LOCALHOST, and why shared memory only: docs/graph.md#why-not-localhost.
 """
 
 from __future__ import annotations
