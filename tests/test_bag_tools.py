@@ -218,6 +218,30 @@ def test_mcap_bag_opens_with_rosbags_and_mcap_and_every_message_decodes(
     assert counts == {t: len(v) for t, v in messages.items()}
 
 
+def test_sweep_run_and_bag_metrics_agree_bit_for_bit(mcap_run: Recording) -> None:
+    """One definition per metric: the graph run's summary, its bag and a sweep row of the
+    same scenario give the same floats (no tolerance)."""
+    from acm_vehicle_model.metrics import run_metrics
+    from acm_vehicle_sim import sweep
+    from driver_scenarios.manoeuvres import get
+
+    proc = bag_tools("metrics", str(mcap_run.bag), "--json")
+    assert proc.returncode == 0, proc.stderr
+    from_bag = json.loads(proc.stdout)
+    run = mcap_run.result
+    summary = run.summarize()
+    p = run.params
+    swept = sweep.sweep(p, get("lane_change"), [sweep.Scenario(
+        p.environment.friction_coefficient, p.simulation.speed, None)], duration=3.0)
+    assert swept.digest(0) == run.digest
+    rows = swept.metrics()
+    keys = list(run_metrics(run.series, run.yaw_rate_desired()))
+    assert {"rear_steer_peak_deg", "yaw_rate_error_rms_deg_s"} <= set(keys)
+    for key in keys:
+        assert from_bag[key] == summary[key] == float(rows[key][0]), key
+    assert from_bag["yaw_rate_error_rms_deg_s"] > 0.0  # defined without a controller
+
+
 def test_metrics_from_the_bag_equal_the_runs_summary(mcap_run: Recording) -> None:
     proc = bag_tools("metrics", str(mcap_run.bag), "--json")
     assert proc.returncode == 0, proc.stderr
