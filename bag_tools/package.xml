@@ -8,8 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>acm_vehicle_model</exec_depend>
-  <exec_depend>acm_vehicle_sim</exec_depend>
-  <exec_depend>yaw_controller</exec_depend>
+  <exec_depend>driver_scenarios</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosidl_runtime_py</exec_depend>
   <!-- PyPI (requirements.txt); rosdep key python3-rosbags where available -->

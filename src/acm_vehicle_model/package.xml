@@ -3,7 +3,7 @@
 <package format="3">
   <name>acm_vehicle_model</name>
   <version>0.1.0</version>
-  <description>Pure-Python vehicle model core and vehicle parameters for the ACM simulator.</description>
+  <description>The pure core of the ACM simulator (vehicle model, parameters, lockstep kernels, results and metrics), the graph protocol (protocol/) and the node runtime (shell/).</description>
   <maintainer email="acm@example.invalid">ACM project</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,7 +11,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- ros_io.py: the thin ROS layer shared by the nodes -->
+  <!-- protocol/ and shell/ only: the core imports no ROS package -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -11,8 +11,7 @@
   <exec_depend>acm_corner_modules</exec_depend>
   <exec_depend>driver_scenarios</exec_depend>
   <exec_depend>yaw_controller</exec_depend>
-  <!-- `acm-sim run` also starts bag_tools' recorder, resolved through the ament index at run
-       time; not declared here because bag_tools depends on this package (no cycles). -->
+  <exec_depend>bag_tools</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
