@@ -25,8 +25,8 @@ PACKAGES = {
 # Bottom to top; a module may import from its own layer and the ones below.
 LAYERS = ("core", "protocol", "bags", "shell", "tools")
 # acm_vehicle_sim is the tools package but for these pure modules (the engine and its users).
-SIM_CORE = {"chassis_sim", "engine", "inprocess", "sweep", "linear_sim", "commonroad_mb",
-            "calibrate"}
+SIM_CORE = {"chassis_sim", "engine", "lockstep", "inprocess", "sweep", "linear_sim",
+            "commonroad_mb", "calibrate"}
 ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "builtin_interfaces",
                 "std_msgs", "sensor_msgs", "geometry_msgs", "nav_msgs", "rosgraph_msgs",
                 "lifecycle_msgs", "diagnostic_msgs", "rcl_interfaces"}
@@ -178,7 +178,7 @@ def test_the_core_names_no_ros_package() -> None:
 @pytest.mark.parametrize("wanted", ["core"])
 def test_the_pure_core_imports_without_rclpy(wanted: str) -> None:
     pure = sorted(m for m in MODULES if layer(m) == wanted)
-    assert "acm_vehicle_model.lockstep" in pure or "acm_vehicle_model.plant" in pure
+    assert {"acm_vehicle_sim.lockstep", "acm_vehicle_model.plant"} <= set(pure)
     blocked = "; ".join(f"sys.modules[{p!r}] = None" for p in sorted(ROS_PACKAGES))
     code = (f"import importlib, sys; {blocked}\n"
             f"for m in {pure!r}: importlib.import_module(m)\n"

@@ -1,13 +1,10 @@
 """The lockstep exchange of N vehicles, compiled: what ``simulate`` and the batch sweeps run.
 
-Every vehicle runs the lockstep step of docs/architecture.md in the graph's order: each
-phase is the kernel the node of that role calls — ``corner_step`` (corner modules),
-``take_over`` and ``control_step`` (yaw controllers), ``gyro_reading`` and the plant's
-``corner_inputs``/``rk4_into`` (chassis, ``RigidBodyPlant``) — and each corner's angle is
-read as it comes off the wire (``steer_angle_on_wire``), so a vehicle here computes the bits
-a node graph computes (tests compare the digests). Vehicles are independent and run in
-parallel over the cores (``prange``); the per-step loop allocates nothing but the LQG
-estimate update.
+Every vehicle runs ``lockstep.exchange_step`` — the kernels the nodes call, in the graph's
+order — between the plant's ``corner_inputs`` and its integration (``rk4_into``, the kernels
+of ``RigidBodyPlant``), so a vehicle here computes the bits a node graph computes (tests
+compare the digests). Vehicles are independent and run in parallel over the cores
+(``prange``); the per-step loop allocates nothing but the LQG estimate update.
 
 What the graph has and this loop leaves out: the watchdogs. In-process every command arrives
 on time, so the command in force is always the one of the previous step (a rear corner that
@@ -28,21 +25,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from acm_corner_modules.corner_module import corner_step
-from acm_vehicle_model.actuator import saturate_command
 from acm_vehicle_model.chassis import N_STATES, corner_inputs, rk4_into
-from acm_vehicle_model.corners import axle_angle
-from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.jit import kernel, parallel_kernel, prange
 from acm_vehicle_model.series import N_COLUMNS, record_row
-from yaw_controller.controllers import control_step, take_over
 
-from .chassis_sim import gyro_reading
+from .lockstep import N_CONTROL, exchange_step
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂.
-N_CONTROL = 5
 
 
 @dataclass
@@ -141,7 +131,8 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 ad: Array, bd: Array, lq: Array, beta_row: Array, ref: Array,
                 handovers: IntArray, dt_ns: int, substeps: int, series: Array,
                 control: Array) -> None:
-    """One vehicle's whole run, in the exchange order of ``inprocess``."""
+    """One vehicle's whole run: the plant (``RigidBodyPlant``'s kernels) around
+    ``exchange_step``."""
     steps = front.shape[0] - 1
     dt = dt_ns * 1e-9
     x = x0.copy()
@@ -149,7 +140,6 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     commands = np.zeros(4)
     stuck = np.full(4, math.nan)
     loads = np.zeros((4, 3))
-    fn = fy = 0.0
     forces = np.empty((4, 3))
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
@@ -160,46 +150,12 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     active = -1
     h = 0
     for k in range(steps + 1):
-        # Corners (corner_step, as each corner node): actuator over [t_{k-1}, t_k] with the
-        # command in force, then the forces for the state of step k; the chassis and the
-        # controllers read each angle as it comes off the wire.
-        position, orientation, velocity, omega = corner_inputs(x)
-        for i in range(4):
-            angles[i], stuck[i], fn, fy = corner_step(
-                k, k > 0, angles[i], stuck[i], commands[i], fault_kind[i], fault_value[i],
-                fault_step[i], actuators[i, 0], actuators[i, 1], actuators[i, 2], corners[i],
-                position, orientation, velocity, omega)
-            loads[i, 0], loads[i, 1], loads[i, 2] = steer_angle_on_wire(angles[i]), fn, fy
+        h, active = exchange_step(
+            k, corner_inputs(x), x[11], yaw_noise[k], front[k], corners, actuators,
+            fault_kind, fault_value, fault_step, angles, stuck, commands, loads, law,
+            n_estimate, p_gain, ad, bd, lq, beta_row, ref, z, mem, last, have_last,
+            handovers, h, active, control[k])
         record_row(series[k], (k * dt_ns) * 1e-9, x, loads)
-        # Controllers (take_over and control_step, as each controller node): hand over where
-        # scheduled, then every controller steps (hot standby).
-        while h < handovers.shape[0] and handovers[h, 0] == k:
-            new, previous = handovers[h, 1], handovers[h, 2]
-            take_over(mem[new], last[previous] if previous >= 0 and have_last[previous]
-                      else math.nan)
-            active = new
-            h += 1
-        rear_angle = axle_angle(loads[2, 0], loads[3, 0])
-        yaw_rate = gyro_reading(x[11], yaw_noise[k])
-        for c in range(n_ctrl):
-            m = n_estimate[c]
-            command, desired, error, beta = control_step(
-                law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
-                z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3], yaw_rate,
-                front[k], rear_angle)
-            last[c] = command
-            have_last[c] = True
-            if c == active:
-                control[k, 0] = c
-                control[k, 1], control[k, 2], control[k, 3] = command, desired, error
-                control[k, 4] = beta
         if k == steps:
             break
-        # Plant (RigidBodyPlant.integrate, as the chassis node): loads held over the step.
         rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
-        # The commands of step k, in force from step k+1 (saturated as CornerModule does).
-        for i in range(2):
-            commands[i] = saturate_command(front[k], actuators[i, 2])
-        if active >= 0:
-            for i in range(2, 4):
-                commands[i] = saturate_command(last[active], actuators[i, 2])

@@ -52,7 +52,7 @@ def grid(n: int, *, mu_range: tuple[float, float] = (0.07, 1.0)) -> list[Scenari
 class SweepResult:
     scenarios: list[Scenario]
     series: np.ndarray  # (N, steps + 1, len(COLUMNS)), as RunResult.series
-    control: np.ndarray  # (N, steps + 1, engine.N_CONTROL); NaN where no controller acts
+    control: np.ndarray  # (N, steps + 1, lockstep.N_CONTROL); NaN where no controller acts
     front: np.ndarray  # (steps + 1,) the driver's δf, the same for every scenario
     sim_time_s: float  # per scenario
     pack_time_s: float  # building the inputs (designs excluded: see design_time_s)
