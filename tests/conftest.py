@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-import math
 import sys
 import time
 from collections.abc import Iterator
@@ -11,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from acm_vehicle_sim import cli
-from acm_vehicle_sim.launcher import Graph, NodeSpec, domain_id, ros_environment
+from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -31,10 +28,6 @@ def no_fast_dds_files_left() -> Iterator[None]:
               f"{sorted(removed)}", file=sys.stderr)
 
 
-def run_args(*argv: str, out: Path) -> argparse.Namespace:
-    return cli.build_parser().parse_args(["run", *argv, "--out", str(out)])
-
-
 @pytest.fixture
 def graph(tmp_path: Path) -> Iterator[Graph]:
     """An empty graph on a domain id of its own; every process is stopped afterwards."""
@@ -44,34 +37,3 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             yield g
         finally:
             g.stop()
-
-
-def specs_for(config: cli.RunConfig, args: argparse.Namespace, result: Path) -> list[NodeSpec]:
-    return cli.node_specs(config, args, result)
-
-
-def _floats(value: object) -> Iterator[float]:
-    if isinstance(value, float):
-        yield value
-    elif isinstance(value, list | tuple):
-        for v in value:
-            yield from _floats(v)
-    elif hasattr(value, "__dataclass_fields__"):
-        for name in value.__dataclass_fields__:
-            yield from _floats(getattr(value, name))
-    elif hasattr(value, "dtype") and value.dtype.kind == "f":
-        yield from (float(v) for v in value.ravel())  # type: ignore[attr-defined]
-
-
-def assert_bag_sane(bag: Path) -> int:
-    """The run's bag opens, every message decodes and no published number is non-finite."""
-    from bag_tools.bag_reader import read_messages
-
-    count = 0
-    for topic, _, msg in read_messages(bag):
-        bad = [v for v in _floats(msg) if not math.isfinite(v)]
-        # Imu.orientation_covariance[0] = -1 is finite; only NaN/inf are faults.
-        assert not bad, f"{topic}: non-finite value in {msg}"
-        count += 1
-    assert count > 0
-    return count

@@ -23,7 +23,7 @@ from rosbags.typesys.store import Typestore
 from acm_vehicle_model import contract
 from acm_vehicle_sim import cli
 
-from .conftest import run_args
+from ..helpers import run_args
 
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 

@@ -13,7 +13,7 @@ from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.results import COL
 
-from .conftest import assert_bag_sane, run_args
+from ..helpers import assert_bag_sane, run_args
 
 
 @pytest.fixture(scope="module")

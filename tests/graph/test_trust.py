@@ -24,7 +24,7 @@ from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
 
-from .conftest import assert_bag_sane, run_args
+from ..helpers import assert_bag_sane, run_args
 
 
 def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:

@@ -24,7 +24,7 @@ from acm_vehicle_sim.launcher import (
     shm_cleaned,
 )
 
-from .conftest import run_args
+from ..helpers import run_args
 
 
 def acm_sim(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -218,7 +218,7 @@ def test_a_disk_that_fills_during_a_run_ends_it_with_one_line_and_a_salvageable_
         tmp_path: Path) -> None:
     from bag_tools.salvage import salvage
 
-    from .test_bag_integrity import small_fs
+    from ..bags.test_bag_integrity import small_fs
 
     with small_fs(tmp_path / "disk", "1536k") as mounted:
         if not mounted:

@@ -29,7 +29,7 @@ from acm_vehicle_sim.launcher import (
     wait_for,
 )
 
-from .conftest import assert_bag_sane, run_args
+from ..helpers import assert_bag_sane, run_args
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),

@@ -35,7 +35,7 @@ from acm_vehicle_sim.launcher import (
 from acm_vehicle_sim.results import RunResult
 from bag_tools.bag_reader import decode
 
-from .conftest import run_args
+from ..helpers import run_args
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/driver/front_steer_cmd",
