@@ -1,4 +1,4 @@
-"""Shared helpers for the graph tests: they start the real node processes over DDS."""
+"""Fixtures shared by the test folders (helpers are in helpers.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment
+from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment, shm_cleaned
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -37,3 +37,14 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             yield g
         finally:
             g.stop()
+
+
+@pytest.fixture
+def ros_context(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """This process's ROS environment on a domain id of its own, for nodes made in-process
+    (the shared memory they leave is removed afterwards)."""
+    with domain_id() as domain, shm_cleaned():
+        for key, value in ros_environment(domain).items():
+            if key.startswith(("FASTDDS_", "ROS_")):
+                monkeypatch.setenv(key, value)
+        yield

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import subprocess
 from collections.abc import Iterator
 from pathlib import Path
+
+from rosbags.rosbag2 import Reader
 
 from acm_vehicle_sim import cli
 
@@ -13,6 +17,45 @@ from acm_vehicle_sim import cli
 def run_args(*argv: str, out: Path) -> argparse.Namespace:
     """The parsed arguments of `acm-sim run ARGV --out OUT`."""
     return cli.build_parser().parse_args(["run", *argv, "--out", str(out)])
+
+
+def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["acm-sim", *argv], capture_output=True, text=True, timeout=timeout)
+
+
+def bag_tools(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["bag-tools", *argv], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def one_error_line(proc: subprocess.CompletedProcess[str]) -> str:
+    """The one line a refusing `bag-tools` printed (exit 2, no traceback)."""
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bag-tools: error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+def bag_custom(bag: Path) -> dict[str, str]:
+    with Reader(bag) as reader:
+        return dict(reader.storage.metadata.custom or {})  # type: ignore[attr-defined]
+
+
+@contextlib.contextmanager
+def small_fs(mount: Path, size: str, read_only: bool = False) -> Iterator[bool]:
+    """A tmpfs of ``size`` at ``mount`` (False if this process may not mount one)."""
+    mount.mkdir()
+    opts = f"size={size}" + (",ro" if read_only else "")
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(mount)],
+                          capture_output=True, check=False)
+    if proc.returncode != 0:
+        yield False
+        return
+    try:
+        yield True
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
 def _floats(value: object) -> Iterator[float]:

@@ -10,8 +10,6 @@ import pytest
 
 from acm_vehicle_model import params as vp
 from acm_vehicle_sim.evaluation import linear_vs_nonlinear
-from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
-from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design, error_system, lqg_gains, lqg_loop, lqry, p_loop
 from yaw_controller.gains import Design, LqgWeights
 from yaw_controller.linearize import linearize
@@ -80,33 +78,3 @@ def test_design_file_round_trip(tmp_path: Path) -> None:
         Design.load(tmp_path / "bad.json")
 
 
-@pytest.fixture(scope="module")
-def ice_runs() -> dict[str, dict]:
-    gains = design(PARAMS)
-    ice = PARAMS.with_overrides(mu=0.07)
-    return {name: simulate(RunConfig(ice, LaneChange(), 10.0, controller=name,
-                                     design=gains)).summarize()
-            for name in (None, "p", "lqg")}
-
-
-def test_controllers_cut_the_yaw_error_on_ice_with_small_rear_steer(ice_runs) -> None:  # type: ignore[no-untyped-def]
-    none = ice_runs[None]["yaw_rate_error_rms_deg_s"]
-    for name in ("p", "lqg"):
-        run = ice_runs[name]
-        assert run["yaw_rate_error_rms_deg_s"] <= 0.5 * none
-        assert run["rear_steer_peak_deg"] <= 0.5
-    p, lqg = ice_runs["p"]["yaw_rate_error_rms_deg_s"], ice_runs["lqg"]["yaw_rate_error_rms_deg_s"]
-    assert 0.5 < p / lqg < 2.0  # similar, the thesis's finding
-
-
-def test_hot_swap_in_process_is_bumpless() -> None:
-    gains = design(PARAMS)
-    ice = PARAMS.with_overrides(mu=0.07)
-    for handover in (0.1, 0.0):  # with and without the fade of the command offset
-        run = simulate(RunConfig(ice, LaneChange(), 10.0, controller="p",
-                                 swaps=(Swap(4.0, "lqg"),), design=gains,
-                                 handover_time=handover))
-        t, active, cmd = run.control[:, 0], run.control[:, 1], run.control[:, 2]
-        k = int(np.argmax(active > 0))
-        assert t[k] == pytest.approx(4.0)
-        assert np.degrees(abs(cmd[k] - cmd[k - 1])) <= 0.05

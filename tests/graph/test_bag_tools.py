@@ -35,7 +35,7 @@ from acm_vehicle_sim.launcher import (
 from acm_vehicle_sim.results import RunResult
 from bag_tools.bag_reader import decode
 
-from ..helpers import run_args
+from ..helpers import bag_tools, run_args
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/driver/front_steer_cmd",
@@ -136,11 +136,6 @@ def _storage_bytes(bag: Path) -> int:
     """Size of the storage file (.mcap / .db3; not the sqlite journal)."""
     files = [*bag.glob("*.mcap"), *bag.glob("*.db3")] if bag.is_dir() else []
     return sum(f.stat().st_size for f in files)
-
-
-def bag_tools(*argv: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["bag-tools", *argv], capture_output=True, text=True,
-                          timeout=timeout)
 
 
 def read_all(bag: Path) -> dict[str, list[tuple[int, int, Any]]]:

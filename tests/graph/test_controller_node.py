@@ -12,7 +12,6 @@ import pytest
 import rclpy
 
 from acm_vehicle_model.params import load
-from acm_vehicle_sim.launcher import domain_id, ros_environment, shm_cleaned
 from yaw_controller.controller_node import JOIN_SETTLE_TIME, YawControllerNode
 from yaw_controller.design import design
 
@@ -20,29 +19,24 @@ INPUTS = ("r", "front", "rl", "rr")
 
 
 @contextlib.contextmanager
-def node_with(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-              *params: str) -> Iterator[YawControllerNode]:
-    """A configured controller node (``-p`` ``params``) on a domain of its own."""
+def node_with(tmp_path: Path, *params: str) -> Iterator[YawControllerNode]:
+    """A configured controller node (``-p`` ``params``) in this process (see ros_context)."""
     design_file = tmp_path / "design.json"
     design(load(None)).save(design_file)
-    with domain_id() as domain, shm_cleaned():
-        for key, value in ros_environment(domain).items():
-            if key.startswith(("FASTDDS_", "ROS_")):
-                monkeypatch.setenv(key, value)
-        args = ["--ros-args", "-p", f"design_file:={design_file}"]
-        rclpy.init(args=[*args, *(part for p in params for part in ("-p", p))])
-        node = YawControllerNode()
-        try:
-            node.trigger_configure()
-            yield node
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
+    args = ["--ros-args", "-p", f"design_file:={design_file}"]
+    rclpy.init(args=[*args, *(part for p in params for part in ("-p", p))])
+    node = YawControllerNode()
+    try:
+        node.trigger_configure()
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
 
 
 @pytest.fixture
-def controller(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[YawControllerNode]:
-    with node_with(tmp_path, monkeypatch, "controller:=p", "join:=true") as node:
+def controller(tmp_path: Path, ros_context: None) -> Iterator[YawControllerNode]:
+    with node_with(tmp_path, "controller:=p", "join:=true") as node:
         node.trigger_activate()
         node.ready.ready = True  # as if its subscriptions had matched (no graph here)
         yield node
@@ -75,9 +69,9 @@ def test_an_input_lost_for_good_is_passed_over_not_waited_for(
 
 
 @pytest.fixture
-def standby(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[YawControllerNode]:
+def standby(tmp_path: Path, ros_context: None) -> Iterator[YawControllerNode]:
     """An inactive LQG with a scheduled takeover at step 5 from another controller."""
-    with node_with(tmp_path, monkeypatch, "controller:=lqg",
+    with node_with(tmp_path, "controller:=lqg",
                    "schedule:=['5:active:from']") as node:
         yield node
 

@@ -13,85 +13,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acm_vehicle_model.contract import FASTDDS_PROFILE
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.launcher import (
+    SHM_DIR,
     Graph,
     LaunchError,
     _shm_in_use,
     descendants,
-    domain_id,
-    resolve_executable,
-    ros_environment,
-    shm_cleaned,
     wait_for,
 )
 
 from ..helpers import assert_bag_sane, run_args
-
-EXECUTABLES = [
-    ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
-    ("acm_corner_modules", "corner_module", ["-p", "corner:=fl", "-p", "command_timeout:=-1.0"],
-     "command_timeout: must be a finite number > 0"),
-    ("acm_corner_modules", "corner_module", ["-p", "corner:=rl", "-p", "fault:=melted"],
-     "fault: unknown kind 'melted'"),
-    ("driver_scenarios", "driver", ["-p", "scenario:=nope"], "scenario: unknown 'nope'"),
-    ("acm_vehicle_sim", "chassis", ["-p", "duration:=-1.0"], "duration: must be > 0 s"),
-    ("acm_vehicle_sim", "chassis", ["-p", "mu:=-0.5"], "mu: must be > 0 (or 0 = from the"),
-    ("acm_vehicle_sim", "chassis", ["-p", "vehicle_file:=/nonexistent.yaml"],
-     "cannot read vehicle parameter file"),
-    ("yaw_controller", "yaw_controller", ["-p", "initial_state:=running"],
-     "initial_state: 'running' is not one of"),
-    ("bag_tools", "recorder", ["-p", "bag_path:=/tmp/acm-never-created", "-p", "storage:=zip"],
-     "storage: 'zip' is not one of mcap, sqlite3"),
-]
-
-
-@pytest.mark.parametrize(("package", "exe", "ros_args", "message"), EXECUTABLES)
-def test_executables_resolve_like_ros2_run_and_refuse_bad_parameters(
-    package: str, exe: str, ros_args: list[str], message: str, tmp_path: Path
-) -> None:
-    path = resolve_executable(package, exe)
-    assert path.parent == Path(os.environ["AMENT_PREFIX_PATH"].split(":")[0]).parent / (
-        package) / "lib" / package or path.parts[-3:] == ("lib", package, exe)
-    with domain_id() as domain, shm_cleaned():
-        proc = subprocess.run([str(path), "--ros-args", *ros_args], env=ros_environment(domain),
-                              capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2, proc.stderr
-    assert message in proc.stderr
-    assert "Traceback" not in proc.stderr
-
-
-def test_a_node_refuses_an_unknown_scheduling_policy() -> None:
-    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "SHM", "ROS_DOMAIN_ID": "101",
-           "ACM_SIM_SCHED": "fifo"}
-    proc = subprocess.run([str(resolve_executable("driver_scenarios", "driver"))], env=env,
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    assert "ACM_SIM_SCHED: 'fifo' is not one of batch, normal" in proc.stderr
-
-
-def test_tuning_defaults_yield_to_the_callers_choice() -> None:
-    env = ros_environment(7, base={})
-    assert env["ACM_SIM_SCHED"] == "batch"
-    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(FASTDDS_PROFILE)
-    assert FASTDDS_PROFILE.is_file()
-    env = ros_environment(7, base={"ACM_SIM_SCHED": "normal",
-                                   "FASTRTPS_DEFAULT_PROFILES_FILE": ""})
-    assert env["ACM_SIM_SCHED"] == "normal" and "FASTRTPS_DEFAULT_PROFILES_FILE" not in env
-
-
-def test_acm_sim_is_on_path_and_refuses_bad_cli_input() -> None:
-    proc = subprocess.run(["acm-sim", "simulate", "lane_change", "--mu", "0"],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    assert "--mu: must be a finite number > 0" in proc.stderr
-    proc = subprocess.run(["acm-sim", "run", "slalom"], capture_output=True, text=True,
-                          timeout=60)
-    assert proc.returncode == 2
-    assert "scenario: unknown 'slalom'" in proc.stderr and "Traceback" not in proc.stderr
 
 
 @pytest.fixture(scope="module")
@@ -283,3 +217,16 @@ def test_stopping_acm_sim_stops_every_node(sig: signal.Signals, tmp_path: Path) 
     assert not alive, f"processes left: {alive}"
     (bag,) = (tmp_path / "runs").glob("*/bag")
     assert_bag_sane(bag)  # closed completely although the run was interrupted
+
+
+def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> None:
+    before = {p.name for p in SHM_DIR.iterdir()}
+    args = run_args("lane_change", "--mu", "0.07", "--duration", "6", "--controller", "p",
+                    "--swap-at", "1:lqg", "--kill-at", "2", "--kill-at", "2.5:p",
+                    "--start-at", "3:lqg", "--rtf", "2",
+                    "--no-bag", out=tmp_path)
+    cli.run_graph(cli.configure(args), args)
+    in_use = _shm_in_use(SHM_DIR)
+    left = sorted(p.name for p in SHM_DIR.iterdir()
+                  if p.name not in before and str(p) not in in_use and "fastrtps" in p.name)
+    assert not left, left

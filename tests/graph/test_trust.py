@@ -24,11 +24,7 @@ from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
 
-from ..helpers import assert_bag_sane, run_args
-
-
-def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["acm-sim", *argv], capture_output=True, text=True, timeout=timeout)
+from ..helpers import acm_sim, assert_bag_sane, run_args
 
 
 def start_acm_sim(*argv: str) -> subprocess.Popen[str]:

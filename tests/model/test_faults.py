@@ -11,9 +11,6 @@ from acm_corner_modules.corner_module import CornerModule, Fault, FaultKind
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.chassis import initial_state, to_wire
 from acm_vehicle_model.corners import Corner
-from acm_vehicle_sim.inprocess import RunConfig, simulate
-from driver_scenarios.manoeuvres import LaneChange
-from yaw_controller.design import design
 
 PARAMS = vp.load()
 STATE = initial_state(PARAMS)
@@ -100,18 +97,3 @@ def test_each_fault_kind_acts_from_its_start_time() -> None:
         0.1 * PARAMS.actuator_rear.max_rate * dt)
 
 
-def test_lqg_copes_with_a_stuck_rear_left_actuator_on_ice() -> None:
-    """Showcase: RL stuck from t = 2 s; the LQG steers with RR alone."""
-    ice = PARAMS.with_overrides(mu=0.07)
-    gains = design(PARAMS)
-    base = simulate(RunConfig(ice, LaneChange(), 10.0)).summarize()
-    healthy = simulate(RunConfig(ice, LaneChange(), 10.0, controller="lqg", design=gains))
-    faulty = simulate(RunConfig(ice, LaneChange(), 10.0, controller="lqg", design=gains,
-                                faults=((Corner.RL, Fault.parse("stuck@2")),)))
-    rms = {k: r.summarize()["yaw_rate_error_rms_deg_s"] for k, r in
-           (("healthy", healthy), ("stuck", faulty))}
-    assert rms["healthy"] < rms["stuck"] < 0.5 * base["yaw_rate_error_rms_deg_s"]
-    rl, rr = faulty.column("rl_steer_angle"), faulty.column("rr_steer_angle")
-    t = faulty.column("t")
-    assert np.ptp(rl[t > 2.01]) == 0.0  # stuck
-    assert np.max(np.abs(rr[t > 2.0])) > np.max(np.abs(healthy.column("rr_steer_angle")))

@@ -1,34 +1,18 @@
-"""Bounded input: every absurd argument is one line and exit 2, before anything starts; ROS
-users' integers are numbers; clean-up and idle exits as documented."""
+"""Bounded input: every absurd argument of `acm-sim` is one line and exit 2, before anything
+starts (the nodes' own refusals are in tests/graph/test_nodes.py)."""
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import rclpy
 
-from acm_vehicle_model import contract
 from acm_vehicle_model.params import ParameterError, load
 from acm_vehicle_sim import cli
-from acm_vehicle_sim.launcher import (
-    SHM_DIR,
-    _shm_in_use,
-    domain_id,
-    resolve_executable,
-    ros_environment,
-    shm_cleaned,
-)
 
-from ..helpers import run_args
-
-
-def acm_sim(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["acm-sim", *argv], capture_output=True, text=True, timeout=timeout)
+from ..helpers import acm_sim
 
 
 def refused(proc: subprocess.CompletedProcess[str], *needles: str) -> None:
@@ -106,130 +90,12 @@ def test_an_unwritable_out_is_refused_up_front(command: list[str]) -> None:
             "cannot write")
 
 
-# --- 10. ROS users type integers ---------------------------------------------------------------
-
-@pytest.fixture
-def ros_context(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    with domain_id() as domain, shm_cleaned():
-        for key, value in ros_environment(domain).items():
-            if key.startswith(("FASTDDS_", "ROS_")):
-                monkeypatch.setenv(key, value)
-        yield
-
-
-@pytest.mark.parametrize(("module", "cls", "params"), [
-    ("acm_corner_modules.corner_node", "CornerNode",
-     ["corner:=rl", "speed:=25", "mu:=1", "command_timeout:=2", "front_hold_time:=1",
-      "command_max_age:=0", "idle_timeout:=30"]),
-    ("driver_scenarios.driver_node", "DriverNode", ["speed:=25", "exchange_rate:=200"]),
-    ("acm_vehicle_sim.chassis_node", "ChassisNode",
-     ["duration:=2", "step_timeout:=5", "real_time_factor:=1", "gyro_noise_std:=0"]),
-    ("yaw_controller.controller_node", "YawControllerNode",
-     ["p_gain:=2", "kr:=8", "tau_r:=1", "handover_time:=0"]),
-    ("bag_tools.recorder_node", "RecorderNode",
-     ["flush_period:=1", "discovery_period:=1", "drain_idle:=1", "drain_timeout:=3",
-      "idle_timeout:=30"]),
-])
-def test_every_float_parameter_takes_an_integer(module: str, cls: str, params: list[str],
-                                                ros_context: None, tmp_path: Path) -> None:
-    import importlib
-
-    if cls == "RecorderNode":
-        params = [*params, f"bag_path:={tmp_path / 'bag'}"]
-    args = ["--ros-args", *(part for p in params for part in ("-p", p))]
-    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=args)
-    try:
-        node = getattr(importlib.import_module(module), cls)()
-        for p in params:
-            name, value = p.split(":=")
-            got = node.get_parameter(name).value
-            if value.isdigit() and name not in ("corner",):
-                assert isinstance(got, int | float) and float(got) == float(value), (name, got)
-        node.destroy_node()
-    finally:
-        rclpy.shutdown()
-        for sig, handler in handlers.items():  # the recorder installs its own
-            signal.signal(sig, handler)
-
-
-def test_a_float_parameter_refuses_a_string(ros_context: None) -> None:
-    from acm_vehicle_model.ros_io import float_parameter
-
-    rclpy.init(args=["--ros-args", "-p", "speed:=fast"])
-    try:
-        node = rclpy.create_node("probe")
-        with pytest.raises(ParameterError, match="speed: expected a number"):
-            float_parameter(node, "speed", 0.0)
-        node.destroy_node()
-    finally:
-        rclpy.shutdown()
-
-
-# --- 13-15. clean-up, idle exit, nominal diagnostics --------------------------------------------
-
-def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> None:
-    before = {p.name for p in SHM_DIR.iterdir()}
-    args = run_args("lane_change", "--mu", "0.07", "--duration", "6", "--controller", "p",
-                    "--swap-at", "1:lqg", "--kill-at", "2", "--kill-at", "2.5:p",
-                    "--start-at", "3:lqg", "--rtf", "2",
-                    "--no-bag", out=tmp_path)
-    cli.run_graph(cli.configure(args), args)
-    in_use = _shm_in_use(SHM_DIR)
-    left = sorted(p.name for p in SHM_DIR.iterdir()
-                  if p.name not in before and str(p) not in in_use and "fastrtps" in p.name)
-    assert not left, left
-
-
-def test_a_hand_started_corner_says_what_it_waits_for_and_exits_when_idle() -> None:
-    with domain_id() as domain, shm_cleaned():
-        env = ros_environment(domain)
-        t0 = time.monotonic()
-        proc = subprocess.run(
-            [str(resolve_executable("acm_corner_modules", "corner_module")), "--ros-args",
-             "-p", "corner:=fl", "-p", "idle_timeout:=6"],
-            capture_output=True, text=True, env=env, timeout=60)
-    assert proc.returncode == contract.EXIT_IDLE, proc.stdout + proc.stderr
-    out = proc.stdout + proc.stderr
-    assert "waiting for /vehicle/odom from the chassis" in out
-    assert time.monotonic() - t0 < 30
-
-
-def test_rear_neutral_without_a_controller_is_nominal(ros_context: None) -> None:
-    from diagnostic_msgs.msg import DiagnosticStatus
-
-    from acm_corner_modules.corner_module import CornerStatus
-    from acm_corner_modules.corner_node import CornerNode
-
-    neutral = CornerStatus("neutral", "none", float("inf"), 0, 0, 0)
-    for waits, level in ((False, DiagnosticStatus.OK), (True, DiagnosticStatus.ERROR)):
-        rclpy.init(args=["--ros-args", "-p", "corner:=rr", "-p",
-                         f"wait_for_rear_command:={str(waits).lower()}"])
-        try:
-            node = CornerNode()
-            (status,) = node.diagnostics(10, neutral).status
-            assert status.level == level, (waits, status)
-            node.destroy_node()
-        finally:
-            rclpy.shutdown()
-
-
-def test_a_disk_that_fills_during_a_run_ends_it_with_one_line_and_a_salvageable_bag(
-        tmp_path: Path) -> None:
-    from bag_tools.salvage import salvage
-
-    from ..bags.test_bag_integrity import small_fs
-
-    with small_fs(tmp_path / "disk", "1536k") as mounted:
-        if not mounted:
-            pytest.skip("this process may not mount a tmpfs")
-        bag = tmp_path / "disk" / "bag"
-        proc = acm_sim("run", "lane_change", "--bag", str(bag), "--out", str(tmp_path / "out"),
-                       timeout=300)
-        assert proc.returncode == 2, proc.stderr
-        lines = proc.stderr.strip().splitlines()
-        assert lines[-1].startswith("acm-sim: error: the recorder stopped (its bag cannot be "
-                                    "written)"), lines[-1]
-        assert "No space left on device" in lines[-1] and "Traceback" not in proc.stderr
-        report = salvage(bag, out=tmp_path / "salvaged")
-        assert sum(report.counts.values()) > 1000  # what it had flushed
+def test_acm_sim_is_on_path_and_refuses_bad_cli_input() -> None:
+    proc = subprocess.run(["acm-sim", "simulate", "lane_change", "--mu", "0"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "--mu: must be a finite number > 0" in proc.stderr
+    proc = subprocess.run(["acm-sim", "run", "slalom"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "scenario: unknown 'slalom'" in proc.stderr and "Traceback" not in proc.stderr
