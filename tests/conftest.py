@@ -1,15 +1,81 @@
-"""Fixtures shared by the test folders (helpers are in helpers.py)."""
+"""Fixtures shared by the test folders (helpers are in helpers.py), and the ``graph`` marker:
+every test under tests/graph/ has it, and a test elsewhere that starts a node or a DDS
+participant fails (see tests/README.md)."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
+import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
+import rclpy
 
 from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment, shm_cleaned
+
+GRAPH_TESTS = Path(__file__).parent / "graph"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if GRAPH_TESTS in item.path.parents:
+            item.add_marker(pytest.mark.graph)
+
+
+def _node_executable(argv: Any) -> bool:
+    """Whether ``argv`` starts a ROS node: an executable in <prefix>/lib/<package>/ of an
+    AMENT_PREFIX_PATH prefix (what `ros2 run` and the launcher start)."""
+    first = argv if isinstance(argv, str | os.PathLike) else argv[0]
+    found = shutil.which(os.fspath(first))
+    if found is None:
+        return False
+    exe = Path(found).resolve()
+    prefixes = [Path(p).resolve() for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p]
+    return exe.parent.parent.name == "lib" and any(p in exe.parents for p in prefixes)
+
+
+@contextlib.contextmanager
+def _graph_refused(item: pytest.Item) -> Iterator[None]:
+    """Outside tests/graph/: rclpy.init and a node executable raise instead of starting."""
+    if item.get_closest_marker("graph"):
+        yield
+        return
+
+    def refuse(what: str) -> AssertionError:
+        return AssertionError(f"{item.nodeid} {what}; a test that starts ROS nodes or DDS "
+                              "participants belongs in tests/graph/ (marker graph)")
+
+    def init(*_args: Any, **_kwargs: Any) -> None:
+        raise refuse("calls rclpy.init")
+
+    class Popen(subprocess.Popen):  # type: ignore[type-arg]
+        def __init__(self, args: Any, *rest: Any, **kwargs: Any) -> None:
+            if _node_executable(args):
+                raise refuse(f"starts the node {args[0] if isinstance(args, list) else args}")
+            super().__init__(args, *rest, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rclpy, "init", init)
+        patch.setattr(subprocess, "Popen", Popen)
+        yield
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item) -> Generator[None, None, None]:
+    with _graph_refused(item):  # fixtures too, a module's included
+        return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Generator[None, None, None]:
+    with _graph_refused(item):
+        return (yield)
 
 
 @pytest.fixture(scope="session", autouse=True)

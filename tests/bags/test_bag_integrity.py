@@ -225,8 +225,7 @@ def test_damaged_mcap_is_refused_by_info_and_export_and_salvaged_around_the_chun
     assert "salvage" in one_error_line(proc) and not (tmp_path / "odom.csv").exists()
     proc = bag_tools("export", str(damaged), "--topics", "/vehicle/odom", "/vehicle/imu",
                    "--out", "-")
-    assert proc.returncode != 0 and proc.stdout == ""
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr
 
     proc = bag_tools("salvage", str(damaged), "--json")
     assert proc.returncode == 0, proc.stderr

@@ -54,7 +54,7 @@ def test_controller_any_finite_input_bounded_command(gains: Design, name: str, m
             c.handover(handover[1])
         out = c.step(inp)
         assert out.step == inp.step
-        assert math.isfinite(out.rear_command) and abs(out.rear_command) <= max_angle
+        assert abs(out.rear_command) <= max_angle
 
 
 @fuzz(150)
@@ -98,7 +98,7 @@ def test_controller_non_finite_input_keeps_the_command_bounded(gains: Design,
     m = PARAMS.actuator_rear.max_angle
     for out in run_controller(controllers.create(name, gains, max_angle=m),
                               one_bad_input(field, bad)):
-        assert math.isfinite(out.rear_command) and abs(out.rear_command) <= m
+        assert abs(out.rear_command) <= m
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy overflow / NaN

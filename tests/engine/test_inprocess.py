@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -12,6 +10,7 @@ from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim.calibrate import THESIS_KR
 from acm_vehicle_sim.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange, StepSteer, get
+from yaw_controller.design import design
 
 PARAMS = vp.load()
 
@@ -23,7 +22,6 @@ def run(scenario: str, mu: float = 0.7) -> dict:
 
 def test_step_steer_gain_equals_thesis_kr() -> None:
     s = run("step_steer")
-    assert s["steady_state_yaw_gain"] == pytest.approx(THESIS_KR, rel=0.05)
     assert s["steady_state_yaw_gain"] == pytest.approx(THESIS_KR, rel=1e-3)  # as calibrated
 
 
@@ -44,6 +42,17 @@ def test_same_run_same_digest_and_noise_is_seeded() -> None:
     a = simulate(RunConfig(PARAMS, m, 2.0)).digest
     assert a == simulate(RunConfig(PARAMS, m, 2.0)).digest
     assert a != simulate(RunConfig(PARAMS.with_overrides(mu=0.07), m, 2.0)).digest
+    gains = design(PARAMS)
+
+    def with_noise(std: float, seed: int) -> str:
+        """The gyro noise reaches the run through the controller's yaw-rate input."""
+        return simulate(RunConfig(PARAMS, m, 2.0, gyro_noise_std=std, noise_seed=seed,
+                                  controller="p", design=gains)).digest
+
+    seeded = with_noise(0.01, 1)
+    assert seeded == with_noise(0.01, 1)  # the seed fixes the noise
+    assert seeded != with_noise(0.01, 2)  # another seed, other noise
+    assert seeded != with_noise(0.0, 1)  # the noise changed the run
 
 
 @pytest.mark.parametrize("mu", [0.7, 0.07])
@@ -66,7 +75,6 @@ def test_step_steer_reference_gain() -> None:
     final = t >= t[-1] - 1.0
     gain = np.mean(x[final, 11]) / np.mean(0.5 * (x[final, 12] + x[final, 13]))
     assert gain == pytest.approx(THESIS_KR, rel=0.01)
-    assert math.isfinite(gain)
 
 
 def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:

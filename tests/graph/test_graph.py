@@ -6,7 +6,6 @@ import contextlib
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -192,7 +191,6 @@ def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,
         wait_for(graph, procs[-1], procs[:-1], timeout=30)
     message = str(info.value)
     assert "graph not ready after 3 s" in message and "corner_rr" in message
-    assert sys.executable  # the launcher ran under the project's python
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -39,11 +39,8 @@ from ..strategies import (
 def test_lateral_force_finite_bounded_odd(t: vp.Tire, alpha: float, fz: float, mu: float
                                           ) -> None:
     fy = tire.lateral_force(t, alpha, fz, mu)
-    assert math.isfinite(fy)
-    assert abs(fy) <= mu * max(fz, 0.0) * (1.0 + 1e-9)
+    assert abs(fy) <= mu * max(fz, 0.0) * (1.0 + 1e-9)  # finite, and 0 for a lifted wheel
     assert tire.lateral_force(t, -alpha, fz, mu) == -fy
-    if fz <= 0.0:
-        assert fy == 0.0
 
 
 @fuzz(300)
@@ -52,7 +49,7 @@ def test_lateral_force_packaged_tire_any_slip_and_load(alpha: float, fz: float, 
                                                        ) -> None:
     """Any slip, loads short of the under/overflow edges (those are tested below)."""
     fy = tire.lateral_force(PARAMS.tire, alpha, fz, mu)
-    assert math.isfinite(fy) and abs(fy) <= mu * max(fz, 0.0) * (1.0 + 1e-9)
+    assert abs(fy) <= mu * max(fz, 0.0) * (1.0 + 1e-9)
     assert tire.lateral_force(PARAMS.tire, -alpha, fz, mu) == -fy
 
 
@@ -61,7 +58,6 @@ def test_lateral_force_packaged_tire_any_slip_and_load(alpha: float, fz: float, 
 def test_cornering_stiffness_finite_and_is_the_slope_at_zero(t: vp.Tire, fz_any: float,
                                                              fz: float, mu: float) -> None:
     k_any = tire.cornering_stiffness(t, fz_any)
-    assert math.isfinite(k_any)
     assert 0.0 <= k_any <= t.cornering_stiffness_factor * t.nominal_load * (1.0 + 1e-12)
     assert fz_any > 0.0 or k_any == 0.0
     k = tire.cornering_stiffness(t, fz)
@@ -103,7 +99,7 @@ def test_actuator_stays_in_range_and_rate_limit(a: vp.Actuator, dt: float, where
     angle = (2.0 * where - 1.0) * a.max_angle
     # ±inf acts as a huge command; NaN would give NaN: the corner module rejects it first.
     new = step.advance(angle, command)
-    assert math.isfinite(new) and abs(new) <= a.max_angle
+    assert abs(new) <= a.max_angle
     assert abs(new - angle) <= a.max_rate * dt * (1.0 + 1e-12) + 1e-15
     target = max(-a.max_angle, min(a.max_angle, command))
     lo, hi = sorted((angle, target))
@@ -179,7 +175,6 @@ def amplitude(m: object) -> float:
 def test_manoeuvres_finite_for_any_time(name: str, t: float) -> None:
     m = manoeuvres.get(name)
     delta = m.front_steer(t)
-    assert math.isfinite(delta)
     assert abs(delta) <= amplitude(m)
     if t <= getattr(m, "start", 0.0):  # every run starts straight
         assert delta == 0.0

@@ -4,6 +4,10 @@ layout sends, whatever its padding holds."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 from typing import Any
 
 import numpy as np
@@ -204,47 +208,75 @@ PLAIN = {"diagnostics": _diagnostics(), "no diagnostics": DiagnosticArray(),
          "yaw_p": String(data="yaw_p"), "empty string": String(), "joint state": JointState()}
 
 
+# rclpy serialises into fresh malloc'd memory: the padding (and any bytes after the message)
+# hold whatever the heap held. A child process serialises the messages with glibc's malloc
+# filling every allocation with one byte (perturb on; the tcache, which skips it, off): that
+# garbage is there for certain, and the tests below cannot pass without seeing it.
+DIRTY_HEAP_CHILD = """
+import importlib, json, sys
+from rclpy.serialization import deserialize_message, serialize_message
+from {module} import canonical_bytes
+out = []
+for name, data in json.load(sys.stdin):
+    package, _, kind = name.split("/")
+    msg_type = getattr(importlib.import_module(package + ".msg"), kind)
+    msg = deserialize_message(bytes.fromhex(data), msg_type)
+    out.append((serialize_message(msg).hex(), canonical_bytes(msg).hex()))
+print(json.dumps(out))
+"""
+GARBAGE = (0xA5, 0x5A)  # every fresh byte of the heap, one child process each
+PADDED = {"rear command": ros_io.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
+          "front command": ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1),
+                                              DT),
+          "corner state": ros_io.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
+          "odometry": ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT),
+          "diagnostics": PLAIN["diagnostics"]}
+
+
+@pytest.fixture(scope="module")
+def dirty() -> dict[int, dict[str, tuple[bytes, bytes]]]:
+    """garbage -> message name -> (rclpy's serialize_message, canonical_bytes) on a heap whose
+    every fresh byte is ``garbage``."""
+    messages = {**PADDED, **PLAIN}
+    stdin = json.dumps([(typename(m), rosbags_bytes(m).hex()) for m in messages.values()])
+    code = DIRTY_HEAP_CHILD.format(module=ros_io.canonical_bytes.__module__)
+    out = {}
+    for garbage in GARBAGE:
+        tunables = f"glibc.malloc.tcache_count=0:glibc.malloc.perturb={garbage ^ 0xFF}"
+        proc = subprocess.run([sys.executable, "-c", code], input=stdin, capture_output=True,
+                              text=True, timeout=120,
+                              env={**os.environ, "GLIBC_TUNABLES": tunables})
+        assert proc.returncode == 0, proc.stderr
+        out[garbage] = {name: (bytes.fromhex(raw), bytes.fromhex(canonical)) for name, (
+            raw, canonical) in zip(messages, json.loads(proc.stdout), strict=True)}
+    return out
+
+
 @pytest.mark.parametrize("name", PLAIN)
-def test_canonical_bytes_are_rosbags_serialisation(name: str) -> None:
+def test_canonical_bytes_are_rosbags_serialisation(
+        name: str, dirty: dict[int, dict[str, tuple[bytes, bytes]]]) -> None:
     """What the nodes publish through ``canonical_bytes`` instead of a plain publish."""
     msg = PLAIN[name]
-    for fill in (0xA5, 0xFF):  # whatever rclpy's fresh buffer held
-        _dirty_heap(fill)
-        assert ros_io.canonical_bytes(msg) == rosbags_bytes(msg)
+    padding = ros_io.cdr_padding(msg)
+    for garbage, out in dirty.items():
+        raw, canonical = out[name]
+        assert [raw[at] for at in padding] == [garbage] * len(padding)  # rclpy left garbage
+        assert canonical == rosbags_bytes(msg)  # which canonical_bytes removed
 
 
-def test_padding_model_matches_what_rclpy_leaves_undefined() -> None:
+def test_padding_model_matches_what_rclpy_leaves_undefined(
+        dirty: dict[int, dict[str, tuple[bytes, bytes]]]) -> None:
     """rclpy serialises into a fresh malloc'd buffer and leaves the CDR padding as it finds
-    it: dirty the heap with different bytes, serialise again; only ``cdr_padding`` and the
-    bytes after the message may change, and every codec still takes its raw path."""
-    messages = [ros_io.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
-                ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1), DT),
-                ros_io.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
-                ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT), _diagnostics()]
-    for msg in messages:
-        size = len(rosbags_bytes(msg))
-        variants = set()
-        for fill in (0x00, 0xA5, 0x5A, 0xFF):
-            _dirty_heap(fill)
-            data = bytearray(serialize_message(msg)[:size])
-            for at in ros_io.cdr_padding(msg):
-                data[at] = 0
-            variants.add(bytes(data))
-        assert len(variants) == 1, type(msg).__name__
-
-
-def _dirty_heap(fill: int) -> None:
-    """Leave freed malloc chunks of every small size filled with ``fill``."""
-    import ctypes
-
-    libc = ctypes.CDLL(None)
-    libc.malloc.restype = ctypes.c_void_p
-    libc.free.argtypes = [ctypes.c_void_p]
-    chunks = []
-    for size in range(16, 2048, 8):
-        for _ in range(4):
-            ptr = libc.malloc(size)
-            ctypes.memset(ptr, fill, size)
-            chunks.append(ptr)
-    for ptr in chunks:
-        libc.free(ptr)
+    it: on a heap of garbage, every byte ``cdr_padding`` names holds the garbage and every
+    other byte of the message is rosbags' (so ``stock_bytes`` is what a stock publisher
+    sends)."""
+    for name, msg in PADDED.items():
+        canonical = rosbags_bytes(msg)
+        padding = ros_io.cdr_padding(msg)
+        assert padding, name
+        for garbage, out in dirty.items():
+            raw = bytearray(out[name][0][:len(canonical)])
+            assert [raw[at] for at in padding] == [garbage] * len(padding), (name, garbage)
+            for at in padding:
+                raw[at] = 0
+            assert raw == canonical, (name, garbage)
