@@ -20,6 +20,7 @@ import rclpy
 from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment, shm_cleaned
 
 GRAPH_TESTS = Path(__file__).parent / "graph"
+COMMANDS = {p.name for p in (Path(__file__).parents[1] / "bin").iterdir()}  # acm-sim, bag-tools
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -30,14 +31,16 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 def _node_executable(argv: Any) -> bool:
     """Whether ``argv`` starts a ROS node: an executable in <prefix>/lib/<package>/ of an
-    AMENT_PREFIX_PATH prefix (what `ros2 run` and the launcher start)."""
+    AMENT_PREFIX_PATH prefix (what `ros2 run` and the launcher start) other than the
+    commands, which colcon installs there too."""
     first = argv if isinstance(argv, str | os.PathLike) else argv[0]
     found = shutil.which(os.fspath(first))
     if found is None:
         return False
     exe = Path(found).resolve()
     prefixes = [Path(p).resolve() for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p]
-    return exe.parent.parent.name == "lib" and any(p in exe.parents for p in prefixes)
+    return (exe.parent.parent.name == "lib" and exe.name not in COMMANDS
+            and any(p in exe.parents for p in prefixes))
 
 
 @contextlib.contextmanager
@@ -83,7 +86,7 @@ def no_fast_dds_files_left() -> Iterator[None]:
     """The suite leaves no Fast DDS shared-memory file behind: at the end it removes, as the
     launcher does after a run, what it created that no process uses any more, and names it
     (a run's own clean-up is checked by
-    test_bounded_input.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
+    graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
     from acm_vehicle_sim.launcher import remove_orphan_shm
 
     start = time.time()

@@ -1,5 +1,5 @@
 """The yaw-controller node's lockstep bookkeeping, driven in-process: which exchange steps it
-answers when inputs arrive late, twice, or never (the maths is in test_control_design)."""
+answers when inputs arrive late, twice, or never (the maths is in tests/control/)."""
 
 from __future__ import annotations
 
