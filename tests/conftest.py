@@ -1,18 +1,84 @@
-"""Shared helpers for the graph tests: they start the real node processes over DDS."""
+"""Fixtures shared by the test folders (helpers are in helpers.py), and the ``graph`` marker:
+every test under tests/graph/ has it, and a test elsewhere that starts a node or a DDS
+participant fails (see tests/README.md)."""
 
 from __future__ import annotations
 
-import argparse
-import math
+import contextlib
+import os
+import shutil
+import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
+import rclpy
 
-from acm_vehicle_sim import cli
-from acm_vehicle_sim.launcher import Graph, NodeSpec, domain_id, ros_environment
+from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment, shm_cleaned
+
+GRAPH_TESTS = Path(__file__).parent / "graph"
+COMMANDS = {p.name for p in (Path(__file__).parents[1] / "bin").iterdir()}  # acm-sim, bag-tools
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if GRAPH_TESTS in item.path.parents:
+            item.add_marker(pytest.mark.graph)
+
+
+def _node_executable(argv: Any) -> bool:
+    """Whether ``argv`` starts a ROS node: an executable in <prefix>/lib/<package>/ of an
+    AMENT_PREFIX_PATH prefix (what `ros2 run` and the launcher start) other than the
+    commands, which colcon installs there too."""
+    first = argv if isinstance(argv, str | os.PathLike) else argv[0]
+    found = shutil.which(os.fspath(first))
+    if found is None:
+        return False
+    exe = Path(found).resolve()
+    prefixes = [Path(p).resolve() for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p]
+    return (exe.parent.parent.name == "lib" and exe.name not in COMMANDS
+            and any(p in exe.parents for p in prefixes))
+
+
+@contextlib.contextmanager
+def _graph_refused(item: pytest.Item) -> Iterator[None]:
+    """Outside tests/graph/: rclpy.init and a node executable raise instead of starting."""
+    if item.get_closest_marker("graph"):
+        yield
+        return
+
+    def refuse(what: str) -> AssertionError:
+        return AssertionError(f"{item.nodeid} {what}; a test that starts ROS nodes or DDS "
+                              "participants belongs in tests/graph/ (marker graph)")
+
+    def init(*_args: Any, **_kwargs: Any) -> None:
+        raise refuse("calls rclpy.init")
+
+    class Popen(subprocess.Popen):  # type: ignore[type-arg]
+        def __init__(self, args: Any, *rest: Any, **kwargs: Any) -> None:
+            if _node_executable(args):
+                raise refuse(f"starts the node {args[0] if isinstance(args, list) else args}")
+            super().__init__(args, *rest, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rclpy, "init", init)
+        patch.setattr(subprocess, "Popen", Popen)
+        yield
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item) -> Generator[None, None, None]:
+    with _graph_refused(item):  # fixtures too, a module's included
+        return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Generator[None, None, None]:
+    with _graph_refused(item):
+        return (yield)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -20,7 +86,7 @@ def no_fast_dds_files_left() -> Iterator[None]:
     """The suite leaves no Fast DDS shared-memory file behind: at the end it removes, as the
     launcher does after a run, what it created that no process uses any more, and names it
     (a run's own clean-up is checked by
-    test_bounded_input.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
+    graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
     from acm_vehicle_sim.launcher import remove_orphan_shm
 
     start = time.time()
@@ -29,10 +95,6 @@ def no_fast_dds_files_left() -> Iterator[None]:
     if removed:
         print(f"\nconftest: removed {len(removed)} Fast DDS files the suite left: "
               f"{sorted(removed)}", file=sys.stderr)
-
-
-def run_args(*argv: str, out: Path) -> argparse.Namespace:
-    return cli.build_parser().parse_args(["run", *argv, "--out", str(out)])
 
 
 @pytest.fixture
@@ -46,32 +108,12 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             g.stop()
 
 
-def specs_for(config: cli.RunConfig, args: argparse.Namespace, result: Path) -> list[NodeSpec]:
-    return cli.node_specs(config, args, result)
-
-
-def _floats(value: object) -> Iterator[float]:
-    if isinstance(value, float):
-        yield value
-    elif isinstance(value, list | tuple):
-        for v in value:
-            yield from _floats(v)
-    elif hasattr(value, "__dataclass_fields__"):
-        for name in value.__dataclass_fields__:
-            yield from _floats(getattr(value, name))
-    elif hasattr(value, "dtype") and value.dtype.kind == "f":
-        yield from (float(v) for v in value.ravel())  # type: ignore[attr-defined]
-
-
-def assert_bag_sane(bag: Path) -> int:
-    """The run's bag opens, every message decodes and no published number is non-finite."""
-    from bag_tools.bag_reader import read_messages
-
-    count = 0
-    for topic, _, msg in read_messages(bag):
-        bad = [v for v in _floats(msg) if not math.isfinite(v)]
-        # Imu.orientation_covariance[0] = -1 is finite; only NaN/inf are faults.
-        assert not bad, f"{topic}: non-finite value in {msg}"
-        count += 1
-    assert count > 0
-    return count
+@pytest.fixture
+def ros_context(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """This process's ROS environment on a domain id of its own, for nodes made in-process
+    (the shared memory they leave is removed afterwards)."""
+    with domain_id() as domain, shm_cleaned():
+        for key, value in ros_environment(domain).items():
+            if key.startswith(("FASTDDS_", "ROS_")):
+                monkeypatch.setenv(key, value)
+        yield
