@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {
     "acm_vehicle_model": ROOT / "src/acm_vehicle_model",
     "acm_corner_modules": ROOT / "src/acm_corner_modules",
