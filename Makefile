@@ -95,9 +95,10 @@ test: setup lint
 demo: setup
 	$(PY_ENV) acm-sim demo
 
-# The pure cores (no rclpy import): mypy --strict. The ROS shells are exercised by the graph tests.
-CORE_MODULES := $(filter-out %/ros_io.py %/graph_guard.py,\
-	$(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py)) \
+# The pure cores (no rclpy import): mypy --strict. The ROS shells (acm_vehicle_model/shell/,
+# protocol/messages.py and codecs.py, the nodes) are exercised by the graph tests.
+CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
+	$(addprefix src/acm_vehicle_model/acm_vehicle_model/protocol/,__init__.py contract.py) \
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
 	src/driver_scenarios/driver_scenarios/manoeuvres.py \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py results.py inprocess.py \

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import rclpy
 
-from acm_vehicle_model import contract
 from acm_vehicle_model.params import ParameterError, load
+from acm_vehicle_model.protocol import contract
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.launcher import (
     SHM_DIR,
@@ -154,7 +154,7 @@ def test_every_float_parameter_takes_an_integer(module: str, cls: str, params: l
 
 
 def test_a_float_parameter_refuses_a_string(ros_context: None) -> None:
-    from acm_vehicle_model.ros_io import float_parameter
+    from acm_vehicle_model.shell.runtime import float_parameter
 
     rclpy.init(args=["--ros-args", "-p", "speed:=fast"])
     try:

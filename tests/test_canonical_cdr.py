@@ -10,7 +10,9 @@ exact and still sees a publisher of ours that sends stale padding (``/diagnostic
 
 from __future__ import annotations
 
+import re
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +22,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from acm_vehicle_model import contract
+from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_sim import cli
 
 from .conftest import run_args
@@ -28,16 +30,44 @@ from .conftest import run_args
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 
 
+@dataclass(frozen=True)
+class Run:
+    bag: Path
+    launcher_fallbacks: dict[str, int]  # codec fallbacks taken in this process (supervisor)
+
+
 @pytest.fixture(scope="module")
-def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     """0.5 s with LQG, a swap to P (both announce on /yaw_controller/active: "yaw_lqg",
     "none", "yaw_p") and a fault (diagnostics of two layouts), recorded."""
     out = tmp_path_factory.mktemp("canonical")
     args = run_args("lane_change", "--duration", "0.5", "--controller", "lqg",
                     "--swap-at", "0.2:p", "--fault", "0.1:rl:offset:0.01", out=out)
+    before = codecs.fallback_counts()
     result = cli.run_graph(cli.configure(args), args)
     assert result.bag is not None
-    return result.bag
+    after = codecs.fallback_counts()
+    return Run(result.bag, {k: n - before.get(k, 0) for k, n in after.items()
+                            if n != before.get(k, 0)})
+
+
+@pytest.fixture(scope="module")
+def bag(run: Run) -> Path:
+    return run.bag
+
+
+def test_no_node_took_a_codec_fallback(run: Run) -> None:
+    """Every message of the run fits its raw codec's template: each node's log ends with its
+    count of fallbacks to full deserialisation (``codecs.fallback_summary``, logged by
+    ``shell.runtime.run_node``), and every count is 0; so is the launcher's own."""
+    logs = {p.stem: p.read_text(errors="replace") for p in run.bag.parent.glob("*.log")}
+    nodes = {"chassis", "driver", "yaw_lqg", "yaw_p", "recorder",
+             *(f"corner_{c}" for c in ("fl", "fr", "rl", "rr"))}
+    assert nodes <= set(logs), sorted(logs)
+    for name, text in logs.items():
+        assert re.findall(r"codec fallbacks: (\d+)", text) == ["0"], (name, text[-3000:])
+        assert "raw codec" not in text, name
+    assert run.launcher_fallbacks == {}
 
 
 def test_every_recorded_message_is_rosbags_serialisation_of_itself(bag: Path) -> None:

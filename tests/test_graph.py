@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acm_vehicle_model.contract import FASTDDS_PROFILE
+from acm_vehicle_model.protocol.contract import FASTDDS_PROFILE
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_sim import cli
 from acm_vehicle_sim.inprocess import simulate

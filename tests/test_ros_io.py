@@ -4,6 +4,7 @@ layout sends, whatever its padding holds."""
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
@@ -18,8 +19,8 @@ from rosidl_parser.definition import AbstractSequence, AbstractString, Array, Ba
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
-from acm_vehicle_model import contract, ros_io
 from acm_vehicle_model.geometry import steer_angle_on_wire
+from acm_vehicle_model.protocol import codecs, contract, messages
 from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 DT = 5_000_000
@@ -64,8 +65,8 @@ def rosbags_bytes(msg: object) -> bytes:
 def stock_bytes(msg: object, garbage: int = 0) -> bytes:
     """What a stock rclpy publisher sends: the canonical bytes with ``garbage`` in the padding
     (Fast CDR leaves it as it finds it)."""
-    data = bytearray(ros_io.canonical_bytes(msg))
-    for at in ros_io.cdr_padding(msg):
+    data = bytearray(codecs.canonical_bytes(msg))
+    for at in codecs.cdr_padding(msg):
         data[at] = garbage
     return bytes(data)
 
@@ -76,10 +77,10 @@ STATE = ChassisState(step=1234, position=(30.1, -0.2, 0.55),
 
 
 def test_odometry_bytes_equal_rosbags_serialisation() -> None:
-    io = ros_io.OdometryIO()
+    io = codecs.OdometryIO()
     data = io.encode(STATE, STATE.step * DT)
     msg = Odometry()
-    ros_io.fill_odometry(msg, STATE, STATE.step * DT)
+    messages.fill_odometry(msg, STATE, STATE.step * DT)
     assert data == rosbags_bytes(msg)
     assert io.decode(data, DT) == STATE
     assert io.codec.decode(stock_bytes(msg, 0xA5)) is not None  # another process's padding
@@ -89,24 +90,24 @@ def test_odometry_bytes_equal_rosbags_serialisation() -> None:
 
 def test_command_report_imu_vector_and_clock() -> None:
     cmd = SteerCommand(77, -0.00123)
-    io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
+    io = codecs.CommandIO(contract.REAR_STEER_JOINT)
     data = io.encode(cmd, DT)
-    assert data == rosbags_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
-    assert io.decode(stock_bytes(ros_io.command_msg(contract.REAR_STEER_JOINT, cmd, DT), 0x5A),
+    assert data == rosbags_bytes(messages.command_msg(contract.REAR_STEER_JOINT, cmd, DT))
+    assert io.decode(stock_bytes(messages.command_msg(contract.REAR_STEER_JOINT, cmd, DT), 0x5A),
                      DT) == cmd
     assert io.decode(data, DT) == cmd
     foreign = JointState(name=["x", "y"], position=[0.5, 0.7])  # e.g. a hand-made command
-    foreign.header.stamp = ros_io.stamp(78 * DT)
+    foreign.header.stamp = messages.stamp(78 * DT)
     assert io.decode(serialize_message(foreign), DT) == SteerCommand(78, 0.5)
 
     report = CornerReport(9, 0.0035, 0.1, 3912.5, -240.25)
     contact = (1.3, 0.78, -0.55)
-    rio = ros_io.CornerStateIO("fl", contact)
+    rio = codecs.CornerStateIO("fl", contact)
     state = rio.encode(report, DT)
-    assert state == rosbags_bytes(ros_io.corner_msg("fl", report, DT, contact))
-    reader = ros_io.CornerStateIO("fl")  # without the contact point: a slot, not checked
+    assert state == rosbags_bytes(messages.corner_msg("fl", report, DT, contact))
+    reader = codecs.CornerStateIO("fl")  # without the contact point: a slot, not checked
     assert reader.codec.decode(state) is not None  # the raw path
-    assert reader.codec.decode(stock_bytes(ros_io.corner_msg("fl", report, DT), 0xFF))
+    assert reader.codec.decode(stock_bytes(messages.corner_msg("fl", report, DT), 0xFF))
     back = reader.decode(state, DT)
     assert back == CornerReport(9, steer_angle_on_wire(0.0035), 0.1, 3912.5, -240.25)
     assert back.steer_angle == pytest.approx(0.0035, rel=1e-15)
@@ -116,22 +117,22 @@ def test_command_report_imu_vector_and_clock() -> None:
     msg.joint_names = ["another_joint"]  # another layout: general path, same values
     assert rio.decode(serialize_message(msg), DT) == back
 
-    imu = ros_io.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))
+    imu = codecs.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))
     msg = deserialize_message(imu, Imu)
     assert (msg.angular_velocity.z, msg.linear_acceleration.z) == (0.3, 9.81)
     assert msg.orientation_covariance[0] == -1.0 and msg.header.frame_id == "base_link"
-    assert ros_io.ImuIO().decode_yaw_rate(imu, DT) == (9, 0.3)
+    assert codecs.ImuIO().decode_yaw_rate(imu, DT) == (9, 0.3)
 
-    vec = deserialize_message(ros_io.Vector3IO().encode(9 * DT, 0.25), Vector3Stamped)
+    vec = deserialize_message(codecs.Vector3IO().encode(9 * DT, 0.25), Vector3Stamped)
     assert (vec.vector.x, vec.vector.y, vec.header.stamp.nanosec) == (0.25, 0.0, 45_000_000)
-    clock = ros_io.ClockIO()
+    clock = codecs.ClockIO()
     assert deserialize_message(clock.encode(12_345_000_000), Clock).clock.sec == 12
     assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
 
 
 def _imu(ns: int, gyro: tuple[float, float, float], accel: tuple[float, float, float]) -> Imu:
     msg = Imu()
-    msg.header.stamp, msg.header.frame_id = ros_io.stamp(ns), contract.BASE_FRAME
+    msg.header.stamp, msg.header.frame_id = messages.stamp(ns), contract.BASE_FRAME
     msg.orientation_covariance[0] = -1.0
     (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z) = gyro
     (msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z) = accel
@@ -140,7 +141,7 @@ def _imu(ns: int, gyro: tuple[float, float, float], accel: tuple[float, float, f
 
 def _vector(ns: int, x: float, y: float, z: float) -> Vector3Stamped:
     msg = Vector3Stamped()
-    msg.header.stamp, msg.header.frame_id = ros_io.stamp(ns), contract.BASE_FRAME
+    msg.header.stamp, msg.header.frame_id = messages.stamp(ns), contract.BASE_FRAME
     msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
     return msg
 
@@ -148,7 +149,7 @@ def _vector(ns: int, x: float, y: float, z: float) -> Vector3Stamped:
 def _diagnostics() -> DiagnosticArray:
     """Like a corner's: a byte level before strings of every length modulo 4."""
     msg = DiagnosticArray()
-    msg.header.stamp = ros_io.stamp(200 * DT)
+    msg.header.stamp = messages.stamp(200 * DT)
     msg.status = [DiagnosticStatus(
         level=DiagnosticStatus.WARN, name="acm/corner_rl", message="no valid command: hold",
         hardware_id="acm_rl", values=[KeyValue(key=k, value=v) for k, v in (
@@ -160,22 +161,22 @@ def _diagnostics() -> DiagnosticArray:
 REPORT = CornerReport(9, 0.0035, 0.1, 3912.5, -240.25)
 CONTACT = (1.3, 0.78, -0.55)
 CODECS = {  # codec output, and the message it stands for
-    "front command": (lambda: ros_io.CommandIO(contract.FRONT_STEER_JOINT).encode(
-        SteerCommand(77, 0.02), DT), lambda: ros_io.command_msg(
+    "front command": (lambda: codecs.CommandIO(contract.FRONT_STEER_JOINT).encode(
+        SteerCommand(77, 0.02), DT), lambda: messages.command_msg(
         contract.FRONT_STEER_JOINT, SteerCommand(77, 0.02), DT)),
-    "rear command": (lambda: ros_io.CommandIO(contract.REAR_STEER_JOINT).encode(
-        SteerCommand(77, -0.00123), DT), lambda: ros_io.command_msg(
+    "rear command": (lambda: codecs.CommandIO(contract.REAR_STEER_JOINT).encode(
+        SteerCommand(77, -0.00123), DT), lambda: messages.command_msg(
         contract.REAR_STEER_JOINT, SteerCommand(77, -0.00123), DT)),
-    "corner state": (lambda: ros_io.CornerStateIO("rr", CONTACT).encode(REPORT, DT),
-                     lambda: ros_io.corner_msg("rr", REPORT, DT, CONTACT)),
-    "odometry": (lambda: ros_io.OdometryIO().encode(STATE, STATE.step * DT),
-                 lambda: ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT)),
-    "imu": (lambda: ros_io.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81)),
+    "corner state": (lambda: codecs.CornerStateIO("rr", CONTACT).encode(REPORT, DT),
+                     lambda: messages.corner_msg("rr", REPORT, DT, CONTACT)),
+    "odometry": (lambda: codecs.OdometryIO().encode(STATE, STATE.step * DT),
+                 lambda: messages.fill_odometry(Odometry(), STATE, STATE.step * DT)),
+    "imu": (lambda: codecs.ImuIO().encode(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81)),
             lambda: _imu(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))),
-    "signals": (lambda: ros_io.Vector3IO().encode(9 * DT, 0.25, -0.5, 1e-3),
+    "signals": (lambda: codecs.Vector3IO().encode(9 * DT, 0.25, -0.5, 1e-3),
                 lambda: _vector(9 * DT, 0.25, -0.5, 1e-3)),
-    "clock": (lambda: ros_io.ClockIO().encode(12_345_000_000),
-              lambda: Clock(clock=ros_io.stamp(12_345_000_000))),
+    "clock": (lambda: codecs.ClockIO().encode(12_345_000_000),
+              lambda: Clock(clock=messages.stamp(12_345_000_000))),
 }
 
 
@@ -192,11 +193,46 @@ def test_a_joint_state_is_as_long_as_a_stock_publisher_sends_it() -> None:
     """rclpy's buffer for a JointState without velocity and effort is 8 bytes longer than the
     message (60 bytes on the wire from a stock publisher); the codec sends the 60, and takes
     the general path for the long buffer."""
-    msg = ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(5, 0.01), DT)
-    io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
+    msg = messages.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(5, 0.01), DT)
+    io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
     assert (len(serialize_message(msg)), len(io.encode(SteerCommand(5, 0.01), DT))) == (68, 60)
     assert io.codec.decode(serialize_message(msg)) is None
     assert io.decode(serialize_message(msg), DT) == SteerCommand(5, 0.01)
+
+
+def test_a_message_that_does_not_fit_is_counted_logged_once_and_still_decoded(
+        caplog: pytest.LogCaptureFixture) -> None:
+    """The general path is the slow one (it once cost 35 %): each codec counts it, reports
+    its first one with the reason, and decodes the message in full."""
+    io = codecs.CommandIO(contract.REAR_STEER_JOINT)
+    name = io.codec.name
+    before = codecs.fallback_counts().get(name, 0)
+    assert io.decode(io.encode(SteerCommand(4, 0.03), DT), DT) == SteerCommand(4, 0.03)
+    assert io.codec.fallbacks == 0  # the raw path is not counted
+    other_joint = messages.command_msg("front_steer", SteerCommand(5, 0.01), DT)  # same length
+    long_buffer = serialize_message(messages.command_msg(contract.REAR_STEER_JOINT,
+                                                         SteerCommand(6, -0.02), DT))
+    with caplog.at_level(logging.WARNING, logger=codecs.__name__):
+        assert io.decode(codecs.canonical_bytes(other_joint), DT) == SteerCommand(5, 0.01)
+        assert io.decode(long_buffer, DT) == SteerCommand(6, -0.02)
+    assert io.codec.fallbacks == 2
+    assert codecs.fallback_counts()[name] == before + 2
+    assert f"{name} {before + 2}" in codecs.fallback_summary()
+    reports = [r.getMessage() for r in caplog.records if r.name == codecs.__name__]
+    assert len(reports) == 1, reports  # once per codec, with the reason of the first
+    assert name in reports[0] and "differs, in name.0" in reports[0], reports[0]
+    assert io.codec.misfit(long_buffer) == "68 bytes, the template has 60"
+
+
+def test_codec_slots_are_named_after_the_message_fields() -> None:
+    io = codecs.OdometryIO()
+    slots = {s.name: s for s in io.codec.slots}
+    v = io.codec.decode(io.encode(STATE, STATE.step * DT))
+    assert (v.x, v.qw, v.vx, v.r) == (30.1, 0.95, 25.0, 0.028)
+    assert slots["r"].path == "twist.twist.angular.z" and slots["r"].format == "<d"
+    assert slots["sec"].format == "<i" and slots["nanosec"].format == "<I"
+    with pytest.raises(RuntimeError, match=r"'pose\.pose\.position\.w' is not a numeric field"):
+        codecs.RawCodec("bad", Odometry(), [("w", "pose.pose.position.w")])
 
 
 PLAIN = {"diagnostics": _diagnostics(), "no diagnostics": DiagnosticArray(),
@@ -210,24 +246,24 @@ def test_canonical_bytes_are_rosbags_serialisation(name: str) -> None:
     msg = PLAIN[name]
     for fill in (0xA5, 0xFF):  # whatever rclpy's fresh buffer held
         _dirty_heap(fill)
-        assert ros_io.canonical_bytes(msg) == rosbags_bytes(msg)
+        assert codecs.canonical_bytes(msg) == rosbags_bytes(msg)
 
 
 def test_padding_model_matches_what_rclpy_leaves_undefined() -> None:
     """rclpy serialises into a fresh malloc'd buffer and leaves the CDR padding as it finds
     it: dirty the heap with different bytes, serialise again; only ``cdr_padding`` and the
     bytes after the message may change, and every codec still takes its raw path."""
-    messages = [ros_io.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
-                ros_io.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1), DT),
-                ros_io.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
-                ros_io.fill_odometry(Odometry(), STATE, STATE.step * DT), _diagnostics()]
-    for msg in messages:
+    samples = [messages.command_msg(contract.REAR_STEER_JOINT, SteerCommand(3, 0.1), DT),
+                messages.command_msg(contract.FRONT_STEER_JOINT, SteerCommand(3, 0.1), DT),
+                messages.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
+                messages.fill_odometry(Odometry(), STATE, STATE.step * DT), _diagnostics()]
+    for msg in samples:
         size = len(rosbags_bytes(msg))
         variants = set()
         for fill in (0x00, 0xA5, 0x5A, 0xFF):
             _dirty_heap(fill)
             data = bytearray(serialize_message(msg)[:size])
-            for at in ros_io.cdr_padding(msg):
+            for at in codecs.cdr_padding(msg):
                 data[at] = 0
             variants.add(bytes(data))
         assert len(variants) == 1, type(msg).__name__

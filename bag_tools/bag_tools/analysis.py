@@ -24,10 +24,10 @@ from typing import Any, cast
 
 import numpy as np
 
-from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry, corner_params
 from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.wire import ChassisState
 from acm_vehicle_sim.results import COL, COLUMNS, RunResult
 from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate

@@ -94,7 +94,7 @@ def bag_completeness(path: Path) -> Completeness:
     return completeness.from_bag(custom, counts)
 
 
-# Every message the graph publishes is canonical CDR (ros_io.canonical_bytes; checked by
+# Every message the graph publishes is canonical CDR (codecs.canonical_bytes; checked by
 # tests/test_canonical_cdr.py), so decode() allows after a message only what rosbags allows.
 
 

@@ -2,13 +2,14 @@
 
     ros2 run bag_tools recorder --ros-args -p bag_path:=out/bags/run1 [-p storage:=sqlite3]
 
-At start-up it subscribes to the graph's contract topics (``acm_vehicle_model.contract``, with
-their contract QoS; ``contract_topics:=false`` to skip), so its readers exist before the
-chassis starts stepping. It also polls the graph (``discovery_period``) and subscribes to each
-other topic that has a publisher. Subscriptions are ``raw=True`` (the CDR bytes go to the bag
-untouched), with a QoS that matches every offering publisher: reliable and transient-local
-when they all offer it (so the history a lockstep publisher sent before the recorder matched
-still arrives), keep-last 1000; a publisher that offers less makes it re-subscribe.
+At start-up it subscribes to the graph's contract topics
+(``acm_vehicle_model.protocol.contract``, with their contract QoS; ``contract_topics:=false``
+to skip), so its readers exist before the chassis starts stepping. It also polls the graph
+(``discovery_period``) and subscribes to each other topic that has a publisher. Subscriptions
+are ``raw=True`` (the CDR bytes go to the bag untouched), with a QoS that matches every
+offering publisher: reliable and transient-local when they all offer it (so the history a
+lockstep publisher sent before the recorder matched still arrives), keep-last 1000; a
+publisher that offers less makes it re-subscribe.
 /rosout and /parameter_events are skipped unless ``include_ros_internal`` is set.
 
 Bag timestamps are the receive time (wall clock, ns, taken in the callback: the EventsExecutor
@@ -56,7 +57,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
-from acm_vehicle_model import ros_io
+from acm_vehicle_model.shell import runtime
 
 from . import completeness
 from .bag_writer import (
@@ -121,13 +122,13 @@ class RecorderNode(Node):
             self.subscribe_contract_topics()
         bag_path = str(self.declare_parameter("bag_path", "").value)
         storage = str(self.declare_parameter("storage", "mcap").value)
-        self.flush_period = ros_io.float_parameter(self, "flush_period", 0.5)
-        discovery = ros_io.float_parameter(self, "discovery_period", 0.1)
+        self.flush_period = runtime.float_parameter(self, "flush_period", 0.5)
+        discovery = runtime.float_parameter(self, "discovery_period", 0.1)
         self.include_internal = bool(self.declare_parameter("include_ros_internal", False).value)
-        self.drain_idle = ros_io.float_parameter(self, "drain_idle", 0.3)
-        self.drain_timeout = ros_io.float_parameter(self, "drain_timeout", 3.0)
+        self.drain_idle = runtime.float_parameter(self, "drain_idle", 0.3)
+        self.drain_timeout = runtime.float_parameter(self, "drain_timeout", 3.0)
         # No message for this long after the first: the graph is gone; close the bag, exit 4.
-        self.idle_timeout = ros_io.float_parameter(self, "idle_timeout", 30.0)
+        self.idle_timeout = runtime.float_parameter(self, "idle_timeout", 30.0)
         if not (math.isfinite(self.idle_timeout) and self.idle_timeout > 0.0):
             raise ValueError(
                 f"idle_timeout: must be a finite number > 0, got {self.idle_timeout!r}")
@@ -455,4 +456,4 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    raise SystemExit(ros_io.run_node(RecorderNode, args))
+    raise SystemExit(runtime.run_node(RecorderNode, args))

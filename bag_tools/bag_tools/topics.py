@@ -1,11 +1,12 @@
-"""The graph's topics as the bag tools know them (pure: from ``acm_vehicle_model.contract``)."""
+"""The graph's topics as the bag tools know them (pure: from
+``acm_vehicle_model.protocol.contract``)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.protocol import contract
 
 CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.cli.controller_node_name(...)
 

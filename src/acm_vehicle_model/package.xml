@@ -11,7 +11,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- ros_io.py: the thin ROS layer shared by the nodes -->
+  <!-- protocol/messages.py, protocol/codecs.py, shell/: the ROS layer shared by the nodes -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -27,8 +27,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
-from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.corners import Corner
+from acm_vehicle_model.protocol import codecs, contract, messages
+from acm_vehicle_model.shell import guard, runtime
 from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 from .corner_module import CornerModule, CornerStatus, Fault, warm_up
@@ -41,9 +42,9 @@ class CornerNode(Node):
         super().__init__("corner_module")
         label = str(self.declare_parameter("corner", "").value)
         self.corner = Corner.parse(label)
-        params = ros_io.declare_vehicle_params(self)
-        self.command_timeout = ros_io.positive_parameter(self, "command_timeout", 1.0)
-        self.idle = ros_io.IdleWatch(self, f"{contract.ODOM.name} from the chassis")
+        params = runtime.declare_vehicle_params(self)
+        self.command_timeout = runtime.positive_parameter(self, "command_timeout", 1.0)
+        self.idle = runtime.IdleWatch(self, f"{contract.ODOM.name} from the chassis")
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         # The first step whose answer waits for the command of the step before: 1 when a
@@ -56,8 +57,8 @@ class CornerNode(Node):
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(
             params, self.corner,
-            command_max_age=ros_io.float_parameter(self, "command_max_age", 0.05),
-            front_hold_time=ros_io.float_parameter(self, "front_hold_time", 1.0))
+            command_max_age=runtime.float_parameter(self, "command_max_age", 0.05),
+            front_hold_time=runtime.float_parameter(self, "front_hold_time", 1.0))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
         warm_up(params)  # kernels loaded now, not at the first step of the lockstep
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
@@ -68,26 +69,26 @@ class CornerNode(Node):
         self.exit_code = 0
 
         c = self.corner.label
-        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        lockstep = runtime.qos(contract.LOCKSTEP_QOS)
         self.state_pub = self.create_publisher(
             MultiDOFJointState, contract.corner_state(c).name, lockstep)
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name, 10)
         cmd_topic = contract.FRONT_STEER_CMD if self.corner.is_front else contract.REAR_STEER_CMD
         self.command_source = cmd_topic.publisher
-        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
-        self.odom_io = ros_io.OdometryIO()
-        self.command_io = ros_io.CommandIO(
+        # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
+        self.odom_io = codecs.OdometryIO()
+        self.command_io = codecs.CommandIO(
             contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
-        self.report_io = ros_io.CornerStateIO(c, self.module.geometry.position)
+        self.report_io = codecs.CornerStateIO(c, self.module.geometry.position)
         command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,
                                                lockstep, raw=True)
         odom_sub = self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
                                             lockstep, raw=True)
-        self.guard = graph_guard.RunGuard(self)
-        self.fallbacks = graph_guard.FallbackLog(self)
+        self.guard = guard.RunGuard(self)
+        self.fallbacks = guard.FallbackLog(self)
         # Ready once it hears the chassis and, if it waits for them, its commands' source.
         commanded_from_start = self.waits_for_command and self.command_from == 1
-        self.ready = graph_guard.ReadyAnnouncer(
+        self.ready = guard.ReadyAnnouncer(
             self, [odom_sub, command_sub] if commanded_from_start else [odom_sub],
             on_ready=self.idle.touch)
         self.commands: dict[int, SteerCommand] = {}
@@ -171,7 +172,7 @@ class CornerNode(Node):
                     f"fallback {status.fallback}")
         self.last_status = key
         # Canonical bytes: a plain publish leaves earlier samples' bytes in the CDR padding.
-        self.diag_pub.publish(ros_io.canonical_bytes(self.diagnostics(step, status)))
+        self.diag_pub.publish(codecs.canonical_bytes(self.diagnostics(step, status)))
 
     def diagnostics(self, step: int, s: CornerStatus) -> DiagnosticArray:
         level = DiagnosticStatus.OK
@@ -187,7 +188,7 @@ class CornerNode(Node):
             level, message = DiagnosticStatus.WARN, "invalid commands seen"
         age = f"{s.command_age:.4f}" if math.isfinite(s.command_age) else "inf"
         array = DiagnosticArray()
-        array.header.stamp = ros_io.stamp(step * self.dt_ns)
+        array.header.stamp = messages.stamp(step * self.dt_ns)
         array.status = [DiagnosticStatus(
             level=level, name=f"acm/corner_{self.corner.label}", message=message,
             hardware_id=f"acm_{self.corner.label}",
@@ -206,4 +207,4 @@ class CornerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    raise SystemExit(ros_io.run_node(CornerNode, args))
+    raise SystemExit(runtime.run_node(CornerNode, args))

@@ -19,8 +19,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, MultiDOFJointState
 from std_msgs.msg import String
 
-from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.protocol import codecs, contract
+from acm_vehicle_model.shell import guard, runtime
 from acm_vehicle_model.wire import CornerReport
 
 from .chassis_sim import ChassisSim, warm_up
@@ -32,23 +33,23 @@ PACE_SLACK_S = 0.05  # --rtf: how far behind its schedule the graph may run to c
 class ChassisNode(Node):
     def __init__(self) -> None:
         super().__init__("chassis")
-        params = ros_io.declare_vehicle_params(self)
-        duration = ros_io.float_parameter(self, "duration", 10.0)
+        params = runtime.declare_vehicle_params(self)
+        duration = runtime.float_parameter(self, "duration", 10.0)
         if not math.isfinite(duration) or duration <= 0.0:
             raise ValueError(f"duration: must be > 0 s, got {duration!r}")
         self.result_file = str(self.declare_parameter("result_file", "").value)
         self.scenario = str(self.declare_parameter("scenario", "").value)
-        self.step_timeout = ros_io.positive_parameter(self, "step_timeout", 10.0)
-        self.startup_timeout = ros_io.positive_parameter(self, "startup_timeout", 60.0)
+        self.step_timeout = runtime.positive_parameter(self, "step_timeout", 10.0)
+        self.startup_timeout = runtime.positive_parameter(self, "startup_timeout", 60.0)
         self.expected_nodes = [
             n for n in self.declare_parameter("expected_nodes", [""]).value if n]
         # Nodes that answer a step: step 0 waits until each has announced that it can.
         self.ready_nodes = [n for n in self.declare_parameter("ready_nodes", [""]).value if n]
         # > 0: never run faster than this multiple of real time (0 = as fast as possible).
-        self.rtf = ros_io.float_parameter(self, "real_time_factor", 0.0)
+        self.rtf = runtime.float_parameter(self, "real_time_factor", 0.0)
         if not math.isfinite(self.rtf) or self.rtf < 0.0:
             raise ValueError(f"real_time_factor: must be >= 0, got {self.rtf!r}")
-        noise = ros_io.float_parameter(self, "gyro_noise_std", 0.0)
+        noise = runtime.float_parameter(self, "gyro_noise_std", 0.0)
         seed = int(self.declare_parameter("noise_seed", 0).value)
         self.params = params
         self.steps = round(duration / params.simulation.dt)
@@ -61,15 +62,15 @@ class ChassisNode(Node):
         self.noop_step = 0
         self.dt_ns = params.simulation.dt_ns
 
-        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        lockstep = runtime.qos(contract.LOCKSTEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK.name,
-                                               ros_io.qos(contract.CLOCK_QOS))
+                                               runtime.qos(contract.CLOCK_QOS))
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
         self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
         # Per step: the corner reports received so far, by corner index.
         self.reports: dict[int, dict[int, CornerReport]] = {}
-        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
-        self.report_io = [ros_io.CornerStateIO(c.label) for c in CORNERS]
+        # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
+        self.report_io = [codecs.CornerStateIO(c.label) for c in CORNERS]
         for c in CORNERS:
             self.create_subscription(
                 MultiDOFJointState, contract.corner_state(c.label).name,
@@ -77,11 +78,11 @@ class ChassisNode(Node):
         self.announced: set[str] = set()
         self.create_subscription(String, contract.READY.name,
                                  lambda msg: self.announced.add(msg.data),
-                                 ros_io.qos(contract.READY_QOS))
-        self.guard = graph_guard.RunGuard(self)
-        self.odom_io = ros_io.OdometryIO()
-        self.imu_io = ros_io.ImuIO()
-        self.clock_io = ros_io.ClockIO()
+                                 runtime.qos(contract.READY_QOS))
+        self.guard = guard.RunGuard(self)
+        self.odom_io = codecs.OdometryIO()
+        self.imu_io = codecs.ImuIO()
+        self.clock_io = codecs.ClockIO()
         self.started = False
         self.finished = False
         self.exit_code = 0
@@ -241,4 +242,4 @@ class ChassisNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    raise SystemExit(ros_io.run_node(ChassisNode, args))
+    raise SystemExit(runtime.run_node(ChassisNode, args))

@@ -29,9 +29,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
-from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.protocol import contract
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design

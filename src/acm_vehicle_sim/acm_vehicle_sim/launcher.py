@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from acm_vehicle_model import contract
-from acm_vehicle_model.contract import FASTDDS_PROFILE
+from acm_vehicle_model.protocol import contract
+from acm_vehicle_model.protocol.contract import FASTDDS_PROFILE
 
 SAFE_DDS_ENV = {
     "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
@@ -38,7 +38,7 @@ SAFE_DDS_ENV = {
 }
 # Throughput defaults, each kept if the caller sets it (an empty value unsets it): the Fast
 # DDS writer profile (contract.FASTDDS_PROFILE) and SCHED_BATCH for every node
-# (ros_io.apply_scheduling). Together about +25 % lockstep steps/s (acm-sim bench).
+# (shell.runtime.apply_scheduling). Together about +25 % lockstep steps/s (acm-sim bench).
 TUNING_ENV = {
     "FASTRTPS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
     "ACM_SIM_SCHED": "batch",
@@ -444,7 +444,7 @@ def last_error(process: Process) -> str:
 
 def read_fallbacks(directory: Path) -> list[dict[str, object]]:
     """Every wall-clock fallback the nodes recorded under ``directory`` (the run dir, see
-    ``graph_guard.FallbackLog``), node by node (the caller orders them with its others)."""
+    ``shell.guard.FallbackLog``), node by node (the caller orders them with its others)."""
     events: list[dict[str, object]] = []
     for path in sorted(directory.glob("*.events.jsonl")):
         for line in path.read_text(encoding="utf-8", errors="replace").splitlines():

@@ -24,7 +24,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from acm_vehicle_model import contract, ros_io
+from acm_vehicle_model.protocol import codecs, contract, messages
+from acm_vehicle_model.shell import runtime
 
 from .launcher import LaunchError
 
@@ -47,16 +48,16 @@ class Supervisor:
         self.rear_commands: list[tuple[int, float]] = []
         self.announcements: list[tuple[float, float, str]] = []  # (wall, sim, name)
         self._lock = threading.Lock()
-        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        lockstep = runtime.qos(contract.LOCKSTEP_QOS)
         # Raw CDR: both arrive every step, and this thread shares the GIL with the launcher.
-        self._clock_io = ros_io.ClockIO()
-        self._rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
+        self._clock_io = codecs.ClockIO()
+        self._rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.node.create_subscription(Clock, contract.CLOCK.name, self._on_clock,
-                                      ros_io.qos(contract.CLOCK_QOS), raw=True)
+                                      runtime.qos(contract.CLOCK_QOS), raw=True)
         self.node.create_subscription(JointState, contract.REAR_STEER_CMD.name,
                                       self._on_rear, lockstep, raw=True)
         self.node.create_subscription(String, contract.ACTIVE_CONTROLLER.name,
-                                      self._on_active, ros_io.qos(contract.LATCHED_QOS))
+                                      self._on_active, runtime.qos(contract.LATCHED_QOS))
         self.diagnostics: list[tuple[float, str, int, str]] = []  # (sim, name, level, message)
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name,
                                       self._on_diagnostics, 100)
@@ -69,7 +70,7 @@ class Supervisor:
         self._thread.start()
 
     def _spin(self) -> None:
-        # 0.1 s slices on a future nobody completes (as ros_io.run_node): completing one from
+        # 0.1 s slices on a future nobody completes (as runtime.run_node): completing one from
         # another thread would schedule its callbacks on this executor from that thread.
         never: Future = Future()
         while self._running and self.context.ok():
@@ -98,7 +99,7 @@ class Supervisor:
             self.rear_commands.append((cmd.step, cmd.angle))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        t = ros_io.stamp_ns(msg.header.stamp) * 1e-9
+        t = messages.stamp_ns(msg.header.stamp) * 1e-9
         with self._lock:
             for status in msg.status:
                 self.diagnostics.append((t, status.name, int.from_bytes(status.level, "little")

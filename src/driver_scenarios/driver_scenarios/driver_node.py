@@ -10,7 +10,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from acm_vehicle_model import contract, graph_guard, ros_io
+from acm_vehicle_model.protocol import codecs, contract
+from acm_vehicle_model.shell import guard, runtime
 from acm_vehicle_model.wire import SteerCommand
 
 from . import manoeuvres
@@ -19,7 +20,7 @@ from . import manoeuvres
 class DriverNode(Node):
     def __init__(self) -> None:
         super().__init__("driver")
-        params = ros_io.declare_vehicle_params(self)
+        params = runtime.declare_vehicle_params(self)
         scenario = str(self.declare_parameter("scenario", "lane_change").value)
         self.manoeuvre = manoeuvres.get(scenario)
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
@@ -28,15 +29,15 @@ class DriverNode(Node):
         self.last_step = -1
         self.finished = False
         self.exit_code = 0
-        self.idle = ros_io.IdleWatch(self, f"{contract.CLOCK.name} from the chassis")
+        self.idle = runtime.IdleWatch(self, f"{contract.CLOCK.name} from the chassis")
         self.pub = self.create_publisher(
-            JointState, contract.FRONT_STEER_CMD.name, ros_io.qos(contract.LOCKSTEP_QOS))
-        self.clock_io = ros_io.ClockIO()
-        self.command_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
+            JointState, contract.FRONT_STEER_CMD.name, runtime.qos(contract.LOCKSTEP_QOS))
+        self.clock_io = codecs.ClockIO()
+        self.command_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
         clock_sub = self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
-                                             ros_io.qos(contract.CLOCK_QOS), raw=True)
-        self.guard = graph_guard.RunGuard(self)
-        self.ready = graph_guard.ReadyAnnouncer(self, [clock_sub], on_ready=self.idle.touch)
+                                             runtime.qos(contract.CLOCK_QOS), raw=True)
+        self.guard = guard.RunGuard(self)
+        self.ready = guard.ReadyAnnouncer(self, [clock_sub], on_ready=self.idle.touch)
 
     def on_clock(self, data: bytes) -> None:
         self.idle.touch()
@@ -49,4 +50,4 @@ class DriverNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    raise SystemExit(ros_io.run_node(DriverNode, args))
+    raise SystemExit(runtime.run_node(DriverNode, args))

@@ -34,8 +34,9 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
-from acm_vehicle_model import contract, graph_guard, ros_io
 from acm_vehicle_model.params import ParameterError
+from acm_vehicle_model.protocol import codecs, contract
+from acm_vehicle_model.shell import guard, runtime
 from acm_vehicle_model.wire import SteerCommand
 
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
@@ -77,14 +78,14 @@ class YawControllerNode(LifecycleNode):
             raise ValueError(f"initial_state: {self.initial_state!r} is not one of "
                              f"{', '.join(INITIAL_STATES)}")
         self.design_file = str(self.declare_parameter("design_file", "").value)
-        self.p_gain = ros_io.float_parameter(self, "p_gain", 1.3)
-        self.kr = ros_io.float_parameter(self, "kr", 7.9963)
-        self.tau_r = ros_io.float_parameter(self, "tau_r", 0.1)
-        self.handover_time = ros_io.float_parameter(self, "handover_time", 0.1)
+        self.p_gain = runtime.float_parameter(self, "p_gain", 1.3)
+        self.kr = runtime.float_parameter(self, "kr", 7.9963)
+        self.tau_r = runtime.float_parameter(self, "tau_r", 0.1)
+        self.handover_time = runtime.float_parameter(self, "handover_time", 0.1)
         self.schedule = parse_schedule(
             [s for s in self.declare_parameter("schedule", [""]).value if s])
         self.join = bool(self.declare_parameter("join", False).value)
-        self.params = ros_io.declare_vehicle_params(self)
+        self.params = runtime.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.dt_ns = self.params.simulation.dt_ns
@@ -92,10 +93,10 @@ class YawControllerNode(LifecycleNode):
         self.active = False
         self.finished = False
         self.exit_code = 0
-        self.idle = ros_io.IdleWatch(self, "the lockstep inputs (gyro, driver, rear corners)",
+        self.idle = runtime.IdleWatch(self, "the lockstep inputs (gyro, driver, rear corners)",
                                      start=False)
-        self.guard = graph_guard.RunGuard(self)
-        self.fallbacks = graph_guard.FallbackLog(self)
+        self.guard = guard.RunGuard(self)
+        self.fallbacks = guard.FallbackLog(self)
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
         self.first_input: float | None = None
@@ -114,19 +115,19 @@ class YawControllerNode(LifecycleNode):
         except (ParameterError, ValueError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
-        lockstep = ros_io.qos(contract.LOCKSTEP_QOS)
+        lockstep = runtime.qos(contract.LOCKSTEP_QOS)
         self.command_pub = self.create_lifecycle_publisher(
             JointState, contract.REAR_STEER_CMD.name, lockstep)
         self.signal_pub = self.create_publisher(
             Vector3Stamped, contract.controller_signals(self.get_name()).name, lockstep)
         self.active_pub = self.create_publisher(
-            String, contract.ACTIVE_CONTROLLER.name, ros_io.qos(contract.LATCHED_QOS))
-        # Raw CDR in and out (ros_io.RawCodec): the same float64 bits, a fraction of the cost.
-        self.imu_io = ros_io.ImuIO()
-        self.front_io = ros_io.CommandIO(contract.FRONT_STEER_JOINT)
-        self.rear_io = ros_io.CommandIO(contract.REAR_STEER_JOINT)
-        self.corner_io = {c: ros_io.CornerStateIO(c) for c in ("rl", "rr")}
-        self.signal_io = ros_io.Vector3IO()
+            String, contract.ACTIVE_CONTROLLER.name, runtime.qos(contract.LATCHED_QOS))
+        # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
+        self.imu_io = codecs.ImuIO()
+        self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
+        self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
+        self.corner_io = {c: codecs.CornerStateIO(c) for c in ("rl", "rr")}
+        self.signal_io = codecs.Vector3IO()
         subs = [
             self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True),
             self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
@@ -136,7 +137,7 @@ class YawControllerNode(LifecycleNode):
             subs.append(self.create_subscription(
                 MultiDOFJointState, contract.corner_state(corner).name,
                 lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True))
-        self.ready = graph_guard.ReadyAnnouncer(self, subs, on_ready=self.idle.touch)
+        self.ready = guard.ReadyAnnouncer(self, subs, on_ready=self.idle.touch)
         self.idle.start()
         if self.join:
             self.create_timer(0.05, self.try_step,
@@ -151,7 +152,7 @@ class YawControllerNode(LifecycleNode):
         if on and self.command_sub is None:
             self.command_sub = self.create_subscription(
                 JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
-                ros_io.qos(contract.LOCKSTEP_QOS), raw=True)
+                runtime.qos(contract.LOCKSTEP_QOS), raw=True)
         elif not on and self.command_sub is not None:
             self.destroy_subscription(self.command_sub)
             self.command_sub = None
@@ -364,7 +365,7 @@ class YawControllerNode(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> None:
-    raise SystemExit(ros_io.run_node(_create, args))
+    raise SystemExit(runtime.run_node(_create, args))
 
 
 def _create() -> YawControllerNode:

@@ -2,8 +2,8 @@
 <!--
   Writer timing for the lockstep graph (Fast DDS 2.14, rmw_fastrtps_cpp). The launcher points
   FASTRTPS_DEFAULT_PROFILES_FILE here unless the caller sets it. It changes no QoS policy
-  (reliability, durability and depth stay those of acm_vehicle_model.contract) and no
-  transport (FASTDDS_BUILTIN_TRANSPORTS=SHM still decides those): only when a reliable
+  (reliability, durability and depth stay those of acm_vehicle_model.protocol.contract) and
+  no transport (FASTDDS_BUILTIN_TRANSPORTS=SHM still decides those): only when a reliable
   writer sends HEARTBEATs and how long it ignores NACKs for a sample it has just sent.
 
   Why: with the defaults (heartbeat every 3 s, no NACK suppression) each sample keeps its

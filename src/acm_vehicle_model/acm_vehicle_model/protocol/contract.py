@@ -1,10 +1,12 @@
 """The graph's interface, defined once: topic names, message types, frames and QoS.
 
-Plain values only (no rclpy import); ``acm_vehicle_model.ros_io`` turns them into rclpy objects.
+Plain values only (no rclpy import); ``acm_vehicle_model.shell.runtime`` turns them into
+rclpy objects.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,14 +91,15 @@ LATCHED_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 CLOCK_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)
 # Writer timing of those QoS in Fast DDS (heartbeat period, NACK suppression): an XML
 # profile, because rmw_fastrtps takes these from the default profile only (why: in the file).
-FASTDDS_PROFILE = Path(__file__).with_name("data") / "fastdds_profile.xml"
+FASTDDS_PROFILE = Path(__file__).parent.parent / "data" / "fastdds_profile.xml"
 
 
 # --- runs: membership, readiness, fallback events ------------------------------------------
 # A run is the set of nodes one launcher started. Each node's DDS participant carries the
 # run's ROS enclave (rmw puts it in the participant's user data; the graph API reports it per
 # node), so a node tells a publisher of its run from any other on the same domain. The
-# launcher exports the run id in RUN_ENV; ``ros_io.run_node`` turns it into ``--enclave``.
+# launcher exports the run id in RUN_ENV; ``enclave_args`` turns it into ``--enclave`` (in
+# ``shell.runtime.run_node``).
 # A process written in another language joins a run with ``--ros-args --enclave
 # /acm_sim/run_<id>`` (the id is printed by ``acm-sim run``); a publisher without it on a
 # lockstep topic is foreign and stops the run (exit code EXIT_ISOLATION).
@@ -112,6 +115,18 @@ def run_enclave(run_id: str) -> str:
     return f"{ENCLAVE_ROOT}/run_{run_id}"
 
 
+def own_enclave() -> str:
+    """The enclave this process runs in: its run's (RUN_ENV), else rcl's default."""
+    run_id = os.environ.get(RUN_ENV, "")
+    return run_enclave(run_id) if run_id else DEFAULT_ENCLAVE
+
+
+def enclave_args() -> list[str]:
+    """ROS arguments that put this process's participant in its run's enclave."""
+    enclave = own_enclave()
+    return [] if enclave == DEFAULT_ENCLAVE else ["--ros-args", "--enclave", enclave]
+
+
 # Each node that answers a lockstep step announces on READY (its node name, once) when it
 # can answer: built, warm, every lockstep subscription matched. The chassis publishes step 0
 # only when every expected node has announced, so no wall-clock wait starts before then.
@@ -121,7 +136,7 @@ READY = Topic("/acm_sim/ready", "std_msgs/msg/String",
 # reader's depth holds every node's announcement (with depth 1 they overwrite each other).
 READY_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
 # Where a node appends its wall-clock fallbacks (one JSON object per line, see
-# ``graph_guard.FallbackLog``): the launcher exports the run directory in EVENTS_ENV.
+# ``shell.guard.FallbackLog``): the launcher exports the run directory in EVENTS_ENV.
 EVENTS_ENV = "ACM_SIM_EVENTS"
 
 # Exit codes of every node and of `acm-sim` (README "Exit codes"; lowest non-zero wins).
@@ -137,7 +152,7 @@ EXIT_INTERRUPTED = 130
 def per_step_topics() -> list[str]:
     """What chassis, corners and driver publish once per exchange step, from step 0 on,
     whatever the controllers do."""
-    from .corners import CORNERS  # corners -> numba: only when asked
+    from ..corners import CORNERS  # corners -> numba: only when asked
 
     names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name]
     return names + [corner_state(c.label).name for c in CORNERS]

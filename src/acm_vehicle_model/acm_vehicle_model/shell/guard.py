@@ -2,7 +2,8 @@
 publisher from outside the run on a lockstep topic stops the node), readiness (announced
 once the node can answer step 0) and the record of every wall-clock fallback it takes.
 
-The protocol is defined in ``contract`` (RUN_ENV, READY, EVENTS_ENV, exit codes).
+The protocol is defined in ``protocol.contract`` (RUN_ENV and the enclave, READY, EVENTS_ENV,
+exit codes).
 """
 
 from __future__ import annotations
@@ -18,23 +19,12 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from std_msgs.msg import String
 
-from . import contract
+from ..protocol import contract
+from .runtime import qos
 
 # A publisher whose node the graph does not list yet (its discovery info comes separately
 # from its endpoints) is given this long to appear before it counts as foreign.
 UNKNOWN_NODE_GRACE_S = 2.0
-
-
-def own_enclave() -> str:
-    """The enclave this process runs in: its run's (RUN_ENV), else rcl's default."""
-    run_id = os.environ.get(contract.RUN_ENV, "")
-    return contract.run_enclave(run_id) if run_id else contract.DEFAULT_ENCLAVE
-
-
-def enclave_args() -> list[str]:
-    """ROS arguments that put this process's participant in its run's enclave."""
-    enclave = own_enclave()
-    return [] if enclave == contract.DEFAULT_ENCLAVE else ["--ros-args", "--enclave", enclave]
 
 
 def _steady(node: Node, period: float, callback: Callable[[], None]) -> object:
@@ -50,7 +40,7 @@ class RunGuard:
                  period: float = 0.1) -> None:
         self.node = node
         self.topics = list(contract.lockstep_topics() if topics is None else topics)
-        self.enclave = own_enclave()
+        self.enclave = contract.own_enclave()
         self.refused: str | None = None
         self._unknown_since: dict[tuple[str, str], float] = {}
         self._seen: frozenset[tuple[str, bytes]] = frozenset()
@@ -115,15 +105,13 @@ class ReadyAnnouncer:
     def __init__(self, node: Node, subscriptions: Sequence[Subscription],
                  extra: Callable[[], bool] | None = None,
                  on_ready: Callable[[], None] | None = None) -> None:
-        from . import ros_io
-
         self.node = node
         self.subscriptions = list(subscriptions)
         self.extra = extra
         self.on_ready = on_ready
         self.ready = False
         self.pub = node.create_publisher(String, contract.READY.name,
-                                         ros_io.qos(contract.READY_QOS))
+                                         qos(contract.READY_QOS))
         self._timer = _steady(node, 0.01, self.check)
 
     def check(self) -> None:
