@@ -8,7 +8,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from acm_vehicle_model import contract
+from acm_vehicle_model.protocol import contract
 
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 

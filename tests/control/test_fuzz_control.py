@@ -11,10 +11,10 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+from acm_vehicle_model.reference_model import ReferenceParams
 from yaw_controller import controllers, design
 from yaw_controller.controllers import ControllerInput, ControllerOutput
 from yaw_controller.gains import Design
-from acm_vehicle_model.reference_model import ReferenceParams
 
 from ..strategies import (
     BAD_INPUTS,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from acm_vehicle_model.contract import FASTDDS_PROFILE
+from acm_vehicle_model.protocol.contract import FASTDDS_PROFILE
 from acm_vehicle_sim.launcher import ros_environment
 
 
