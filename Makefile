@@ -101,7 +101,8 @@ CORE_MODULES := $(filter-out %/ros_io.py %/graph_guard.py,\
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
 	src/driver_scenarios/driver_scenarios/manoeuvres.py \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py results.py inprocess.py \
-	calibrate.py launcher.py linear_sim.py engine.py commonroad_mb.py sweep.py warmup.py) \
+	calibrate.py launcher.py linear_sim.py engine.py commonroad_mb.py sweep.py warmup.py \
+	run_options.py node_specs.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py reference_model.py gains.py \
 	design.py controllers.py) \
 	$(addprefix bag_tools/bag_tools/,bag_writer.py scan.py salvage.py bag_reader.py topics.py \

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -12,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from acm_vehicle_sim import cli
-from acm_vehicle_sim.launcher import Graph, NodeSpec, domain_id, ros_environment
+from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment
+from acm_vehicle_sim.run_options import RunOptions
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -31,8 +31,9 @@ def no_fast_dds_files_left() -> Iterator[None]:
               f"{sorted(removed)}", file=sys.stderr)
 
 
-def run_args(*argv: str, out: Path) -> argparse.Namespace:
-    return cli.build_parser().parse_args(["run", *argv, "--out", str(out)])
+def run_options(*argv: str, out: Path) -> RunOptions:
+    """The options of `acm-sim run ARGV --out OUT`."""
+    return cli.run_options(cli.build_parser().parse_args(["run", *argv, "--out", str(out)]))
 
 
 @pytest.fixture
@@ -44,10 +45,6 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             yield g
         finally:
             g.stop()
-
-
-def specs_for(config: cli.RunConfig, args: argparse.Namespace, result: Path) -> list[NodeSpec]:
-    return cli.node_specs(config, args, result)
 
 
 def _floats(value: object) -> Iterator[float]:

@@ -21,7 +21,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from acm_vehicle_model.corners import CORNERS
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.inprocess import RunConfig
 from acm_vehicle_sim.launcher import (
     Graph,
     NodeSpec,
@@ -32,10 +32,11 @@ from acm_vehicle_sim.launcher import (
     shm_cleaned,
     wait_for,
 )
+from acm_vehicle_sim.node_specs import node_specs
 from acm_vehicle_sim.results import RunResult
 from bag_tools.bag_reader import decode
 
-from .conftest import run_args
+from .conftest import run_options
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 LOCKSTEP_TOPICS = ["/vehicle/odom", "/vehicle/imu", "/driver/front_steer_cmd",
@@ -45,7 +46,7 @@ FIGURES = ["fig6_1_front_steer.png", "fig6_4_xy_path.png", "fig7_12_yaw_rate.png
            "fig6_6_tire_forces.png", "fig6_7_slip_angles.png"]
 
 
-def recorder_spec(config: cli.RunConfig, bag: Path, storage: str,
+def recorder_spec(config: RunConfig, bag: Path, storage: str,
                   name: str = "recorder") -> NodeSpec:
     """What `acm-sim run --bag DIR` starts (see the lead's wiring): custom data = the run."""
     p = config.params
@@ -72,11 +73,11 @@ def record(tmp: Path, argv: list[str], storage: str, kill: bool = False) -> Reco
     """Run the graph with the recorder started first and expected by the chassis; stop it
     last with SIGINT (so it drains and closes), or SIGKILL it at a random moment mid-run —
     then a second recorder, never killed, witnesses what was received when."""
-    args = run_args(*argv, out=tmp)
-    config = cli.configure(args)
+    options = run_options(*argv, out=tmp)
+    config = options.config
     result_file = tmp / "result.npz"
     bag = tmp / f"bag_{storage}"
-    specs = cli.node_specs(config, args, result_file)
+    specs = node_specs(options, result_file)
     recorders = [recorder_spec(config, bag, storage)]
     if kill:
         recorders.append(recorder_spec(config, tmp / "witness", "mcap", "witness"))

@@ -14,7 +14,7 @@ import rclpy
 
 from acm_vehicle_model import contract
 from acm_vehicle_model.params import ParameterError, load
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.graph_run import run_graph
 from acm_vehicle_sim.launcher import (
     SHM_DIR,
     _shm_in_use,
@@ -23,8 +23,9 @@ from acm_vehicle_sim.launcher import (
     ros_environment,
     shm_cleaned,
 )
+from acm_vehicle_sim.run_options import check_run_length
 
-from .conftest import run_args
+from .conftest import run_options
 
 
 def acm_sim(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -80,10 +81,10 @@ def test_an_existing_bag_is_refused_before_the_graph_starts(tmp_path: Path) -> N
 
 def test_the_soak_and_long_runs_stay_admitted() -> None:
     params = load(None)
-    cli.check_run_length("--sim-time", 3600.0, params)
-    cli.check_run_length("--sim-time", 6 * 3600.0, params)
+    check_run_length("--sim-time", 3600.0, params)
+    check_run_length("--sim-time", 6 * 3600.0, params)
     with pytest.raises(ParameterError, match="limited to"):
-        cli.check_run_length("--duration", 1e7, params)
+        check_run_length("--duration", 1e7, params)
 
 
 @pytest.mark.parametrize("content", [
@@ -170,11 +171,10 @@ def test_a_float_parameter_refuses_a_string(ros_context: None) -> None:
 
 def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> None:
     before = {p.name for p in SHM_DIR.iterdir()}
-    args = run_args("lane_change", "--mu", "0.07", "--duration", "6", "--controller", "p",
-                    "--swap-at", "1:lqg", "--kill-at", "2", "--kill-at", "2.5:p",
-                    "--start-at", "3:lqg", "--rtf", "2",
-                    "--no-bag", out=tmp_path)
-    cli.run_graph(cli.configure(args), args)
+    options = run_options("lane_change", "--mu", "0.07", "--duration", "6", "--controller",
+                          "p", "--swap-at", "1:lqg", "--kill-at", "2", "--kill-at", "2.5:p",
+                          "--start-at", "3:lqg", "--rtf", "2", "--no-bag", out=tmp_path)
+    run_graph(options)
     in_use = _shm_in_use(SHM_DIR)
     left = sorted(p.name for p in SHM_DIR.iterdir()
                   if p.name not in before and str(p) not in in_use and "fastrtps" in p.name)

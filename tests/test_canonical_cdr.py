@@ -21,9 +21,9 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from acm_vehicle_model import contract
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.graph_run import run_graph
 
-from .conftest import run_args
+from .conftest import run_options
 
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 
@@ -33,9 +33,9 @@ def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """0.5 s with LQG, a swap to P (both announce on /yaw_controller/active: "yaw_lqg",
     "none", "yaw_p") and a fault (diagnostics of two layouts), recorded."""
     out = tmp_path_factory.mktemp("canonical")
-    args = run_args("lane_change", "--duration", "0.5", "--controller", "lqg",
-                    "--swap-at", "0.2:p", "--fault", "0.1:rl:offset:0.01", out=out)
-    result = cli.run_graph(cli.configure(args), args)
+    options = run_options("lane_change", "--duration", "0.5", "--controller", "lqg",
+                          "--swap-at", "0.2:p", "--fault", "0.1:rl:offset:0.01", out=out)
+    result = run_graph(options)
     assert result.bag is not None
     return result.bag
 

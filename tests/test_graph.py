@@ -15,7 +15,7 @@ import pytest
 
 from acm_vehicle_model.contract import FASTDDS_PROFILE
 from acm_vehicle_model.reference import simulate_reference
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.graph_run import run_graph
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.launcher import (
     Graph,
@@ -28,8 +28,10 @@ from acm_vehicle_sim.launcher import (
     shm_cleaned,
     wait_for,
 )
+from acm_vehicle_sim.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.results import RunResult
 
-from .conftest import assert_bag_sane, run_args
+from .conftest import assert_bag_sane, run_options
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
@@ -95,13 +97,13 @@ def test_acm_sim_is_on_path_and_refuses_bad_cli_input() -> None:
 
 
 @pytest.fixture(scope="module")
-def dry_graph_runs(tmp_path_factory: pytest.TempPathFactory) -> list[cli.RunResult]:
+def dry_graph_runs(tmp_path_factory: pytest.TempPathFactory) -> list[RunResult]:
     out = tmp_path_factory.mktemp("runs")
-    args = run_args("lane_change", out=out)
-    return [cli.run_graph(cli.configure(args), args) for _ in range(2)]
+    options = run_options("lane_change", out=out)
+    return [run_graph(options) for _ in range(2)]
 
 
-def test_dry_lane_change_through_the_graph(dry_graph_runs: list[cli.RunResult]) -> None:
+def test_dry_lane_change_through_the_graph(dry_graph_runs: list[RunResult]) -> None:
     s = dry_graph_runs[0].summarize()
     assert s["mode"] == "graph" and s["steps"] == 2000 and s["sim_time_s"] == 10.0
     assert s["front_steer_peak_deg"] == pytest.approx(0.2, abs=0.025)
@@ -110,19 +112,19 @@ def test_dry_lane_change_through_the_graph(dry_graph_runs: list[cli.RunResult]) 
 
 
 def test_graph_is_deterministic_and_identical_to_in_process(
-    dry_graph_runs: list[cli.RunResult], tmp_path: Path
+    dry_graph_runs: list[RunResult], tmp_path: Path
 ) -> None:
     first, second = dry_graph_runs
     assert first.digest == second.digest
-    config = cli.configure(run_args("lane_change", out=tmp_path))
+    config = run_options("lane_change", out=tmp_path).config
     inproc = simulate(config)
     assert inproc.digest == first.digest
     assert np.array_equal(inproc.series, first.series)
 
 
-def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[cli.RunResult],
+def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[RunResult],
                                                tmp_path: Path) -> None:
-    config = cli.configure(run_args("lane_change", out=tmp_path))
+    config = run_options("lane_change", out=tmp_path).config
     _, x = simulate_reference(config.params, config.manoeuvre.front_steer, config.duration,
                               rtol=1e-9)
     run = dry_graph_runs[0]
@@ -131,14 +133,14 @@ def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[cli.RunResul
     assert abs(run.column("Y")[-1] - x[-1, 1]) < 0.02
 
 
-def test_ice_lane_change_through_the_graph(dry_graph_runs: list[cli.RunResult],
+def test_ice_lane_change_through_the_graph(dry_graph_runs: list[RunResult],
                                            tmp_path: Path) -> None:
-    args = run_args("lane_change", "--mu", "0.07", out=tmp_path)
-    ice = cli.run_graph(cli.configure(args), args)
+    options = run_options("lane_change", "--mu", "0.07", out=tmp_path)
+    ice = run_graph(options)
     s, dry = ice.summarize(), dry_graph_runs[0].summarize()
     assert s["axles_at_friction_limit"], s["friction_use_peak"]
     assert s["yaw_rate_peak_deg_s"] < dry["yaw_rate_peak_deg_s"]
-    assert ice.digest == simulate(cli.configure(args)).digest
+    assert ice.digest == simulate(options.config).digest
 
 
 def udp_inodes() -> set[str]:
@@ -177,9 +179,8 @@ def thread_policies(pid: int) -> set[int]:
 
 def test_a_default_run_opens_no_udp_socket_and_runs_as_batch_tasks(graph: Graph,
                                                                     tmp_path: Path) -> None:
-    args = run_args("lane_change", "--duration", "4", out=tmp_path)
-    config = cli.configure(args)
-    procs = [graph.start(s) for s in cli.node_specs(config, args, tmp_path / "r.npz")]
+    options = run_options("lane_change", "--duration", "4", out=tmp_path)
+    procs = [graph.start(s) for s in node_specs(options, tmp_path / "r.npz")]
     seen_running = seen_stepping = 0
     deadline = time.monotonic() + 60
     while procs[-1].popen.poll() is None and time.monotonic() < deadline:
@@ -198,11 +199,10 @@ def test_a_default_run_opens_no_udp_socket_and_runs_as_batch_tasks(graph: Graph,
 
 def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
                                                               tmp_path: Path) -> None:
-    args = run_args("lane_change", out=tmp_path)
-    config = cli.configure(args)
-    specs = cli.node_specs(config, args, tmp_path / "r.npz")
+    options = run_options("lane_change", out=tmp_path)
+    specs = node_specs(options, tmp_path / "r.npz")
     specs[-1].parameters["step_timeout"] = 2.0
-    specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+    specs.insert(0, recorder_spec(options, tmp_path / "bag"))
     specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     procs = [graph.start(s) for s in specs]
     chassis, victim = procs[-1], graph.find("corner_rl")
@@ -225,10 +225,9 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
 
 
 def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path) -> None:
-    args = run_args("lane_change", "--duration", "60", "--rtf", "1", out=tmp_path)
-    config = cli.configure(args)
-    specs = cli.node_specs(config, args, tmp_path / "r.npz")
-    specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+    options = run_options("lane_change", "--duration", "60", "--rtf", "1", out=tmp_path)
+    specs = node_specs(options, tmp_path / "r.npz")
+    specs.insert(0, recorder_spec(options, tmp_path / "bag"))
     specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
     for spec in specs[:-1]:
         spec.parameters["idle_timeout"] = 4.0
@@ -250,8 +249,8 @@ def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path)
 
 def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,
                                                                tmp_path: Path) -> None:
-    args = run_args("lane_change", out=tmp_path)
-    specs = cli.node_specs(cli.configure(args), args, tmp_path / "r.npz")
+    options = run_options("lane_change", out=tmp_path)
+    specs = node_specs(options, tmp_path / "r.npz")
     specs[-1].parameters["startup_timeout"] = 3.0
     procs = [graph.start(s) for s in specs if s.name != "corner_rr"]
     with pytest.raises(LaunchError) as info:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 from pathlib import Path
@@ -9,38 +10,39 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.graph_run import run_graph
 from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.results import COL
+from acm_vehicle_sim.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.results import COL, RunResult
 
-from .conftest import assert_bag_sane, run_args
+from .conftest import assert_bag_sane, run_options
 
 
 @pytest.fixture(scope="module")
-def ice(tmp_path_factory: pytest.TempPathFactory) -> dict[str, cli.RunResult]:
+def ice(tmp_path_factory: pytest.TempPathFactory) -> dict[str, RunResult]:
     out = tmp_path_factory.mktemp("ice")
     runs = {}
     for name in ("none", "p", "lqg"):
-        args = run_args("lane_change", "--mu", "0.07", "--controller", name, out=out)
-        runs[name] = cli.run_graph(cli.configure(args), args)
+        options = run_options("lane_change", "--mu", "0.07", "--controller", name, out=out)
+        runs[name] = run_graph(options)
     return runs
 
 
-def test_p_and_lqg_through_the_graph_on_ice(ice: dict[str, cli.RunResult],
+def test_p_and_lqg_through_the_graph_on_ice(ice: dict[str, RunResult],
                                             tmp_path: Path) -> None:
     none = ice["none"].summarize()["yaw_rate_error_rms_deg_s"]
     for name in ("p", "lqg"):
         s = ice[name].summarize()
         assert s["yaw_rate_error_rms_deg_s"] <= 0.5 * none, (name, s)
         assert s["rear_steer_peak_deg"] <= 0.5
-        args = run_args("lane_change", "--mu", "0.07", "--controller", name, out=tmp_path)
-        assert ice[name].digest == simulate(cli.configure(args)).digest  # graph == in-process
+        options = run_options("lane_change", "--mu", "0.07", "--controller", name, out=tmp_path)
+        assert ice[name].digest == simulate(options.config).digest  # graph == in-process
 
 
 def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
-    args = run_args("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
-                    out=tmp_path)
-    result = cli.run_graph(cli.configure(args), args)
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at",
+                          "4:lqg", out=tmp_path)
+    result = run_graph(options)
     s = result.summarize()
     assert s["sim_time_s"] == 10.0 and s["steps"] == 2000
     (event,) = s["events"]
@@ -58,9 +60,10 @@ def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
 def test_replacing_a_killed_controller(tmp_path: Path) -> None:
     """Step steer on ice: the controllers hold a steady rear angle, so it shows whether the
     new one steers whatever its start-up takes (≈ 1-4 s wall, depending on the load)."""
-    args = run_args("step_steer", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
-                    "--start-at", "4:lqg", "--rtf", "1", "--duration", "14", out=tmp_path)
-    result = cli.run_graph(cli.configure(args), args)
+    options = run_options("step_steer", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
+                          "--start-at", "4:lqg", "--rtf", "1", "--duration", "14",
+                          out=tmp_path)
+    result = run_graph(options)
     assert result.summarize()["steps"] == 2800
     run_dir = next((tmp_path / "runs").iterdir())
     corner_log = (run_dir / "corner_rl.log").read_text()
@@ -115,9 +118,9 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     )
     from acm_vehicle_sim.supervisor import Supervisor
 
-    args = run_args("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",
-                    out=tmp_path)
-    config = cli.configure(args)
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",
+                          out=tmp_path)
+    config = options.config
     saved = dict(os.environ)
     with domain_id() as domain:
         env = ros_environment(domain)
@@ -128,9 +131,9 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
             design_file = tmp_path / "design.json"
             from yaw_controller.design import design
             design(config.params).save(design_file)
-            args.design = design_file
-            specs = cli.node_specs(config, args, tmp_path / "r.npz")
-            specs.insert(0, cli.recorder_spec(config, args, tmp_path / "bag"))
+            options = dataclasses.replace(options, design_file=design_file)
+            specs = node_specs(options, tmp_path / "r.npz")
+            specs.insert(0, recorder_spec(options, tmp_path / "bag"))
             specs[-1].parameters["expected_nodes"].append("recorder_ready")  # type: ignore[union-attr]
             procs = [graph.start(s) for s in specs]
             fault_set = []

@@ -20,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.graph_run import run_graph
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
+from acm_vehicle_sim.results import RunResult
 
-from .conftest import assert_bag_sane, run_args
+from .conftest import assert_bag_sane, run_options
 
 
 def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
@@ -140,8 +141,8 @@ def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not
     finally:
         stop_run(run)
     assert run.returncode == 0, err  # subscribers from outside are welcome
-    args = run_args("lane_change", "--duration", "4", out=tmp_path)
-    assert json.loads(out)["digest"] == simulate(cli.configure(args)).digest
+    options = run_options("lane_change", "--duration", "4", out=tmp_path)
+    assert json.loads(out)["digest"] == simulate(options.config).digest
 
     run = start_acm_sim("run", "lane_change", "--duration", "10", "--rtf", "1", "--no-bag",
                         "--out", str(tmp_path / "b"))
@@ -166,7 +167,7 @@ def test_a_foreign_publisher_on_a_lockstep_topic_stops_the_run_a_viewer_does_not
 def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> None:
     argv = ["lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
             "--duration", "5"]
-    expected = simulate(cli.configure(run_args(*argv, out=tmp_path))).digest
+    expected = simulate(run_options(*argv, out=tmp_path).config).digest
     for i in range(3):
         proc = acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
         assert proc.returncode == 0, proc.stderr
@@ -222,7 +223,7 @@ def test_an_unscripted_kill_of_the_controller_or_the_recorder_degrades_but_finis
     assert assert_bag_sane(run_dir / "bag") > 1000  # salvaged in place, or complete
 
 
-def _takeover(result: cli.RunResult, kill_step: int) -> tuple[int, np.ndarray]:
+def _takeover(result: RunResult, kill_step: int) -> tuple[int, np.ndarray]:
     """The new controller's first command step (the first after the silence the kill left)
     and its commands from there on."""
     cmds = result.command_series()
@@ -238,10 +239,10 @@ def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
     README, leave less of the manoeuvre for it when the machine is slow to start a process)."""
     base = ["lane_change", "--mu", "0.07", "--controller", "lqg", "--kill-at", "2", "--rtf",
             "1", "--duration", "8", "--no-bag"]
-    args = run_args(*base, "--start-at", "2.5:lqg", out=tmp_path / "joined")
-    joined = cli.run_graph(cli.configure(args), args)
-    args = run_args(*base, out=tmp_path / "killed")
-    killed = cli.run_graph(cli.configure(args), args)
+    options = run_options(*base, "--start-at", "2.5:lqg", out=tmp_path / "joined")
+    joined = run_graph(options)
+    options = run_options(*base, out=tmp_path / "killed")
+    killed = run_graph(options)
     first, commands = _takeover(joined, 400)
     rear = 0.5 * (joined.column("rl_steer_angle") + joined.column("rr_steer_angle"))
     jumps = np.abs(np.diff(np.concatenate([[rear[first]], commands[:11]])))

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from acm_vehicle_model import contract
 from acm_vehicle_model.corners import CORNERS
 
-CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.cli.controller_node_name(...)
+CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.node_specs.controller_node_name(...)
 
 
 @dataclass(frozen=True)

@@ -23,12 +23,13 @@ part once at a tiny size (for CI: it checks that the command works, not the figu
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -43,7 +44,10 @@ from yaw_controller.design import design
 from yaw_controller.gains import Design
 
 from . import sweep
+from .graph_run import run_graph
 from .inprocess import RunConfig, simulate
+from .launcher import TUNING_ENV
+from .run_options import RunOptions
 
 ICE = 0.07
 RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
@@ -120,12 +124,15 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
     return rows
 
 
+def ice_lane_change(duration: float, rate: float | None = None) -> RunConfig:
+    """The graph runs' configuration: the ice lane change with LQG (at ``rate`` Hz)."""
+    return RunConfig(load().with_overrides(mu=ICE, exchange_rate=rate), get("lane_change"),
+                     duration, controller="lqg")
+
+
 @contextlib.contextmanager
 def cpu_hogs(n: int = 4) -> Iterator[None]:
     """``n`` busy-loop processes (a loaded machine) while the block runs."""
-    import subprocess
-    import sys
-
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
     try:
         yield
@@ -137,12 +144,9 @@ def cpu_hogs(n: int = 4) -> Iterator[None]:
 
 def under_load(runs: int, duration: float, out: Path) -> dict[str, Any]:
     """``runs`` default graph runs, tuned then untuned, with four CPU hogs running."""
-    from .cli import build_parser, configure, run_graph
-
-    argv = ["run", "lane_change", "--mu", str(ICE), "--controller", "lqg", "--duration",
-            str(duration), "--out", str(out), "--timeout", str(max(600.0, 60 * duration))]
-    args = build_parser().parse_args(argv)
-    expected = simulate(configure(args)).digest
+    config = ice_lane_change(duration)
+    options = RunOptions(config, out=out, timeout=max(600.0, 60 * duration))
+    expected = simulate(config).digest
     report: dict[str, Any] = {"runs": runs, "hogs": 4, "load_average_1min_before":
                               os.getloadavg()[0]}
     with cpu_hogs():
@@ -150,7 +154,7 @@ def under_load(runs: int, duration: float, out: Path) -> dict[str, Any]:
             identical, walls, fallbacks = 0, [], 0
             with context():
                 for _ in range(runs):
-                    result = run_graph(configure(args), args)
+                    result = run_graph(options)
                     clean = not result.fallbacks
                     identical += int(result.digest == expected and clean)
                     fallbacks += len(result.fallbacks)
@@ -164,8 +168,6 @@ def under_load(runs: int, duration: float, out: Path) -> dict[str, Any]:
 @contextlib.contextmanager
 def untuned() -> Iterator[None]:
     """The graph started with the middleware and scheduler defaults (``TUNING_ENV`` unset)."""
-    from .launcher import TUNING_ENV
-
     saved = {key: os.environ.get(key) for key in TUNING_ENV}
     os.environ.update(dict.fromkeys(TUNING_ENV, ""))  # empty: ros_environment unsets them
     try:
@@ -179,13 +181,8 @@ def untuned() -> Iterator[None]:
 
 
 def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, Any]:
-    from .cli import build_parser, configure, run_graph
-
-    argv = ["run", "lane_change", "--mu", str(ICE), "--controller", "lqg", "--rate", str(rate),
-            "--duration", str(duration), "--out", str(out), *(["--noop"] if noop else [])]
-    args = build_parser().parse_args(argv)
-    config = configure(args)
-    result = run_graph(config, args)
+    config = ice_lane_change(duration, rate)
+    result = run_graph(RunOptions(config, out=out, noop=noop))
     row: dict[str, Any] = {"rate_hz": rate, "steps": config.steps,
                            "wall_time_s": result.wall_time_s,
                            "steps_per_s": config.steps / result.wall_time_s,
@@ -195,8 +192,7 @@ def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, A
     return row
 
 
-def bench(args: argparse.Namespace) -> int:
-    smoke = args.smoke
+def bench(out: Path, *, smoke: bool, as_json: bool) -> int:
     duration = 1.0 if smoke else 10.0
     params = load(None)
     gains = design(params)
@@ -208,17 +204,17 @@ def bench(args: argparse.Namespace) -> int:
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
     rates = (200.0,) if smoke else RATES_HZ
-    report["graph"] = [graph(r, duration, noop=False, out=args.out) for r in rates]
-    ceiling = graph(200.0, duration, noop=True, out=args.out)
+    report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
+    ceiling = graph(200.0, duration, noop=True, out=out)
     full = next(g for g in report["graph"] if g["rate_hz"] == 200.0)
     report["ceiling"] = {**ceiling, "full_over_ceiling": full["steps_per_s"]
                          / ceiling["steps_per_s"]}
     with untuned():
-        baseline = graph(200.0, duration, noop=False, out=args.out)
+        baseline = graph(200.0, duration, noop=False, out=out)
     report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
                          / baseline["steps_per_s"]}
-    report["under_load"] = under_load(1 if smoke else 10, duration, args.out)
-    if args.json:
+    report["under_load"] = under_load(1 if smoke else 10, duration, out)
+    if as_json:
         print(json.dumps(report))
     else:
         print_report(report)

@@ -9,6 +9,7 @@ nonlinear model, run in-process, gives Kr = 7.9963 1/s (thesis eq. 7.2).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
 from scipy.optimize import brentq
 
@@ -35,3 +36,11 @@ def calibrate_load_factor(params: VehicleParams, target: float = THESIS_KR) -> f
         return steady_state_yaw_gain(dataclasses.replace(params, tire=tire)) - target
 
     return float(brentq(error, 0.8, 5.0, xtol=1e-6))
+
+
+def report(params: VehicleParams) -> Iterator[str]:
+    """`acm-sim calibrate`: the gain ``params`` give and the load factor for the thesis's Kr
+    (one line each, the second after the solve)."""
+    yield (f"steady-state yaw gain now: {steady_state_yaw_gain(params):.5f} 1/s "
+           f"(target Kr = {THESIS_KR})")
+    yield f"tire.cornering_stiffness_load_factor for Kr: {calibrate_load_factor(params):.4f}"

@@ -8,7 +8,6 @@ path deviation from the μ 0.7 reference path, final Y.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -27,9 +26,12 @@ from yaw_controller.figures import design_figures, design_summary
 from yaw_controller.linearize import linearize
 from yaw_controller.reference_model import ReferenceParams, desired_yaw_rate
 
+from .graph_run import run_graph
 from .inprocess import RunConfig, simulate
 from .linear_sim import LinearRun, simulate_linear
+from .output import write_bag_report
 from .results import path_deviation
+from .run_options import RunOptions
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
                                               (0.07, "lqg"))
@@ -64,9 +66,7 @@ def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParam
                    None if reference is None else (reference.x, reference.y))
 
 
-def evaluate(args: argparse.Namespace) -> int:
-    from .cli import build_parser, configure, run_graph
-
+def evaluate(out: Path, *, as_json: bool, inprocess: bool) -> int:
     params = load()
     gains = design(params)
     nonlinear, linear = [], []
@@ -74,13 +74,9 @@ def evaluate(args: argparse.Namespace) -> int:
     lin_results: list[LinearRun] = []
     lc = LaneChange()
     for mu, controller in RUNS:
-        argv = ["run", "lane_change", "--mu", str(mu), "--out", str(args.out),
-                "--controller", controller or "none"]
-        run_args = build_parser().parse_args(argv)
-        config = configure(run_args)
-        config = RunConfig(config.params, config.manoeuvre, config.duration,
-                           controller=config.controller, design=gains)
-        result = simulate(config) if args.inprocess else run_graph(config, run_args)
+        config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration, controller=controller,
+                           design=gains)
+        result = simulate(config) if inprocess else run_graph(RunOptions(config, out=out))
         nl_results.append(result)
         row = {"mu": mu, "controller": controller or "none", "mode": result.mode,
                **_nonlinear_row(result, nl_results[0] if nl_results[:-1] else None),
@@ -95,14 +91,13 @@ def evaluate(args: argparse.Namespace) -> int:
     bags = [r.bag for r in nl_results if r.bag is not None]
     report_path = None
     if bags:
-        from .cli import write_bag_report
-        report_path = str(write_bag_report(bags, args.out / "evaluation_report"))
+        report_path = str(write_bag_report(bags, out / "evaluation_report"))
     report = {"nonlinear": nonlinear, "linear": linear, "report": report_path,
               "rms_cut_p": 1.0 - nonlinear[2]["yaw_rate_error_rms_deg_s"]
               / nonlinear[1]["yaw_rate_error_rms_deg_s"],
               "rms_cut_lqg": 1.0 - nonlinear[3]["yaw_rate_error_rms_deg_s"]
               / nonlinear[1]["yaw_rate_error_rms_deg_s"]}
-    if args.json:
+    if as_json:
         print(json.dumps(report))
     else:
         print_table(report)

@@ -9,7 +9,6 @@ chassis's progress lines, per window of about one wall second.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -17,7 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .launcher import Graph, descendants, parse_progress
+from acm_vehicle_model import contract
+from acm_vehicle_model.params import load
+from driver_scenarios import manoeuvres
+
+from .graph_run import run_graph
+from .inprocess import RunConfig
+from .launcher import Graph, descendants, parse_progress, progress_line
+from .output import degraded_message
+from .run_options import RunOptions, check_run_length
 
 
 def rss_kib(pid: int) -> int:
@@ -51,7 +58,7 @@ class Sampler:
             return
         self._next = now + 1.0
         chassis = graph.find("chassis")
-        line = _last_progress(chassis.log_path)
+        line = progress_line(chassis.log_path)
         if line is None:
             return
         p = parse_progress(line)
@@ -95,33 +102,26 @@ class Sampler:
         }
 
 
-def _last_progress(path: Path) -> str | None:
-    from .launcher import progress_line
-
-    return progress_line(path)
-
-
-def soak(args: argparse.Namespace) -> int:
-    from .cli import build_parser, configure, degraded_message, run_graph
-
-    argv = ["run", "soak", "--duration", str(args.sim_time), "--controller", args.controller,
-            "--out", str(args.out), "--timeout", str(max(600.0, 10.0 * args.sim_time))]
-    run_args = build_parser().parse_args(argv)
-    sampler = Sampler(end_t=args.sim_time)
-    config = configure(run_args)
-    result = run_graph(config, run_args, monitor=sampler)
-    report = {**sampler.report(args.sim_time, config.params.simulation.dt),
+def soak(sim_time: float, controller: str, out: Path, *, as_json: bool) -> int:
+    params = load()
+    check_run_length("--sim-time", sim_time, params)
+    config = RunConfig(params, manoeuvres.get("soak"), sim_time,
+                       controller=None if controller == "none" else controller)
+    sampler = Sampler(end_t=sim_time)
+    result = run_graph(RunOptions(config, out=out, timeout=max(600.0, 10.0 * sim_time)),
+                       monitor=sampler)
+    report = {**sampler.report(sim_time, config.params.simulation.dt),
               "wall_time_s": result.wall_time_s,
               "steps": int(len(result.series) - 1), "digest": result.digest,
               "wall_clock_fallbacks": len(result.fallbacks)}
     degraded = degraded_message(result)
     if degraded is not None:
         print(f"acm-sim: {degraded}", file=sys.stderr)
-    if args.json:
+    if as_json:
         print(json.dumps(report))
-        return 0 if degraded is None else 5
+        return 0 if degraded is None else contract.EXIT_DEGRADED
     rate = report["steps_per_s"]
-    print(f"soak: {report['steps']} steps, {args.sim_time:g} s sim in "
+    print(f"soak: {report['steps']} steps, {sim_time:g} s sim in "
           f"{report['wall_time_s']:.0f} s wall; steps/s mean {rate['mean'] or 0:.0f} "
           f"(p5 {rate['p5'] or 0:.0f}, p95 {rate['p95'] or 0:.0f})")
     print(f"memory after the {report['warmup_sim_s']:g} s warm-up -> end:")
@@ -129,4 +129,4 @@ def soak(args: argparse.Namespace) -> int:
         print(f"  {name:<10} {m['rss_after_warmup_mib']:8.1f} -> {m['rss_end_mib']:8.1f} MiB "
               f"({m['growth_pct']:+.2f} %)")
     print(f"digest {report['digest']}")
-    return 0 if degraded is None else 5
+    return 0 if degraded is None else contract.EXIT_DEGRADED

@@ -1,0 +1,128 @@
+"""The processes of a graph run and their parameters: four corners, the driver, the
+controllers, the chassis and the bag recorder."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from acm_corner_modules.corner_module import Fault
+from acm_vehicle_model import contract
+from acm_vehicle_model.corners import CORNERS
+
+from .inprocess import RunConfig, activations, schedules
+from .launcher import NodeSpec
+from .run_options import RunOptions
+
+
+def controller_node_name(name: str) -> str:
+    return f"yaw_{name}"
+
+
+def common_params(options: RunOptions) -> dict[str, object]:
+    """The parameters every node of the run gets."""
+    p = options.config.params
+    # No use_sim_time: every node stamps from the exchange step, none reads its ROS clock, so
+    # none needs a /clock subscription (one delivery per node and step saved).
+    common: dict[str, object] = {
+        "noop": options.noop,
+        "mu": p.environment.friction_coefficient,
+        "speed": p.simulation.speed,
+        "exchange_rate": p.simulation.exchange_rate,
+    }
+    if options.vehicle_file is not None:
+        common["vehicle_file"] = str(options.vehicle_file.resolve())
+    return common
+
+
+def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
+    """Every node of the run but the recorder, the chassis last."""
+    config = options.config
+    common = common_params(options)
+    with_controller = bool(config.controllers) or bool(options.start_at)
+    faults = {corner: fault for corner, fault in config.faults}
+    rear: dict[str, object] = {"wait_for_rear_command": with_controller,
+                               "rear_command_from_step": rear_command_from_step(config)}
+    corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
+                        {**common, "corner": c.label, **({} if c.is_front else rear),
+                         "fault": _fault_param(faults.get(c))})
+               for c in CORNERS]
+    schedule = schedules(config)
+    controllers = [controller_spec(name, options,
+                                   "active" if name == config.controller else "inactive",
+                                   schedule=schedule[name])
+                   for name in config.controllers]
+    driver = NodeSpec("driver", "driver_scenarios", "driver",
+                      {**common, "scenario": config.manoeuvre.name})
+    answering = [s.name for s in (*corners, driver, *controllers)]
+    chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
+        **common,
+        "scenario": config.manoeuvre.name,
+        "duration": config.duration,
+        "result_file": str(result_file),
+        "gyro_noise_std": config.gyro_noise_std,
+        "noise_seed": config.noise_seed,
+        "real_time_factor": options.rtf or 0.0,
+        "expected_nodes": list(answering),
+        "ready_nodes": answering,
+    })
+    return [*corners, driver, *controllers, chassis]
+
+
+def rear_command_from_step(config: RunConfig) -> int:
+    """The first step whose rear-corner answer waits for a rear command (the corner node's
+    ``rear_command_from_step``): 1 with a controller active from step 0, k + 1 for the first
+    one scheduled at step k, -1 (from the first command) for one a shell or --start-at
+    brings."""
+    first = activations(config)
+    return first[0][0] + 1 if first else -1
+
+
+def _fault_param(fault: Fault | None) -> str:
+    if fault is None:
+        return "none"
+    value = f":{fault.value!r}" if fault.kind.value in ("offset", "reduced_rate") else ""
+    return f"{fault.kind.value}{value}@{fault.start!r}"
+
+
+def controller_spec(name: str, options: RunOptions, initial_state: str, *,
+                    schedule: Sequence[str] = (), join: bool = False) -> NodeSpec:
+    parameters: dict[str, object] = {**common_params(options), "controller": name,
+                                     "initial_state": initial_state, "join": join}
+    if schedule:
+        parameters["schedule"] = list(schedule)
+    if options.design_file is not None:
+        parameters["design_file"] = str(options.design_file.resolve())
+    return NodeSpec(controller_node_name(name), "yaw_controller", "yaw_controller", parameters)
+
+
+def step_topics(options: RunOptions) -> list[str]:
+    """The topics that carry exactly one message per exchange step in this run (a killed or
+    a started controller's do not)."""
+    config = options.config
+    names = contract.per_step_topics()
+    if not options.kill_at and not options.start_at:
+        names += [contract.controller_signals(controller_node_name(n)).name
+                  for n in config.controllers]
+        if config.controller is not None:
+            names.append(contract.REAR_STEER_CMD.name)
+    return names
+
+
+def recorder_spec(options: RunOptions, bag: Path) -> NodeSpec:
+    """The bag recorder; it creates the node ``recorder_ready`` once it has matched every
+    publisher of step 0, and the chassis waits for that before it starts. It knows how
+    many messages each per-step topic must end with (``expected_steps``)."""
+    config = options.config
+    p = config.params
+    parameters: dict[str, object] = {
+        "bag_path": str(bag), "storage": options.bag_storage,
+        "ready_node": "recorder_ready", "scenario": config.manoeuvre.name,
+        "mu": p.environment.friction_coefficient, "speed": p.simulation.speed,
+        "exchange_rate": p.simulation.exchange_rate,
+        "controller": config.controller or "none", "duration": config.duration,
+        "expected_steps": config.steps + 1, "expected_topics": step_topics(options),
+    }
+    if options.vehicle_file is not None:
+        parameters["vehicle_file"] = str(options.vehicle_file.resolve())
+    return NodeSpec("recorder", "bag_tools", "recorder", parameters)
