@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import math
 import subprocess
@@ -12,11 +11,12 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader
 
 from acm_vehicle_sim import cli
+from acm_vehicle_sim.run_options import RunOptions
 
 
-def run_args(*argv: str, out: Path) -> argparse.Namespace:
-    """The parsed arguments of `acm-sim run ARGV --out OUT`."""
-    return cli.build_parser().parse_args(["run", *argv, "--out", str(out)])
+def run_options(*argv: str, out: Path) -> RunOptions:
+    """The options of `acm-sim run ARGV --out OUT`."""
+    return cli.run_options(cli.build_parser().parse_args(["run", *argv, "--out", str(out)]))
 
 
 def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 
-CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.cli.controller_node_name(...)
+CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.node_specs.controller_node_name(...)
 
 
 @dataclass(frozen=True)

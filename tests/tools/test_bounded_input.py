@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from acm_vehicle_model.params import ParameterError, load
-from acm_vehicle_sim import cli
+from acm_vehicle_sim.run_options import check_run_length
 
 from ..helpers import acm_sim
 
@@ -64,10 +64,10 @@ def test_an_existing_bag_is_refused_before_the_graph_starts(tmp_path: Path) -> N
 
 def test_the_soak_and_long_runs_stay_admitted() -> None:
     params = load(None)
-    cli.check_run_length("--sim-time", 3600.0, params)
-    cli.check_run_length("--sim-time", 6 * 3600.0, params)
+    check_run_length("--sim-time", 3600.0, params)
+    check_run_length("--sim-time", 6 * 3600.0, params)
     with pytest.raises(ParameterError, match="limited to"):
-        cli.check_run_length("--duration", 1e7, params)
+        check_run_length("--duration", 1e7, params)
 
 
 @pytest.mark.parametrize("content", [
