@@ -11,8 +11,6 @@ import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {
     "acm_vehicle_model": ROOT / "src/acm_vehicle_model",
@@ -175,15 +173,15 @@ def test_the_core_names_no_ros_package() -> None:
     assert found == []
 
 
-@pytest.mark.parametrize("wanted", ["core"])
-def test_the_pure_core_imports_without_rclpy(wanted: str) -> None:
-    pure = sorted(m for m in MODULES if layer(m) == wanted)
+def test_the_pure_core_imports_without_rclpy() -> None:
+    pure = sorted(m for m in MODULES if layer(m) == "core")
     assert {"acm_vehicle_sim.lockstep", "acm_vehicle_model.plant"} <= set(pure)
     blocked = "; ".join(f"sys.modules[{p!r}] = None" for p in sorted(ROS_PACKAGES))
     code = (f"import importlib, sys; {blocked}\n"
             f"for m in {pure!r}: importlib.import_module(m)\n"
-            "print(len([m for m in sys.modules if m.split('.')[0] == 'rclpy']))")
+            "print(sorted(m for m, mod in sys.modules.items() if mod is not None\n"
+            f"             and m.split('.')[0] in {sorted(ROS_PACKAGES)!r}))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.strip() == "0"
+    assert proc.stdout.strip() == "[]"
