@@ -24,13 +24,13 @@ from typing import Any
 import numpy as np
 
 from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry, corner_params
+from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.reference_model import ReferenceParams, desired_yaw_rate
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import COL, COLUMNS
-from acm_vehicle_model.wire import ChassisState
 from driver_scenarios import manoeuvres
 
 from .bag_reader import BagError, custom_data, read_messages, stamp_ns, topic_names

@@ -271,7 +271,7 @@ def test_slip_angles_from_the_bag_reproduce_the_corners_forces(mcap_run: Recordi
     that code gives is what each corner published (to rounding: the corner used its exact
     angle, the topic carries it as a rotation, δ within 2 ulp)."""
     from acm_vehicle_model.corners import corner_forces, corner_geometry
-    from acm_vehicle_model.wire import ChassisState
+    from acm_vehicle_model.exchange import ChassisState
     from bag_tools.analysis import (
         CORNER_ANGLE,
         CORNER_LATERAL,

@@ -23,9 +23,9 @@ from rosidl_parser.definition import AbstractSequence, AbstractString, Array, Ba
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
+from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand
 from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.protocol import codecs, contract, messages
-from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 DT = 5_000_000
 

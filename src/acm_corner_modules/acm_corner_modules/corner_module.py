@@ -33,10 +33,10 @@ import numpy.typing as npt
 
 from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
 from acm_vehicle_model.corners import Corner, contact_forces, corner_geometry, corner_params
+from acm_vehicle_model.exchange import ChassisState, CornerReport
 from acm_vehicle_model.geometry import Quat, Vec3
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.wire import ChassisState, CornerReport
 
 
 class FaultKind(Enum):

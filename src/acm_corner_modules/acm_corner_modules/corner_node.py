@@ -28,9 +28,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
 from acm_vehicle_model.corners import Corner
+from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand
 from acm_vehicle_model.protocol import codecs, contract, messages
 from acm_vehicle_model.shell import guard, runtime
-from acm_vehicle_model.wire import ChassisState, CornerReport, SteerCommand
 
 from .corner_module import CornerModule, CornerStatus, Fault, warm_up
 

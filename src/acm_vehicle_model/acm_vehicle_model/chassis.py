@@ -25,10 +25,10 @@ import numpy as np
 import numpy.typing as npt
 
 from .corners import CORNERS, CornerGeometry, corner_geometry, corner_params
+from .exchange import ChassisState
 from .geometry import Quat, Vec3, euler_to_quaternion
 from .jit import kernel
 from .params import VehicleParams
-from .wire import ChassisState
 
 STATE_NAMES: tuple[str, ...] = (
     "X", "Y", "Z", "roll", "pitch", "yaw", "vx", "vy", "vz", "p", "q", "r",

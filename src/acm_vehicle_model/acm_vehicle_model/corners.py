@@ -17,12 +17,12 @@ import numpy as np
 import numpy.typing as npt
 
 from . import tire
+from .exchange import ChassisState
 from .geometry import Quat, Vec3, cross, mat_vec, quaternion_to_matrix
 from .jit import kernel
 from .params import VehicleParams
 from .suspension import spring_damper_force
 from .tire import mf_lateral_force
-from .wire import ChassisState
 
 
 class Corner(IntEnum):

@@ -16,9 +16,9 @@ import numpy.typing as npt
 
 from .chassis import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
 from .chassis import specific_force as _specific_force
+from .exchange import ChassisState
 from .geometry import Vec3
 from .params import VehicleParams
-from .wire import ChassisState
 
 Array = npt.NDArray[np.float64]
 

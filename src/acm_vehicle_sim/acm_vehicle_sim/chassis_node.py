@@ -20,10 +20,10 @@ from sensor_msgs.msg import Imu, MultiDOFJointState
 from std_msgs.msg import String
 
 from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.shell import guard, runtime
-from acm_vehicle_model.wire import CornerReport
 
 from .chassis_sim import ChassisSim, warm_up
 

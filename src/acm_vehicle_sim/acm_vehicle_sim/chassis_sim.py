@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from acm_vehicle_model.exchange import ChassisState, CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.plant import Plant, RigidBodyPlant
 from acm_vehicle_model.series import N_COLUMNS, Digest, record_row
-from acm_vehicle_model.wire import ChassisState, CornerReport
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,9 +10,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from acm_vehicle_model.exchange import SteerCommand
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.shell import guard, runtime
-from acm_vehicle_model.wire import SteerCommand
 
 from . import manoeuvres
 

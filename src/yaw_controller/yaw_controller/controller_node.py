@@ -35,11 +35,11 @@ from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
 from acm_vehicle_model.corners import axle_angle
+from acm_vehicle_model.exchange import SteerCommand
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.reference_model import THESIS_KR, ReferenceParams
 from acm_vehicle_model.shell import guard, runtime
-from acm_vehicle_model.wire import SteerCommand
 
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
 from .gains import Design

@@ -2,7 +2,7 @@
 
 - ``contract``: topics, message types, frames, QoS, run membership (enclave), exit codes.
   Plain values, no rclpy: the launcher and the bag tools use it without ROS.
-- ``messages``: the core's wire values (``acm_vehicle_model.wire``) copied into and out of
+- ``messages``: the core's wire values (``acm_vehicle_model.exchange``) copied into and out of
   the standard ROS messages, field by field.
 - ``codecs``: the same copies as raw CDR for the hot paths (a serialised template with named
   numeric slots), the canonical CDR of any message and the CDR padding model.

@@ -30,8 +30,8 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
+from ..exchange import ChassisState, CornerReport, SteerCommand
 from ..geometry import Vec3, steer_angle, steer_quaternion
-from ..wire import ChassisState, CornerReport, SteerCommand
 from . import contract, messages
 from .messages import join_ns, split_ns
 

@@ -1,4 +1,4 @@
-"""The core's wire values (``acm_vehicle_model.wire``) <-> standard ROS messages, copied field
+"""The core's wire values (``acm_vehicle_model.exchange``) <-> standard ROS messages, copied field
 by field (float64 to float64): graph and in-process runs compute the same bits.
 
 The general path: the raw codecs (``codecs``) write the same bytes without building messages,
@@ -14,8 +14,8 @@ from geometry_msgs.msg import Transform, Twist, Wrench
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
+from ..exchange import ChassisState, CornerReport, SteerCommand
 from ..geometry import Vec3, steer_angle, steer_quaternion
-from ..wire import ChassisState, CornerReport, SteerCommand
 from . import contract
 
 NS_PER_S = 1_000_000_000

@@ -1,7 +1,9 @@
-"""What travels on the wire between the nodes, as plain values (no rclpy).
+"""What the roles exchange in one lockstep step, as plain values: the state a corner answers
+for (``ChassisState``, what a ``Plant`` gives), a corner's answer (``CornerReport``), a steer
+command (``SteerCommand``).
 
-The nodes copy these fields one-to-one into standard messages (all float64), so the in-process
-simulation, which passes these objects directly, computes bit-identical numbers.
+``protocol.messages`` copies these fields one-to-one into standard messages (all float64), so
+the in-process simulation, which passes these objects directly, computes bit-identical numbers.
 """
 
 from __future__ import annotations
