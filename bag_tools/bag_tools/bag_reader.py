@@ -95,7 +95,7 @@ def bag_completeness(path: Path) -> Completeness:
 
 
 # Every message the graph publishes is canonical CDR (codecs.canonical_bytes; checked by
-# tests/test_canonical_cdr.py), so decode() allows after a message only what rosbags allows.
+# tests/graph/test_canonical_cdr.py), so decode() allows after a message only what rosbags allows.
 
 
 def decode(raw: bytes | memoryview, msgtype: str) -> Any:
