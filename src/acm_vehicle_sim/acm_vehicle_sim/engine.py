@@ -1,14 +1,9 @@
 """The lockstep exchange of N vehicles, compiled: what ``simulate`` and the batch sweeps run.
 
-Every vehicle runs ``lockstep.exchange_step`` — the kernels the nodes call, in the graph's
-order — between the plant's ``corner_inputs`` and its integration (``rk4_into``, the kernels
-of ``RigidBodyPlant``), so a vehicle here computes the bits a node graph computes (tests
-compare the digests). Vehicles are independent and run in parallel over the cores
-(``prange``); the per-step loop allocates nothing but the LQG estimate update.
-
-What the graph has and this loop leaves out: the watchdogs. In-process every command arrives
-on time, so the command in force is always the one of the previous step (a rear corner that
-never got one holds 0 rad, which is also the watchdog's neutral).
+Every vehicle runs ``lockstep.run_vehicle`` — the kernels the nodes call, in the graph's
+order — so a vehicle here computes the bits a node graph computes (tests compare the
+digests). Vehicles are independent and run in parallel over the cores (``prange``); the
+per-step loop allocates nothing but the LQG estimate update.
 
 Inputs are stacked over a leading vehicle axis; ``Batch.stack`` builds them from per-vehicle
 ``Vehicle`` packs, and ``run`` returns per vehicle the recorded series
@@ -17,7 +12,6 @@ Inputs are stacked over a leading vehicle axis; ``Batch.stack`` builds them from
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -25,11 +19,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from acm_vehicle_model.chassis import N_STATES, corner_inputs, rk4_into
-from acm_vehicle_model.jit import kernel, parallel_kernel, prange
-from acm_vehicle_model.series import N_COLUMNS, record_row
+from acm_vehicle_model.jit import parallel_kernel, prange
+from acm_vehicle_model.series import N_COLUMNS
 
-from .lockstep import N_CONTROL, exchange_step
+from .lockstep import N_CONTROL, run_vehicle
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -122,40 +115,3 @@ def _run_all(chassis: Array, corners: Array, actuators: Array, x0: Array, front:
                     fault_kind[v], fault_value[v], fault_step[v], law[v], n_estimate[v],
                     p_gain[v], ad[v], bd[v], lq[v], beta_row[v], ref[v], handovers[v],
                     dt_ns[v], substeps[v], series[v], control[v])
-
-
-@kernel
-def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
-                yaw_noise: Array, fault_kind: IntArray, fault_value: Array,
-                fault_step: IntArray, law: IntArray, n_estimate: IntArray, p_gain: Array,
-                ad: Array, bd: Array, lq: Array, beta_row: Array, ref: Array,
-                handovers: IntArray, dt_ns: int, substeps: int, series: Array,
-                control: Array) -> None:
-    """One vehicle's whole run: the plant (``RigidBodyPlant``'s kernels) around
-    ``exchange_step``."""
-    steps = front.shape[0] - 1
-    dt = dt_ns * 1e-9
-    x = x0.copy()
-    angles = np.zeros(4)
-    commands = np.zeros(4)
-    stuck = np.full(4, math.nan)
-    loads = np.zeros((4, 3))
-    forces = np.empty((4, 3))
-    scratch = np.empty((5, N_STATES))
-    n_ctrl = law.shape[0]
-    z = np.zeros((n_ctrl, ad.shape[1]))
-    mem = np.zeros((n_ctrl, 3))
-    last = np.zeros(n_ctrl)
-    have_last = np.zeros(n_ctrl, dtype=np.bool_)
-    active = -1
-    h = 0
-    for k in range(steps + 1):
-        h, active = exchange_step(
-            k, corner_inputs(x), x[11], yaw_noise[k], front[k], corners, actuators,
-            fault_kind, fault_value, fault_step, angles, stuck, commands, loads, law,
-            n_estimate, p_gain, ad, bd, lq, beta_row, ref, z, mem, last, have_last,
-            handovers, h, active, control[k])
-        record_row(series[k], (k * dt_ns) * 1e-9, x, loads)
-        if k == steps:
-            break
-        rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
