@@ -87,6 +87,9 @@ $(VENV_STAMP): $(REQ_FILE) requirements.txt
 # Always (re)build: colcon of five pure-Python packages takes a few seconds.
 build: $(VENV_STAMP)
 	$(COLCON) build $(COLCON_BUILD_FLAGS)
+	@# numba checks a cached kernel against its own file only: a kernel whose callee changed
+	@# (e.g. corner_step, called by lockstep.run_vehicle) would load stale code. Recompile all.
+	find install -name '*.nb[ic]' -delete
 	$(PY_ENV) python -m acm_vehicle_sim.warmup
 
 test: setup lint
