@@ -254,8 +254,10 @@ def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
 def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: Path) -> None:
     """A standby with no controller active before it: the rear corners hold neutral
     (nominal) and wait for commands only once the swapped-in controller sends them."""
-    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "8", "--rtf", "1",
-                        "--no-bag", "--standby", "lqg", "--json", "--out", str(tmp_path))
+    # 12 s at real time: two swap-controller processes (start-up, discovery, lifecycle
+    # calls: ≈ 5 s each on a loaded machine) both find the run still going.
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "12", "--rtf",
+                        "1", "--no-bag", "--standby", "lqg", "--json", "--out", str(tmp_path))
     try:
         domain = wait_until_stepping(run)
         swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
