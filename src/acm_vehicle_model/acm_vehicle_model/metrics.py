@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .chassis import to_wire
-from .corners import CORNERS, axle_angle, corner_forces, corner_geometry, corner_params
+from .corners import CORNERS, Corner, axle_angle, corner_forces, corner_geometry, corner_params
 from .params import VehicleParams
 from .series import COL
 from .tire import cornering_stiffness
@@ -119,7 +119,7 @@ def linear_demand_peak(series: Array, params: VehicleParams, mu: float) -> dict[
         need = np.zeros(len(alpha))
         fn_sum = np.zeros(len(alpha))
         for c in pair:
-            i = next(j for j, corner in enumerate(CORNERS) if corner.label == c)
+            i = Corner.parse(c)
             fn = series[:, COL[f"{c}_normal_force"]]
             stiffness = np.array([cornering_stiffness(params.tire, f) for f in fn])
             need += stiffness * np.abs(alpha[:, i])

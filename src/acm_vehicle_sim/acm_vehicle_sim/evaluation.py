@@ -20,7 +20,8 @@ import numpy as np
 
 from acm_vehicle_model.metrics import EVALUATION_COLUMNS, evaluation_metrics
 from acm_vehicle_model.params import VehicleParams, load
-from acm_vehicle_model.reference_model import ReferenceParams, desired_yaw_rate
+from acm_vehicle_model.reference_model import ReferenceParams
+from acm_vehicle_model.results import yaw_rate_desired
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design
 from yaw_controller.figures import design_figures, design_summary
@@ -38,8 +39,7 @@ RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
                 front_cmd: np.ndarray) -> dict[str, float]:
-    dt = float(run.t[1] - run.t[0])
-    r_des = np.array(desired_yaw_rate(ref, dt, front_cmd))
+    r_des = yaw_rate_desired(run.t, front_cmd, ref)
     return evaluation_metrics(run.yaw_rate, r_des, run.beta, run.rear, run.rear, run.x, run.y,
                               None if reference is None else (reference.x, reference.y))
 
