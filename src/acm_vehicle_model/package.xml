@@ -10,6 +10,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- protocol/ and shell/ only: the core imports no ROS package -->
   <exec_depend>rclpy</exec_depend>

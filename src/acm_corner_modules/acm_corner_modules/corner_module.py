@@ -32,8 +32,14 @@ import numpy as np
 import numpy.typing as npt
 
 from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
-from acm_vehicle_model.corners import Corner, contact_forces, corner_geometry, corner_params
-from acm_vehicle_model.exchange import ChassisState, CornerReport
+from acm_vehicle_model.corners import (
+    Corner,
+    contact_forces,
+    corner_geometry,
+    corner_params,
+    wheel_forces,
+)
+from acm_vehicle_model.exchange import ChassisState, CornerReport, WheelState
 from acm_vehicle_model.geometry import Quat, Vec3
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
@@ -84,12 +90,39 @@ def corner_step(step: int, advance_actuator: bool, angle: float, stuck_angle: fl
     the actuator moves over [t_{k-1}, t_k] towards ``target`` (the command in force; not at
     the first step answered), the fault acting from ``fault_step`` on; then the tire forces
     for the chassis state of step k. Returns (angle, stuck angle, F_N, F_y)."""
+    angle, stuck_angle = steer_phase(step, advance_actuator, angle, stuck_angle, target, fault,
+                                     fault_value, fault_step, gain, max_step, max_angle)
+    fn, fy, _ = contact_forces(packed, position, orientation, velocity, omega, angle)
+    return angle, stuck_angle, fn, fy
+
+
+@kernel
+def steer_phase(step: int, advance_actuator: bool, angle: float, stuck_angle: float,
+                target: float, fault: int, fault_value: float, fault_step: int, gain: float,
+                max_step: float, max_angle: float) -> tuple[float, float]:
+    """The actuator's part of a step: (angle, stuck angle) over [t_{k-1}, t_k]."""
     if advance_actuator:
         active = fault if step >= fault_step else F_NONE
         angle, stuck_angle = actuate(angle, target, active, fault_value, stuck_angle, gain,
                                      max_step, max_angle)
-    fn, fy, _ = contact_forces(packed, position, orientation, velocity, omega, angle)
-    return angle, stuck_angle, fn, fy
+    return angle, stuck_angle
+
+
+@kernel
+def wheel_corner_step(step: int, advance_actuator: bool, angle: float, stuck_angle: float,
+                      target: float, fault: int, fault_value: float, fault_step: int,
+                      gain: float, max_step: float, max_angle: float,
+                      packed: npt.NDArray[np.float64], velocity_x: float, velocity_y: float,
+                      load: float, inclination: float, previous_slip: float, dt: float
+                      ) -> tuple[float, float, float, float, float]:
+    """``corner_step`` on the multibody plant: the actuator as there, then the tire forces
+    for the wheel state the plant reports (its vertical load is the corner's F_N).
+    Returns (angle, stuck angle, F_N, F_y, α)."""
+    angle, stuck_angle = steer_phase(step, advance_actuator, angle, stuck_angle, target, fault,
+                                     fault_value, fault_step, gain, max_step, max_angle)
+    fy, alpha = wheel_forces(packed, angle, velocity_x, velocity_y, load, inclination,
+                             previous_slip, dt)
+    return angle, stuck_angle, load, fy, alpha
 
 
 @dataclass(frozen=True)
@@ -166,6 +199,7 @@ class CornerModule:
         self.fallback = ""
         self._stuck_angle = math.nan  # set when a stuck fault freezes the wheel
         self._last_step: int | None = None
+        self._slip = math.nan  # α of the last step (multibody plant: relaxation state)
 
     def set_command(self, angle: float, step: int | None = None) -> None:
         """Accept a road-wheel angle command [rad] sent for ``step``."""
@@ -207,7 +241,7 @@ class CornerModule:
         return 0.0
 
     def step(self, state: ChassisState) -> CornerReport:
-        """Answer exchange step ``state.step``."""
+        """Answer exchange step ``state.step`` (simple plant: the corner's own suspension)."""
         previous = self.angle
         advance = self._last_step is not None
         target = self._target(state.step) if advance else self.command
@@ -217,9 +251,25 @@ class CornerModule:
             self.fault.value, self.fault_step, act.gain, act.max_step, act.max_angle,
             self.packed, state.position, state.orientation, state.linear_velocity,
             state.angular_velocity)
-        self._last_step = state.step
+        return self._report(state.step, previous, fn, fy)
+
+    def step_wheel(self, wheel: WheelState) -> CornerReport:
+        """Answer exchange step ``wheel.step`` on the multibody plant (its wheel state)."""
+        previous = self.angle
+        advance = self._last_step is not None
+        target = self._target(wheel.step) if advance else self.command
+        act = self.actuator
+        vx, vy = wheel.contact_velocity
+        self.angle, self._stuck_angle, fn, fy, self._slip = wheel_corner_step(
+            wheel.step, advance, self.angle, self._stuck_angle, target, self.fault.kind.code,
+            self.fault.value, self.fault_step, act.gain, act.max_step, act.max_angle,
+            self.packed, vx, vy, wheel.vertical_load, wheel.inclination, self._slip, self._dt)
+        return self._report(wheel.step, previous, fn, fy)
+
+    def _report(self, step: int, previous: float, fn: float, fy: float) -> CornerReport:
+        self._last_step = step
         return CornerReport(
-            step=state.step,
+            step=step,
             steer_angle=self.angle,
             steer_rate=(self.angle - previous) / self._dt,
             normal_force=fn,

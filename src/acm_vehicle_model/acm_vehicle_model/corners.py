@@ -99,13 +99,20 @@ class CornerForces:
 # One corner's constants as the compiled kernel takes them (float64 vector, these indices).
 P_X, P_Y, P_Z, P_STATIC_LOAD, P_STIFFNESS, P_DAMPING, P_MU = range(7)
 P_TIRE = 7  # five Magic-Formula coefficients from here: C, E, p_Ky1, p_Ky2, Fz0
-N_CORNER_PARAMS = P_TIRE + 5
+# The multibody plant's tire terms (0 without a multibody section).
+P_CAMBER = P_TIRE + 5  # camber stiffness factor K_γ/F_z [1/rad]
+P_RELAXATION = P_TIRE + 6  # lateral relaxation length σ [m]
+N_CORNER_PARAMS = P_TIRE + 7
 
 
 def corner_params(params: VehicleParams, geom: CornerGeometry) -> npt.NDArray[np.float64]:
     susp = params.suspension_front if geom.corner.is_front else params.suspension_rear
+    mb = params.multibody
+    camber, relaxation = ((0.0, 0.0) if mb is None
+                          else (mb.camber_stiffness_factor, mb.relaxation_length))
     return np.array([*geom.position, geom.static_load, susp.stiffness, susp.damping,
-                     params.environment.friction_coefficient, *tire.coefficients(params.tire)])
+                     params.environment.friction_coefficient, *tire.coefficients(params.tire),
+                     camber, relaxation])
 
 
 @kernel
@@ -132,6 +139,27 @@ def contact_forces(cp: npt.NDArray[np.float64], position: Vec3, orientation: Qua
     fy = mf_lateral_force(alpha, fn, cp[P_MU], cp[t], cp[t + 1], cp[t + 2], cp[t + 3],
                           cp[t + 4])
     return fn, fy, alpha
+
+
+@kernel
+def wheel_forces(cp: npt.NDArray[np.float64], steer_angle: float, velocity_x: float,
+                 velocity_y: float, load: float, inclination: float, previous_slip: float,
+                 dt: float) -> tuple[float, float]:
+    """(F_y, α) of the corner with constants ``cp`` on the multibody plant, from the wheel
+    state it receives: the contact point's hub-frame velocity, the tire's vertical load and
+    the inclination γ. The slip angle relaxes towards the kinematic one over the relaxation
+    length σ, dα/dt = |v_x|/σ · (α_kin − α), exactly for α_kin held over the step
+    (``previous_slip``: α of the step before, NaN at the first step)."""
+    kinematic = steer_angle - math.atan2(velocity_y, velocity_x)
+    sigma = cp[P_RELAXATION]
+    alpha = kinematic
+    if sigma > 0.0 and not math.isnan(previous_slip):
+        gain = -math.expm1(-abs(velocity_x) * dt / sigma)
+        alpha = previous_slip + gain * (kinematic - previous_slip)
+    t = P_TIRE
+    fy = tire.mf_lateral_force_cambered(alpha, inclination, load, cp[P_MU], cp[t], cp[t + 1],
+                                        cp[t + 2], cp[t + 3], cp[t + 4], cp[P_CAMBER])
+    return fy, alpha
 
 
 def corner_forces(

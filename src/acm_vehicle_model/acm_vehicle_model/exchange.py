@@ -1,6 +1,6 @@
 """What the roles exchange in one lockstep step, as plain values: the state a corner answers
-for (``ChassisState``, what a ``Plant`` gives), a corner's answer (``CornerReport``), a steer
-command (``SteerCommand``).
+for (``ChassisState``, what a ``Plant`` gives; on the multibody plant also ``WheelState``), a
+corner's answer (``CornerReport``), a steer command (``SteerCommand``).
 
 ``protocol.messages`` copies these fields one-to-one into standard messages (all float64), so
 the in-process simulation, which passes these objects directly, computes bit-identical numbers.
@@ -22,6 +22,18 @@ class ChassisState:
     orientation: Quat  # body-to-earth rotation (x, y, z, w)
     linear_velocity: Vec3  # vx, vy, vz [m/s], body frame ("base_link")
     angular_velocity: Vec3  # p, q, r [rad/s], body frame
+
+
+@dataclass(frozen=True, slots=True)
+class WheelState:
+    """What the multibody plant gives one corner for a step: its tire's contact state.
+    sensor_msgs/MultiDOFJointState content (one entry per wheel)."""
+
+    step: int
+    contact_point: Vec3  # earth frame ("odom") [m]
+    contact_velocity: tuple[float, float]  # (vx, vy) in the hub frame [m/s]
+    vertical_load: float  # F_z of the tire's deflection, positive up [N]
+    inclination: float  # γ, rotation about the hub x axis (> 0: top leans right) [rad]
 
 
 @dataclass(frozen=True, slots=True)

@@ -86,7 +86,26 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "exchange_rate": Spec("Hz", 1.0, 10000.0),
         "physics_substeps": Spec("1", 1.0, 1000.0, lo_inclusive=True, integer=True),
     },
+    # The multibody plant's additions (docs/multibody.md); the simple plant reads none of it.
+    "multibody": {
+        "unsprung_mass_front": Spec("kg", 0.5, 500.0, lo_inclusive=True),
+        "unsprung_mass_rear": Spec("kg", 0.5, 500.0, lo_inclusive=True),
+        "tire_vertical_stiffness": Spec("N/m", 1e4, 1e8),
+        "tire_vertical_damping": Spec("N*s/m", 0.0, 1e5, lo_inclusive=True),
+        "wheel_radius": Spec("m", 0.1, 1.5),
+        "roll_centre_height_front": Spec("m", -0.5, 1.5, lo_inclusive=True),
+        "roll_centre_height_rear": Spec("m", -0.5, 1.5, lo_inclusive=True),
+        "anti_roll_stiffness_front": Spec("N*m/rad", 0.0, 1e6, lo_inclusive=True),
+        "anti_roll_stiffness_rear": Spec("N*m/rad", 0.0, 1e6, lo_inclusive=True),
+        "camber_gain_front": Spec("rad/m", -10.0, 10.0, lo_inclusive=True),
+        "camber_gain_rear": Spec("rad/m", -10.0, 10.0, lo_inclusive=True),
+        "camber_stiffness_factor": Spec("1/rad", 0.0, 10.0, lo_inclusive=True),
+        "relaxation_length": Spec("m", 0.0, 5.0, lo_inclusive=True),
+        "timestep": Spec("s", 1e-5, 0.01),
+    },
 }
+# Sections a vehicle file may leave out (only the plant that needs one asks for it).
+OPTIONAL_SECTIONS = frozenset({"multibody"})
 
 
 @dataclass(frozen=True)
@@ -159,6 +178,27 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Multibody:
+    """The multibody plant's values (unsprung masses, tire vertical spring, suspension
+    kinematics, camber, relaxation, MuJoCo time step); per corner where front/rear."""
+
+    unsprung_mass_front: float
+    unsprung_mass_rear: float
+    tire_vertical_stiffness: float
+    tire_vertical_damping: float
+    wheel_radius: float
+    roll_centre_height_front: float
+    roll_centre_height_rear: float
+    anti_roll_stiffness_front: float
+    anti_roll_stiffness_rear: float
+    camber_gain_front: float
+    camber_gain_rear: float
+    camber_stiffness_factor: float
+    relaxation_length: float
+    timestep: float
+
+
+@dataclass(frozen=True)
 class VehicleParams:
     body: Body
     suspension_front: Suspension
@@ -168,6 +208,7 @@ class VehicleParams:
     actuator_rear: Actuator
     environment: Environment
     simulation: Simulation
+    multibody: Multibody | None = None  # absent from the file: the simple plant only
 
     def with_overrides(
         self,
@@ -202,6 +243,7 @@ _SECTION_TYPES: dict[str, type[Any]] = {
     "actuator_rear": Actuator,
     "environment": Environment,
     "simulation": Simulation,
+    "multibody": Multibody,
 }
 
 
@@ -241,6 +283,8 @@ def parse(document: object, origin: str = "<vehicle parameters>") -> VehiclePara
     sections: dict[str, Any] = {}
     for section, keys in SCHEMA.items():
         raw = document.get(section)
+        if raw is None and section in OPTIONAL_SECTIONS:
+            continue
         if not isinstance(raw, Mapping):
             raise ParameterError(f"{section}: missing section (keys: {', '.join(keys)})")
         extra = sorted(map(str, set(raw) - set(keys)))
@@ -290,6 +334,41 @@ def _check_consistency(params: VehicleParams) -> None:
             f"simulation.exchange_rate: {sim.exchange_rate:g} Hz does not give a whole number "
             "of nanoseconds per step; choose a rate that divides 1e9 (e.g. 100, 200, 500, 1000)"
         )
+    if params.multibody is not None:
+        _check_multibody(params, params.multibody)
+
+
+# Semi-implicit Euler keeps an undamped oscillator stable up to ω·h = 2; the wheel-hop mode
+# (tire and suspension springs on the unsprung mass) is refused well before that.
+MAX_WHEEL_HOP_OMEGA_H = 0.5
+
+
+def _check_multibody(params: VehicleParams, mb: Multibody) -> None:
+    b, sim = params.body, params.simulation
+    step_ns = mb.timestep * 1e9
+    if abs(step_ns - round(step_ns)) > 1e-3 or sim.dt_ns % round(step_ns) != 0:
+        raise ParameterError(
+            f"multibody.timestep: {mb.timestep:g} s does not divide the exchange step "
+            f"({sim.dt:g} s) into whole MuJoCo steps; choose dt/n (e.g. {sim.dt / 5:g} s)")
+    for axle in ("front", "rear"):
+        height = getattr(mb, f"roll_centre_height_{axle}")
+        if height >= b.cg_height:
+            raise ParameterError(
+                f"multibody.roll_centre_height_{axle}: {height:g} m is not below the centre "
+                f"of gravity (body.cg_height = {b.cg_height:g} m); the car would roll inwards")
+        m_u = getattr(mb, f"unsprung_mass_{axle}")
+        if 4.0 * m_u >= 0.5 * b.mass:
+            raise ParameterError(
+                f"multibody.unsprung_mass_{axle}: {m_u:g} kg per corner leaves less than half "
+                f"of body.mass ({b.mass:g} kg) sprung; allowed < {b.mass / 8.0:g} kg")
+        susp = params.suspension_front if axle == "front" else params.suspension_rear
+        omega = math.sqrt((mb.tire_vertical_stiffness + susp.stiffness) / m_u)
+        if omega * mb.timestep > MAX_WHEEL_HOP_OMEGA_H:
+            raise ParameterError(
+                f"multibody.timestep: {mb.timestep:g} s is too long for the {axle} wheel-hop "
+                f"mode ({omega / (2.0 * math.pi):.0f} Hz from multibody.tire_vertical_stiffness "
+                f"and multibody.unsprung_mass_{axle}); allowed <= "
+                f"{MAX_WHEEL_HOP_OMEGA_H / omega:.3g} s")
 
 
 MAX_FILE_BYTES = 1_000_000  # a vehicle file is a few kB; refuse anything absurd up front

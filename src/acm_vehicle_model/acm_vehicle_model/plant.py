@@ -5,6 +5,8 @@ What the lockstep step needs of a plant (``Plant``): out, the state each corner 
 (zero-order hold); then one exchange step of integration. ``RigidBodyPlant`` is the thesis's
 chapter-5 body on compiled kernels; the compiled engine (``acm_vehicle_sim.engine``) calls the
 very kernels it calls (``corner_inputs``, ``rk4_into``), so both paths integrate the same bits.
+``multibody.MultibodyPlant`` is the car in MuJoCo; its corners get a ``WheelState`` each
+(``wheel_states``) instead of computing their contact from the body's state.
 """
 
 from __future__ import annotations
@@ -16,19 +18,31 @@ import numpy.typing as npt
 
 from .chassis import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
 from .chassis import specific_force as _specific_force
-from .exchange import ChassisState
+from .exchange import ChassisState, WheelState
 from .geometry import Vec3
 from .params import VehicleParams
 
 Array = npt.NDArray[np.float64]
 
 
+PLANTS = ("simple", "multibody")
+
+
 class Plant(Protocol):
     step: int
+    kind: str
 
     @property
     def state(self) -> Array:
-        """The body's 12 states of the current step (what the digest covers)."""
+        """The body's 12 states of the current step."""
+
+    @property
+    def digest_state(self) -> Array:
+        """What the digest covers: the body's 12 states, then any joint states."""
+
+    def wheel_states(self) -> tuple[WheelState, ...] | None:
+        """Each corner's wheel state (multibody plant); None where the corners compute their
+        contact from the body's state themselves (simple plant)."""
 
     def corner_inputs(self) -> ChassisState:
         """The state of the current step as the corner modules receive it."""
@@ -40,8 +54,21 @@ class Plant(Protocol):
         """What an accelerometer at the CG reads with ``loads`` acting [m/s²]."""
 
 
+def make_plant(kind: str, params: VehicleParams) -> Plant:
+    """The plant ``kind`` (one of ``PLANTS``) for ``params``."""
+    if kind == "simple":
+        return RigidBodyPlant(params)
+    if kind == "multibody":
+        from .multibody import MultibodyPlant  # MuJoCo only for the plant that needs it
+
+        return MultibodyPlant(params)
+    raise ValueError(f"plant: unknown {kind!r}; choose one of {', '.join(PLANTS)}")
+
+
 class RigidBodyPlant:
     """The thesis's 3-D rigid body (chapter 5), RK4 with ``physics_substeps`` per step."""
+
+    kind = "simple"
 
     def __init__(self, params: VehicleParams) -> None:
         self.packed = chassis_params(params)
@@ -55,6 +82,13 @@ class RigidBodyPlant:
     @property
     def state(self) -> Array:
         return self.x
+
+    @property
+    def digest_state(self) -> Array:
+        return self.x
+
+    def wheel_states(self) -> None:
+        return None
 
     def corner_inputs(self) -> ChassisState:
         position, orientation, velocity, omega = corner_inputs(self.x)

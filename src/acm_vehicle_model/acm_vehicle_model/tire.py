@@ -1,4 +1,5 @@
-"""Magic-Formula lateral tire force (thesis section 5.4, eq. 5.1; no shifts, no camber).
+"""Magic-Formula lateral tire force (thesis section 5.4, eq. 5.1; no shifts, no camber), and the
+camber term the multibody plant adds (``mf_lateral_force_cambered``).
 
     Fy = D sin(C atan(Bα − E(Bα − atan(Bα))))
 
@@ -44,6 +45,26 @@ def mf_lateral_force(slip_angle: float, normal_force: float, mu: float, c: float
     # (a subnormal μ·Fz makes B infinite, a huge α overflows Bα).
     ba = max(-_BA_LIMIT, min(_BA_LIMIT, b * slip_angle))
     return peak * math.sin(c * math.atan(ba - e * (ba - math.atan(ba))))
+
+
+@kernel
+def mf_lateral_force_cambered(slip_angle: float, inclination: float, normal_force: float,
+                              mu: float, c: float, e: float, ky1: float, ky2: float,
+                              fz0: float, camber_factor: float) -> float:
+    """Fy [N] with camber: the camber thrust K_γ·γ (K_γ = ``camber_factor``·Fz [N/rad]) as a
+    horizontal shift of the curve, Fy = MF(α + S_H) with S_H = −K_γ γ / K (Pacejka's
+    small-camber form: at α = 0, Fy = −K_γ γ; the peak stays μ·Fz).
+
+    ``inclination`` γ is the wheel's rotation about its x axis (ISO 8855 inclination angle):
+    γ > 0 leans the wheel's top to the right and pushes the tire to the right (−y). With
+    γ = 0 this is ``mf_lateral_force`` bit for bit."""
+    if inclination == 0.0 or camber_factor == 0.0:
+        return mf_lateral_force(slip_angle, normal_force, mu, c, e, ky1, ky2, fz0)
+    stiffness = mf_cornering_stiffness(normal_force, ky1, ky2, fz0)
+    if not stiffness > 0.0:
+        return 0.0
+    shift = -camber_factor * normal_force * inclination / stiffness
+    return mf_lateral_force(slip_angle + shift, normal_force, mu, c, e, ky1, ky2, fz0)
 
 
 def coefficients(tire: Tire) -> tuple[float, float, float, float, float]:

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from acm_vehicle_model.exchange import ChassisState, CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.plant import Plant, RigidBodyPlant
+from acm_vehicle_model.plant import Plant, make_plant
 from acm_vehicle_model.series import N_COLUMNS, Digest, record_row
 
 
@@ -54,10 +54,10 @@ class GyroNoise:
 
 class ChassisSim:
     def __init__(self, params: VehicleParams, *, steps: int, gyro_noise_std: float = 0.0,
-                 noise_seed: int = 0, plant: Plant | None = None) -> None:
+                 noise_seed: int = 0, plant: Plant | str = "simple") -> None:
         self.noise = GyroNoise(gyro_noise_std, noise_seed)
         self.params = params
-        self.plant = RigidBodyPlant(params) if plant is None else plant
+        self.plant = make_plant(plant, params) if isinstance(plant, str) else plant
         self.dt_ns = params.simulation.dt_ns
         self._digest = Digest()
         # Preallocated: recording an hour-long run does not grow the process.
@@ -97,9 +97,8 @@ class ChassisSim:
         if self._recorded >= len(self._series):
             raise ValueError(f"step {self.step}: beyond the {len(self._series) - 1} steps "
                              "this run was sized for")
-        state = self.plant.state
-        self._digest.add(state)
-        record_row(self._series[self._recorded], self.time_ns * 1e-9, state,
+        self._digest.add(self.plant.digest_state)
+        record_row(self._series[self._recorded], self.time_ns * 1e-9, self.plant.state,
                    _fill_loads(self._reported, reports))
         self._recorded += 1
 
@@ -124,9 +123,9 @@ def _fill_loads(loads: npt.NDArray[np.float64], reports: Sequence[CornerReport]
     return loads
 
 
-def warm_up(params: VehicleParams) -> None:
+def warm_up(params: VehicleParams, plant: str = "simple") -> None:
     """Step a throwaway chassis so that its kernels are compiled/loaded before a run."""
-    sim = ChassisSim(params, steps=1, gyro_noise_std=1e-3)
+    sim = ChassisSim(params, steps=1, gyro_noise_std=1e-3, plant=plant)
     reports = [CornerReport(0, 0.0, 0.0, 4000.0, 0.0) for _ in range(4)]
     sim.imu()
     sim.record(reports)

@@ -10,24 +10,26 @@ the chassis integrates to k+1 with the corner forces held.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model.chassis import chassis_params, initial_state
-from acm_vehicle_model.corners import CORNERS, Corner
+from acm_vehicle_model.corners import CORNERS, Corner, axle_angle
+from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import series_digest
 from driver_scenarios.manoeuvres import Manoeuvre
-from yaw_controller.controllers import YawController, create
+from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import Design
 
 from . import engine
-from .chassis_sim import GyroNoise
+from .chassis_sim import ChassisSim, GyroNoise
 from .engine import Batch, Vehicle, pad_stack
 
 
@@ -52,6 +54,7 @@ class RunConfig:
     handover_time: float = 0.1
     faults: Sequence[tuple[Corner, Fault]] = field(default_factory=tuple)
     standby: Sequence[str] = field(default_factory=tuple)  # inactive unless swapped in
+    plant: str = "simple"  # acm_vehicle_model.plant.PLANTS
 
     @property
     def steps(self) -> int:
@@ -164,6 +167,10 @@ def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int
 
 
 def simulate(config: RunConfig) -> RunResult:
+    """The run ``config`` in-process: compiled (``engine``) on the simple plant, the nodes'
+    cores in the lockstep order (``simulate_cores``) on the multibody plant."""
+    if config.plant != "simple":
+        return simulate_cores(config)
     params = config.params
     controllers = make_controllers(config)
     start = time.perf_counter()
@@ -184,4 +191,75 @@ def simulate(config: RunConfig) -> RunResult:
         controller=config.controller,
         front=pack.front,
         control=np.column_stack([series[active, 0], control[active]]),
+    )
+
+
+def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunResult:
+    """The run with the very objects the nodes hold (``ChassisSim`` with the config's plant,
+    four ``CornerModule``, the ``YawController`` cores), called in the order of the lockstep
+    exchange, each message's fields as they come off the wire. ``rear``: an open-loop rear
+    command per step instead of the controllers' (system identification)."""
+    params = config.params
+    controllers = make_controllers(config)
+    names = list(controllers)
+    start = time.perf_counter()
+    steps = config.steps
+    chassis = ChassisSim(params, steps=steps, gyro_noise_std=config.gyro_noise_std,
+                         noise_seed=config.noise_seed, plant=config.plant)
+    corners = [CornerModule(params, c) for c in CORNERS]
+    for which, fault in config.faults:
+        corners[which].set_fault(fault)
+    front = config.front_commands()
+    events = {step: (name, previous) for step, name, previous in activations(config)}
+    active: str | None = None
+    rows: list[list[float]] = []
+    for k in range(steps + 1):
+        wheels = chassis.plant.wheel_states()
+        if wheels is None:
+            state = chassis.wire_state()
+            reports = [c.step(state) for c in corners]
+        else:
+            reports = [c.step_wheel(w) for c, w in zip(corners, wheels, strict=True)]
+        reports = [replace(r, steer_angle=steer_angle_on_wire(r.steer_angle)) for r in reports]
+        chassis.record(reports)
+        if k in events:
+            name, previous = events[k]
+            last = controllers[previous].last if previous is not None else None
+            controllers[name].handover(None if last is None else last.rear_command)
+            active = name
+        gyro = chassis.imu().angular_velocity[2]
+        inp = ControllerInput(k, gyro, float(front[k]),
+                              axle_angle(reports[2].steer_angle, reports[3].steer_angle))
+        for name in names:
+            out = controllers[name].step(inp)
+            if name == active:
+                rows.append([k * params.simulation.dt, names.index(name), out.rear_command,
+                             out.yaw_rate_desired, out.yaw_rate_error,
+                             math.nan if out.beta_estimate is None else out.beta_estimate])
+        if k == steps:
+            break
+        for c in corners[:2]:
+            c.set_command(float(front[k]), k)
+        if rear is not None:
+            for c in corners[2:]:
+                c.set_command(float(rear[k]), k)
+        elif active is not None:
+            command = controllers[active].last
+            assert command is not None
+            for c in corners[2:]:
+                c.set_command(command.rear_command, k)
+        chassis.advance(reports)
+    return RunResult(
+        series=chassis.series(),
+        digest=chassis.digest,
+        wall_time_s=time.perf_counter() - start,
+        scenario=config.manoeuvre.name,
+        mode="inprocess",
+        params=params,
+        mu=params.environment.friction_coefficient,
+        speed=params.simulation.speed,
+        rate_hz=params.simulation.exchange_rate,
+        controller=config.controller,
+        front=front,
+        control=np.array(rows).reshape(-1, 6),
     )

@@ -46,3 +46,20 @@ simulation:
   speed: {value: 25.0, unit: m/s, source: "thesis sec. 6.1: 90 km/h"}
   exchange_rate: {value: 200.0, unit: Hz, source: "lockstep exchange rate of the node graph (issue: default 200 Hz)"}
   physics_substeps: {value: 1, unit: "1", source: "RK4 substeps of the chassis per exchange step"}
+
+# The multibody plant (`--plant multibody`, docs/multibody.md); the simple plant reads none of it.
+multibody:
+  unsprung_mass_front: {value: 45.0, unit: kg, source: "assumption: McPherson corner of a mid-size car (wheel 205/55 R16 ~20 kg, hub, brake, upright, half the links)"}
+  unsprung_mass_rear: {value: 40.0, unit: kg, source: "assumption: multi-link rear corner, lighter brake"}
+  tire_vertical_stiffness: {value: 220000.0, unit: N/m, source: "assumption: radial 205/55 R16 at 2.3 bar, typically 200-250 kN/m"}
+  tire_vertical_damping: {value: 150.0, unit: N*s/m, source: "assumption: a rolling tire's small structural damping"}
+  wheel_radius: {value: 0.30, unit: m, source: "loaded radius of a 205/55 R16 (unloaded 0.316 m, Volvo V70 tire size)"}
+  roll_centre_height_front: {value: 0.08, unit: m, source: "assumption: McPherson front, typically 0.05-0.12 m"}
+  roll_centre_height_rear: {value: 0.12, unit: m, source: "assumption: multi-link rear, typically above the front's (roll axis sloping forward)"}
+  anti_roll_stiffness_front: {value: 25000.0, unit: N*m/rad, source: "assumption: front anti-roll bar of a mid-size estate, about 440 N*m/deg"}
+  anti_roll_stiffness_rear: {value: 8000.0, unit: N*m/rad, source: "assumption: rear anti-roll bar, softer than the front (understeer balance)"}
+  camber_gain_front: {value: -0.5, unit: rad/m, source: "assumption: camber change in bump, about -0.3 deg per 10 mm (McPherson)"}
+  camber_gain_rear: {value: -0.8, unit: rad/m, source: "assumption: about -0.45 deg per 10 mm (multi-link)"}
+  camber_stiffness_factor: {value: 0.8, unit: 1/rad, source: "assumption: camber stiffness 0.8 x F_z per rad, typical of a radial passenger tire (Pacejka, Tire and Vehicle Dynamics, ch. 3)"}
+  relaxation_length: {value: 0.45, unit: m, source: "assumption: lateral relaxation length about 0.7 x the unloaded radius at nominal load (Pacejka, ch. 7)"}
+  timestep: {value: 0.001, unit: s, source: "MuJoCo step: 5 per exchange step at 200 Hz; the wheel-hop mode (~12 Hz) needs far less than this"}
