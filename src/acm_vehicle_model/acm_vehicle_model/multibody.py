@@ -33,6 +33,7 @@ from .exchange import ChassisState, WheelState
 from .geometry import Vec3
 from .jit import kernel
 from .params import Multibody, ParameterError, VehicleParams
+from .plant import DivergenceError
 
 Array = npt.NDArray[np.float64]
 
@@ -58,10 +59,6 @@ L_STEER, L_LATERAL = 0, 2  # columns of the (4, 3) loads rows (δ, F_N, F_y)
 # A state beyond these is a numerical blow-up, not a manoeuvre (docs/multibody.md#bounds).
 MAX_ANGLE = 1.0  # roll and pitch [rad]
 MAX_TRAVEL = 0.25  # suspension travel [m]
-
-
-class DivergenceError(RuntimeError):
-    """The integration left the physical range; the message names the step and quantity."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,11 @@ Array = npt.NDArray[np.float64]
 PLANTS = ("simple", "multibody")
 
 
+class DivergenceError(RuntimeError):
+    """The integration left the physical range (a numerical blow-up); the message names the
+    step and the quantity."""
+
+
 class Plant(Protocol):
     step: int
     kind: str

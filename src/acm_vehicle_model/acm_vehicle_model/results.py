@@ -40,6 +40,7 @@ class RunResult:
     speed: float
     rate_hz: float
     controller: str | None = None
+    plant: str = "simple"  # acm_vehicle_model.plant.PLANTS
     # The driver's δf command per step [rad] (the controllers' input, Ψ̇des comes from it).
     front: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # Active controller's outputs per step: t, index, δr cmd, Ψ̇des, ΔΨ̇, β̂ (NaN for P).
@@ -108,6 +109,7 @@ class RunResult:
         return {
             "scenario": self.scenario,
             "mode": self.mode,
+            "plant": self.plant,
             "mu": self.mu,
             "speed_kmh": self.speed * 3.6,
             "rate_hz": self.rate_hz,

@@ -1,12 +1,13 @@
 """``acm-sim``: run the ACM vehicle through the node graph or in-process.
 
     acm-sim run SCENARIO [--mu MU] [--speed-kmh V] [--rate HZ] [--duration S] [--json]
-                         [--controller none|p|lqg] [--swap-at T:NAME ...]
-                         [--kill-at T[:NAME]] [--start-at T:NAME]
+                         [--plant simple|multibody] [--controller none|p|lqg]
+                         [--swap-at T:NAME ...] [--kill-at T[:NAME]] [--start-at T:NAME]
     acm-sim simulate SCENARIO [same options; --swap-at only]
     acm-sim swap-controller NAME --domain-id N
-    acm-sim evaluate [--json] [--out DIR]
-    acm-sim design [--out DIR]
+    acm-sim evaluate [--plant simple|multibody] [--json] [--out DIR]
+    acm-sim design [--plant simple|multibody] [--out DIR]
+    acm-sim bench [--plant simple|multibody] [--smoke] [--json]
     acm-sim demo
     acm-sim calibrate
 """
@@ -24,6 +25,7 @@ from typing import Any
 from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.plant import PLANTS, DivergenceError
 from acm_vehicle_model.protocol import contract
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS
@@ -84,8 +86,15 @@ def _integer(name: str, lo: int, hi: int) -> Any:
     return parse
 
 
+def _add_plant_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", choices=PLANTS, default="simple",
+                   help="simple: the thesis's rigid body (ch. 5); multibody: the car in MuJoCo "
+                        "(docs/multibody.md)")
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help=f"one of: {', '.join(manoeuvres.SCENARIOS)}")
+    _add_plant_option(p)
     p.add_argument("--mu", type=_positive("--mu"), help="friction coefficient (dry 0.7, ice 0.07)")
     p.add_argument("--speed-kmh", type=_positive("--speed-kmh"), help="forward speed [km/h]")
     p.add_argument("--rate", type=_positive("--rate"), help="exchange rate [Hz] (default 200)")
@@ -156,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true")
     ev.add_argument("--inprocess", action="store_true",
                     help="nonlinear runs in-process instead of through the graph")
+    _add_plant_option(ev)
     soak = sub.add_parser("soak", help="long graph run: memory and step rate over time")
     soak.add_argument("--sim-time", type=_positive("--sim-time"), default=3600.0,
                       help="sim time [s] (default: one hour)")
@@ -168,8 +178,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--smoke", action="store_true",
                        help="every part once at a tiny size (checks the command, not speed)")
     bench.add_argument("--out", type=Path, default=DEFAULT_OUT / "bench")
+    _add_plant_option(bench)
     des = sub.add_parser("design", help="write the design figures and the design file")
     des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
+    _add_plant_option(des)
     return parser
 
 
@@ -212,6 +224,7 @@ def configure(args: argparse.Namespace) -> RunConfig:
     )
     duration = args.duration or manoeuvre.duration
     check_run_length("--duration", duration, params)
+    check_plant(args.plant, params)
     gains = Design.load(args.design) if args.design is not None else None
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
@@ -225,7 +238,15 @@ def configure(args: argparse.Namespace) -> RunConfig:
                      gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
                      controller=None if args.controller == "none" else args.controller,
                      swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
-                     faults=faults, standby=tuple(args.standby))
+                     faults=faults, standby=tuple(args.standby), plant=args.plant)
+
+
+def check_plant(plant: str, params: VehicleParams) -> None:
+    """The plant can be built from ``params`` (ParameterError naming the field)."""
+    if plant == "multibody":
+        from acm_vehicle_model.multibody import layout
+
+        layout(params)
 
 
 def run_options(args: argparse.Namespace) -> RunOptions:
@@ -259,6 +280,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LaunchError as exc:
         print(f"acm-sim: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except DivergenceError as exc:  # the multibody plant left its bounds: stopped
+        print(f"acm-sim: error: {exc}", file=sys.stderr)
+        return contract.EXIT_STOPPED
     except (ParameterError, ValueError) as exc:
         print(f"acm-sim: error: {exc}", file=sys.stderr)
         return contract.EXIT_BAD_INPUT
@@ -292,17 +316,18 @@ def _command(args: argparse.Namespace) -> int:
     if args.command == "evaluate":
         from .evaluation import evaluate
 
-        return evaluate(args.out, as_json=args.json, inprocess=args.inprocess)
+        return evaluate(args.out, as_json=args.json, inprocess=args.inprocess,
+                        plant=args.plant)
     if args.command == "soak":
         return soak(args.sim_time, args.controller, args.out, as_json=args.json)
     if args.command == "bench":
         from .bench import bench
 
-        return bench(args.out, smoke=args.smoke, as_json=args.json)
+        return bench(args.out, smoke=args.smoke, as_json=args.json, plant=args.plant)
     if args.command == "design":
         from .evaluation import write_design
 
-        for line in write_design(load(), args.out):
+        for line in write_design(load(), args.out, plant=args.plant):
             print(line)
         return 0
     if args.command == "run":

@@ -44,7 +44,9 @@ def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParam
                               None if reference is None else (reference.x, reference.y))
 
 
-def evaluate(out: Path, *, as_json: bool, inprocess: bool) -> int:
+def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple") -> int:
+    """The four runs on ``plant``, controllers designed on the simple model's linearisation
+    (the thesis's design model) whatever the plant."""
     params = load()
     gains = design(params)
     nonlinear, linear = [], []
@@ -53,10 +55,11 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool) -> int:
     lc = LaneChange()
     for mu, controller in RUNS:
         config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration, controller=controller,
-                           design=gains)
+                           design=gains, plant=plant)
         result = simulate(config) if inprocess else run_graph(RunOptions(config, out=out))
         nl_results.append(result)
         row = {"mu": mu, "controller": controller or "none", "mode": result.mode,
+               "plant": plant,
                **result.evaluation(nl_results[0] if nl_results[:-1] else None),
                "digest": result.digest}
         nonlinear.append(row)
@@ -97,8 +100,10 @@ def print_table(report: dict[str, Any]) -> None:
         print(f"report: {report['report']}")
 
 
-def write_design(params: VehicleParams, out: Path) -> list[str]:
-    """Design figures, the linear-vs-nonlinear check (Fig. 6.7) and the design file."""
+def write_design(params: VehicleParams, out: Path, *, plant: str = "simple") -> list[str]:
+    """Design figures, the linear-vs-nonlinear check (Fig. 6.7) and the design file; with
+    ``plant`` multibody also the multibody linearisation, the Bode overlay and the robustness
+    check (``frequency``)."""
     out.mkdir(parents=True, exist_ok=True)
     lin = linearize(params)
     gains = design(params, lin=lin)
@@ -111,6 +116,10 @@ def write_design(params: VehicleParams, out: Path) -> list[str]:
     lines = [f"wrote {p}" for p in (*paths, out / "design.json", out / "design_summary.json")]
     lines.append(json.dumps({k: v for k, v in summary.items()
                              if k not in ("kalman_gain", "lq_gain", "minimal_poles")}))
+    if plant == "multibody":
+        from .frequency import multibody_report
+
+        lines += multibody_report(params, gains, out)
     return lines
 
 

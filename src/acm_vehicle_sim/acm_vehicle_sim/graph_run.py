@@ -162,8 +162,8 @@ def run_graph(options: RunOptions,
                      mu=config.params.environment.friction_coefficient,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
-                     controller=config.controller, front=config.front_commands(),
-                     events=script.log, rear_commands=rear,
+                     controller=config.controller, plant=config.plant,
+                     front=config.front_commands(), events=script.log, rear_commands=rear,
                      bag=bag, fallbacks=fallbacks)
 
 

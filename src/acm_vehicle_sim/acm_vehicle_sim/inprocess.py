@@ -260,6 +260,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         speed=params.simulation.speed,
         rate_hz=params.simulation.exchange_rate,
         controller=config.controller,
+        plant=config.plant,
         front=front,
         control=np.array(rows).reshape(-1, 6),
     )
