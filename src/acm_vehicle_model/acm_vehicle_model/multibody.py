@@ -32,7 +32,7 @@ from .corners import CORNERS, corner_geometry
 from .exchange import ChassisState, WheelState
 from .geometry import Vec3
 from .jit import kernel
-from .params import Multibody, ParameterError, VehicleParams
+from .params import Multibody, ParameterError, VehicleParams, check_multibody
 from .plant import DivergenceError
 
 Array = npt.NDArray[np.float64]
@@ -109,10 +109,7 @@ def layout(params: VehicleParams) -> Layout:
 
 
 def _multibody(params: VehicleParams) -> Multibody:
-    if params.multibody is None:
-        raise ParameterError("multibody: missing section (the multibody plant needs it; the "
-                             "packaged vehicle.yaml has one to copy)")
-    return params.multibody
+    return check_multibody(params)
 
 
 def mjcf(params: VehicleParams) -> str:

@@ -334,8 +334,6 @@ def _check_consistency(params: VehicleParams) -> None:
             f"simulation.exchange_rate: {sim.exchange_rate:g} Hz does not give a whole number "
             "of nanoseconds per step; choose a rate that divides 1e9 (e.g. 100, 200, 500, 1000)"
         )
-    if params.multibody is not None:
-        _check_multibody(params, params.multibody)
 
 
 # Semi-implicit Euler keeps an undamped oscillator stable up to ω·h = 2; the wheel-hop mode
@@ -343,7 +341,13 @@ def _check_consistency(params: VehicleParams) -> None:
 MAX_WHEEL_HOP_OMEGA_H = 0.5
 
 
-def _check_multibody(params: VehicleParams, mb: Multibody) -> None:
+def check_multibody(params: VehicleParams) -> Multibody:
+    """The multibody section, checked against the rest of the file: the multibody plant
+    calls this when it is built (a simple-plant run does not depend on the section)."""
+    mb = params.multibody
+    if mb is None:
+        raise ParameterError("multibody: missing section (the multibody plant needs it; the "
+                             "packaged vehicle.yaml has one to copy)")
     b, sim = params.body, params.simulation
     step_ns = mb.timestep * 1e9
     if abs(step_ns - round(step_ns)) > 1e-3 or sim.dt_ns % round(step_ns) != 0:
@@ -369,6 +373,7 @@ def _check_multibody(params: VehicleParams, mb: Multibody) -> None:
                 f"mode ({omega / (2.0 * math.pi):.0f} Hz from multibody.tire_vertical_stiffness "
                 f"and multibody.unsprung_mass_{axle}); allowed <= "
                 f"{MAX_WHEEL_HOP_OMEGA_H / omega:.3g} s")
+    return mb
 
 
 MAX_FILE_BYTES = 1_000_000  # a vehicle file is a few kB; refuse anything absurd up front

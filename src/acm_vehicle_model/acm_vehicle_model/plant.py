@@ -59,17 +59,6 @@ class Plant(Protocol):
         """What an accelerometer at the CG reads with ``loads`` acting [m/s²]."""
 
 
-def make_plant(kind: str, params: VehicleParams) -> Plant:
-    """The plant ``kind`` (one of ``PLANTS``) for ``params``."""
-    if kind == "simple":
-        return RigidBodyPlant(params)
-    if kind == "multibody":
-        from .multibody import MultibodyPlant  # MuJoCo only for the plant that needs it
-
-        return MultibodyPlant(params)
-    raise ValueError(f"plant: unknown {kind!r}; choose one of {', '.join(PLANTS)}")
-
-
 class RigidBodyPlant:
     """The thesis's 3-D rigid body (chapter 5), RK4 with ``physics_substeps`` per step."""
 

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from acm_vehicle_model.exchange import ChassisState, CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.plant import Plant, make_plant
+from acm_vehicle_model.plant import PLANTS, Plant, RigidBodyPlant
 from acm_vehicle_model.series import N_COLUMNS, Digest, record_row
 
 
@@ -50,6 +50,17 @@ class GyroNoise:
             return (0.0, 0.0, 0.0)
         g = self._rng.gauss
         return (g(0.0, self.std), g(0.0, self.std), g(0.0, self.std))
+
+
+def make_plant(kind: str, params: VehicleParams) -> Plant:
+    """The plant ``kind`` (one of ``PLANTS``) for ``params``."""
+    if kind == "simple":
+        return RigidBodyPlant(params)
+    if kind == "multibody":
+        from acm_vehicle_model.multibody import MultibodyPlant  # MuJoCo only when asked
+
+        return MultibodyPlant(params)
+    raise ValueError(f"plant: unknown {kind!r}; choose one of {', '.join(PLANTS)}")
 
 
 class ChassisSim:
