@@ -95,6 +95,21 @@ def friction_use_peak(series: Array, mu: float) -> dict[str, float]:
     return out
 
 
+def roll_peak_deg(series: Array) -> float:
+    """Peak |Φ| over the run [°]."""
+    return math.degrees(float(np.max(np.abs(series[:, COL["roll"]]))))
+
+
+def load_transfer_peak(series: Array) -> dict[str, float]:
+    """Peak lateral load transfer per axle, |F_N,left − F_N,right| / (F_N,left + F_N,right)
+    [-]: 0 level, 1 the inner wheel unloaded."""
+    out: dict[str, float] = {}
+    for axle, (left, right) in AXLES:
+        fl, fr = series[:, COL[f"{left}_normal_force"]], series[:, COL[f"{right}_normal_force"]]
+        out[axle] = float(np.max(np.abs(fl - fr) / (fl + fr)))
+    return out
+
+
 def slip_angles(series: Array, params: VehicleParams) -> Array:
     """α per step and corner (FL..RR) [rad], recomputed with the corner modules' own code."""
     geoms = [corner_geometry(params, c) for c in CORNERS]

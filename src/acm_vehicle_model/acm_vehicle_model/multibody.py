@@ -21,6 +21,7 @@ camber gain times the suspension travel).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import mujoco
@@ -59,6 +60,15 @@ L_STEER, L_LATERAL = 0, 2  # columns of the (4, 3) loads rows (δ, F_N, F_y)
 # A state beyond these is a numerical blow-up, not a manoeuvre (docs/multibody.md#bounds).
 MAX_ANGLE = 1.0  # roll and pitch [rad]
 MAX_TRAVEL = 0.25  # suspension travel [m]
+
+
+# MuJoCo's warnings (a non-finite or huge qpos/qvel/qacc, after which it resets the state)
+# come here instead of its stderr print, so a blow-up reads as one line (``_check``).
+_mujoco_warnings: list[str] = []
+
+
+def _keep_warning(text: str) -> None:
+    _mujoco_warnings.append(" ".join(text.split()))
 
 
 @dataclass(frozen=True)
@@ -326,6 +336,7 @@ class MultibodyPlant:
 
     def __init__(self, params: VehicleParams) -> None:
         mb = _multibody(params)
+        mujoco.set_mju_user_warning(_keep_warning)
         self.model = mujoco.MjModel.from_xml_string(mjcf(params))
         self.data = mujoco.MjData(self.model)
         self.geo, self.veh = geometry_table(params)
@@ -388,11 +399,14 @@ class MultibodyPlant:
         return (float(f[0]), float(f[1]), float(f[2]))
 
     def _check(self) -> None:
-        d = self.data
-        for w in range(len(d.warning)):
-            if d.warning[w].number > 0:
-                raise DivergenceError(f"step {self.step}: MuJoCo warning "
-                                      f"{mujoco.mjtWarning(w).name}")
+        if _mujoco_warnings:
+            text = _mujoco_warnings[-1].split(". ")[0].rstrip(".")
+            _mujoco_warnings.clear()
+            dof = re.search(r"DOF (\d+)", text)
+            if dof is not None and int(dof.group(1)) < self.model.nv:
+                joint = self.model.dof_jntid[int(dof.group(1))]
+                text += f" ({mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, joint)})"
+            raise DivergenceError(f"step {self.step}: MuJoCo: {text}")
         full = self._full
         if not np.isfinite(full).all() or not np.isfinite(self.wheels).all():
             bad = next((name for name, v in zip(DIGEST_NAMES, full, strict=True)

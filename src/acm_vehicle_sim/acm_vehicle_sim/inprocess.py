@@ -233,7 +233,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         for name in names:
             out = controllers[name].step(inp)
             if name == active:
-                rows.append([k * params.simulation.dt, names.index(name), out.rear_command,
+                rows.append([(k * params.simulation.dt_ns) * 1e-9, names.index(name),
+                             out.rear_command,
                              out.yaw_rate_desired, out.yaw_rate_error,
                              math.nan if out.beta_estimate is None else out.beta_estimate])
         if k == steps:
