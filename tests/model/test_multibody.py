@@ -159,7 +159,7 @@ def test_the_slip_angle_relaxes_over_the_relaxation_length() -> None:
 
 def test_a_missing_multibody_section_is_refused_naming_it() -> None:
     simple_only = dataclasses.replace(PARAMS, multibody=None)
-    with pytest.raises(vp.ParameterError, match="^multibody: missing section"):
+    with pytest.raises(vp.ParameterError, match=r"^multibody: missing section"):
         mbp.MultibodyPlant(simple_only)
 
 
