@@ -17,6 +17,11 @@
   graph runs (ice lane change, LQG, recorder), tuned and untuned: how many give the
   in-process digest with no wall-clock fallback ("bit-identical under load: 10/10").
 
+``--plant multibody`` measures the multibody plant against the simple one instead, in the same
+invocation: the in-process lane change on each (real-time factors and their ratio), and the
+full graph on each in alternating order (simple, multibody, multibody, simple, ...: the
+second of two back-to-back graph runs tends to be the faster), median steps/s and the ratio.
+
 Timings are wall-clock on a machine that should be otherwise idle; ``--smoke`` runs every
 part once at a tiny size (for CI: it checks that the command works, not the figures).
 """
@@ -88,10 +93,10 @@ def controller_steps(gains: Design, params: VehicleParams, n: int) -> dict[str, 
     return out
 
 
-def inprocess(params: VehicleParams, gains: Design, duration: float, reps: int
-              ) -> dict[str, Any]:
+def inprocess(params: VehicleParams, gains: Design, duration: float, reps: int,
+              plant: str = "simple") -> dict[str, Any]:
     config = RunConfig(params.with_overrides(mu=ICE), get("lane_change"), duration,
-                       controller="lqg", design=gains)
+                       controller="lqg", design=gains, plant=plant)
     simulate(config)  # caches loaded
     walls = [simulate(config).wall_time_s for _ in range(reps)]
     wall = statistics.median(walls)
@@ -124,10 +129,11 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
     return rows
 
 
-def ice_lane_change(duration: float, rate: float | None = None) -> RunConfig:
+def ice_lane_change(duration: float, rate: float | None = None,
+                    plant: str = "simple") -> RunConfig:
     """The graph runs' configuration: the ice lane change with LQG (at ``rate`` Hz)."""
     return RunConfig(load().with_overrides(mu=ICE, exchange_rate=rate), get("lane_change"),
-                     duration, controller="lqg")
+                     duration, controller="lqg", plant=plant)
 
 
 @contextlib.contextmanager
@@ -180,8 +186,9 @@ def untuned() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, Any]:
-    config = ice_lane_change(duration, rate)
+def graph(rate: float, duration: float, *, noop: bool, out: Path,
+          plant: str = "simple") -> dict[str, Any]:
+    config = ice_lane_change(duration, rate, plant)
     result = run_graph(RunOptions(config, out=out, noop=noop))
     row: dict[str, Any] = {"rate_hz": rate, "steps": config.steps,
                            "wall_time_s": result.wall_time_s,
@@ -192,11 +199,40 @@ def graph(rate: float, duration: float, *, noop: bool, out: Path) -> dict[str, A
     return row
 
 
-def bench(out: Path, *, smoke: bool, as_json: bool) -> int:
+def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: int, pairs: int,
+              out: Path) -> dict[str, Any]:
+    """The multibody plant against the simple one, in-process and through the graph."""
+    simple = inprocess(params, gains, duration, reps)
+    multi = inprocess(params, gains, duration, reps, plant="multibody")
+    runs: dict[str, list[dict[str, Any]]] = {"simple": [], "multibody": []}
+    for i in range(pairs):
+        order = ("simple", "multibody") if i % 2 == 0 else ("multibody", "simple")
+        for plant in order:
+            runs[plant].append(graph(200.0, duration, noop=False, out=out, plant=plant))
+    rate = {p: statistics.median(g["steps_per_s"] for g in rows) for p, rows in runs.items()}
+    return {"inprocess": {"simple": simple, "multibody": multi,
+                          "multibody_over_simple": multi["real_time_factor"]
+                          / simple["real_time_factor"]},
+            "graph": {"runs": runs, "steps_per_s_median": rate,
+                      "multibody_over_simple": rate["multibody"] / rate["simple"],
+                      "bit_identical_to_inprocess": all(
+                          g["bit_identical_to_inprocess"] for rows in runs.values()
+                          for g in rows)}}
+
+
+def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple") -> int:
     duration = 1.0 if smoke else 10.0
     params = load(None)
     gains = design(params)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
+    if plant == "multibody":
+        report["multibody"] = multibody(params, gains, duration, reps=1 if smoke else 5,
+                                        pairs=1 if smoke else 3, out=out)
+        if as_json:
+            print(json.dumps(report))
+        else:
+            print_multibody(report)
+        return 0
     report["controller_step"] = controller_steps(gains, params, 200 if smoke else 20000)
     report["inprocess"] = inprocess(params, gains, duration, 1 if smoke else 5)
     report["commonroad_mb"] = commonroad(duration)
@@ -219,6 +255,25 @@ def bench(out: Path, *, smoke: bool, as_json: bool) -> int:
     else:
         print_report(report)
     return 0
+
+
+def print_multibody(r: dict[str, Any]) -> None:
+    m, mb = r["machine"], r["multibody"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
+          f"load {m['load_average_1min']:.2f}")
+    i = mb["inprocess"]
+    print("in-process lane change, μ = 0.07, LQG:")
+    for plant in ("simple", "multibody"):
+        print(f"  {plant:>9}: {i[plant]['real_time_factor']:8.0f}x real time "
+              f"({i[plant]['wall_time_s'] * 1e3:.1f} ms for {i[plant]['sim_time_s']:g} s)")
+    print(f"  multibody / simple: {i['multibody_over_simple']:.4f}")
+    g = mb["graph"]
+    print("full graph, same run, 200 Hz (alternating order):")
+    for plant, rows in g["runs"].items():
+        print(f"  {plant:>9}: " + ", ".join(f"{row['steps_per_s']:.0f}" for row in rows)
+              + f" steps/s; median {g['steps_per_s_median'][plant]:.0f}")
+    print(f"  multibody / simple: {g['multibody_over_simple']:.2f}; bit-identical to "
+          f"in-process: {g['bit_identical_to_inprocess']}")
 
 
 def print_report(r: dict[str, Any]) -> None:

@@ -9,6 +9,7 @@ path deviation from the μ 0.7 reference path, final Y.
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from acm_vehicle_model import metrics
 from acm_vehicle_model.metrics import EVALUATION_COLUMNS, evaluation_metrics
 from acm_vehicle_model.params import VehicleParams, load
 from acm_vehicle_model.reference_model import ReferenceParams
@@ -25,6 +27,7 @@ from acm_vehicle_model.results import yaw_rate_desired
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design
 from yaw_controller.figures import design_figures, design_summary
+from yaw_controller.gains import RETUNED_LQG_WEIGHTS
 from yaw_controller.linearize import linearize
 
 from .graph_run import run_graph
@@ -45,39 +48,61 @@ def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParam
 
 
 def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple") -> int:
-    """The four runs on ``plant``, controllers designed on the simple model's linearisation
-    (the thesis's design model) whatever the plant."""
+    """The four runs on the simple plant, and with ``plant`` multibody the same four on the
+    multibody plant side by side (controllers designed on the simple model's linearisation,
+    the thesis's design model, whatever the plant), the LQG re-tuned for it on ice on both
+    plants, the plants' comparison table and the robustness verdict."""
     params = load()
     gains = design(params)
-    nonlinear, linear = [], []
-    nl_results: list[Any] = []
-    lin_results: list[LinearRun] = []
+    plants = ["simple"] if plant == "simple" else ["simple", "multibody"]
+    nonlinear: list[dict[str, Any]] = []
+    linear: list[dict[str, Any]] = []
+    results: dict[str, list[Any]] = {}
     lc = LaneChange()
+    for name in plants:
+        runs = results.setdefault(name, [])
+        for mu, controller in RUNS:
+            config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration,
+                               controller=controller, design=gains, plant=name)
+            runs.append(_nonlinear_run(config, out, inprocess))
+            nonlinear.append(_row(runs[-1], runs[0] if runs[:-1] else None))
+    lin_results: list[LinearRun] = []
     for mu, controller in RUNS:
-        config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration, controller=controller,
-                           design=gains, plant=plant)
-        result = simulate(config) if inprocess else run_graph(RunOptions(config, out=out))
-        nl_results.append(result)
-        row = {"mu": mu, "controller": controller or "none", "mode": result.mode,
-               "plant": plant,
-               **result.evaluation(nl_results[0] if nl_results[:-1] else None),
-               "digest": result.digest}
-        nonlinear.append(row)
+        config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration,
+                           controller=controller, design=gains)
         lin_run = simulate_linear(config, linearize(config.params))  # at this run's μ
         lin_results.append(lin_run)
         front_cmd = np.array([lc.front_steer(t) for t in lin_run.t])
         linear.append({"mu": mu, "controller": controller or "none", "mode": "linear",
+                       "plant": "linear",
                        **_linear_row(lin_run, lin_results[0] if lin_results[:-1] else None,
                                      gains.reference, front_cmd)})
-    bags = [r.bag for r in nl_results if r.bag is not None]
-    report_path = None
-    if bags:
-        report_path = str(write_bag_report(bags, out / "evaluation_report"))
-    report = {"nonlinear": nonlinear, "linear": linear, "report": report_path,
-              "rms_cut_p": 1.0 - nonlinear[2]["yaw_rate_error_rms_deg_s"]
-              / nonlinear[1]["yaw_rate_error_rms_deg_s"],
-              "rms_cut_lqg": 1.0 - nonlinear[3]["yaw_rate_error_rms_deg_s"]
-              / nonlinear[1]["yaw_rate_error_rms_deg_s"]}
+    report: dict[str, Any] = {"nonlinear": nonlinear, "linear": linear}
+    cuts = {name: _cuts(rows) for name, rows in _by_plant(nonlinear).items()}
+    report["rms_cut_p"] = cuts[plant]["p"]
+    report["rms_cut_lqg"] = cuts[plant]["lqg"]
+    if plant != "simple":
+        retuned = design(params, weights=RETUNED_LQG_WEIGHTS)
+        report["retuned_lqg"] = {"weights": asdict(RETUNED_LQG_WEIGHTS), "runs": []}
+        for name in plants:
+            config = RunConfig(params.with_overrides(mu=0.07), lc, lc.duration,
+                               controller="lqg", design=retuned, plant=name)
+            result = _nonlinear_run(config, out, inprocess)
+            results[name].append(result)
+            row = _row(result, results[name][0])
+            row["controller"] = "lqg-rt"
+            report["retuned_lqg"]["runs"].append(row)
+            cuts[name]["lqg-rt"] = 1.0 - (row["yaw_rate_error_rms_deg_s"]
+                                          / _by_plant(nonlinear)[name][1][
+                                              "yaw_rate_error_rms_deg_s"])
+        report["plants"] = plant_comparison(results)
+        from .frequency import robustness
+
+        report["robustness"] = {"thesis": robustness(params, gains),
+                                "retuned": robustness(params, retuned)}
+    report["rms_cut"] = cuts
+    bags = [r.bag for runs in results.values() for r in runs if r.bag is not None]
+    report["report"] = str(write_bag_report(bags, out / "evaluation_report")) if bags else None
     if as_json:
         print(json.dumps(report))
     else:
@@ -85,17 +110,74 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
     return 0
 
 
+def _nonlinear_run(config: RunConfig, out: Path, inprocess: bool) -> Any:
+    return simulate(config) if inprocess else run_graph(RunOptions(config, out=out))
+
+
+def _row(result: Any, reference: Any) -> dict[str, Any]:
+    return {"mu": result.mu, "controller": result.controller or "none", "mode": result.mode,
+            "plant": result.plant, **result.evaluation(reference), "digest": result.digest}
+
+
+def _by_plant(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        out.setdefault(row["plant"], []).append(row)
+    return out
+
+
+def _cuts(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """RMS ΔΨ̇ cut on ice of P and LQG against no control (rows in ``RUNS`` order)."""
+    ice = rows[1]["yaw_rate_error_rms_deg_s"]
+    return {"p": 1.0 - rows[2]["yaw_rate_error_rms_deg_s"] / ice,
+            "lqg": 1.0 - rows[3]["yaw_rate_error_rms_deg_s"] / ice}
+
+
+COMPARISON_COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("beta_peak_deg", "peak |β| °"),
+                      ("roll_peak_deg", "peak |Φ| °"), ("final_y_m", "final Y m"),
+                      ("load_transfer_front", "ΔF_N front"), ("load_transfer_rear", "ΔF_N rear"),
+                      ("friction_use_front", "μ-use front"), ("friction_use_rear", "μ-use rear"))
+
+
+def plant_comparison(results: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    """The uncontrolled dry and ice lane changes of each plant (README's comparison table)."""
+    rows = []
+    for plant, runs in results.items():
+        for result in runs[:2]:  # μ 0.7 and μ 0.07, no controller
+            series = result.series
+            transfer = metrics.load_transfer_peak(series)
+            use = metrics.friction_use_peak(series, result.mu)
+            rows.append({
+                "plant": plant, "mu": result.mu,
+                "yaw_rate_peak_deg_s": metrics.yaw_rate_peak_deg_s(result.column("r")),
+                "beta_peak_deg": metrics.beta_peak_deg(result.column("beta")),
+                "roll_peak_deg": metrics.roll_peak_deg(series),
+                "final_y_m": metrics.final_lateral_offset_m(result.column("Y")),
+                "load_transfer_front": transfer["front"], "load_transfer_rear": transfer["rear"],
+                "friction_use_front": use["front"], "friction_use_rear": use["rear"]})
+    return rows
+
+
 def print_table(report: dict[str, Any]) -> None:
-    header = (f"{'model':<10} {'mu':>5} {'ctrl':>5} "
+    header = (f"{'plant':<10} {'model':<10} {'mu':>5} {'ctrl':>6} "
               + " ".join(f"{h:>12}" for _, h in EVALUATION_COLUMNS))
     print(header)
-    for kind in ("nonlinear", "linear"):
-        for row in report[kind]:
-            label = row["mode"] if kind == "nonlinear" else "linear"
-            print(f"{label:<10} {row['mu']:>5g} {row['controller']:>5} "
-                  + " ".join(f"{row[k]:>12.4f}" for k, _ in EVALUATION_COLUMNS))
-    print(f"RMS ΔΨ̇ cut on ice: P {100 * report['rms_cut_p']:.1f} %, "
-          f"LQG {100 * report['rms_cut_lqg']:.1f} %")
+    rows = [*report["nonlinear"], *report.get("retuned_lqg", {}).get("runs", []),
+            *report["linear"]]
+    for row in rows:
+        print(f"{row['plant']:<10} {row['mode']:<10} {row['mu']:>5g} {row['controller']:>6} "
+              + " ".join(f"{row[k]:>12.4f}" for k, _ in EVALUATION_COLUMNS))
+    for plant, cut in report["rms_cut"].items():
+        print(f"RMS ΔΨ̇ cut on ice, {plant} plant: "
+              + ", ".join(f"{name.upper()} {100 * value:.1f} %" for name, value in cut.items()))
+    if "plants" in report:
+        print()
+        print(f"{'plant':<10} {'mu':>5} " + " ".join(f"{h:>12}" for _, h in COMPARISON_COLUMNS))
+        for row in report["plants"]:
+            print(f"{row['plant']:<10} {row['mu']:>5g} "
+                  + " ".join(f"{row[k]:>12.4f}" for k, _ in COMPARISON_COLUMNS))
+    for design_name, verdicts in report.get("robustness", {}).items():
+        print(f"robustness, {design_name} design: {verdicts['summary']}")
     if report["report"]:
         print(f"report: {report['report']}")
 

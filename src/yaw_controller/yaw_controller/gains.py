@@ -36,6 +36,13 @@ class LqgWeights:
                 raise ValueError(f"lqg.{name}: must be > 0, got {value!r}")
 
 
+# LQG re-tuned for the multibody plant (docs/multibody.md#the-controllers-on-the-multibody-plant):
+# the tires' relaxation lag (σ/v ≈ 18 ms at 90 km/h), which the design model leaves out,
+# destabilises the thesis-tuned LQG (q_yaw = 5; a 3.7 Hz limit cycle on dry road); q_yaw = 2
+# lowers its bandwidth below that and keeps ≥ 70 % of the RMS ΔΨ̇ cut on ice on both plants.
+RETUNED_LQG_WEIGHTS = LqgWeights(q_yaw=2.0)
+
+
 @dataclass
 class Design:
     """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
