@@ -217,7 +217,8 @@ def run_result(run: BagRun) -> RunResult:
     return RunResult(series=data, digest="", wall_time_s=wall, scenario=run.scenario,
                      mode="bag", params=p, mu=p.environment.friction_coefficient,
                      speed=p.simulation.speed, rate_hz=p.simulation.exchange_rate,
-                     controller=run.controller, front=front, rear_commands=rear)
+                     controller=run.controller, plant=run.custom.get("plant", "simple"),
+                     front=front, rear_commands=rear)
 
 
 def bag_metrics(path: Path, reference: Path | None = None,

@@ -35,7 +35,8 @@ the last flush (``bag-tools salvage`` recovers it), exit 2. At start, less than
 corners and driver publish from step 0) have all matched a publisher, a node of that name is
 created — put it in the chassis's ``expected_nodes`` and the run starts only then.
 Custom data (``scenario``, ``mu``, ``speed``, ``exchange_rate``, ``controller``,
-``vehicle_file``, ``duration``, and ``custom_data`` = ["key=value", ...]) are stored as strings.
+``vehicle_file``, ``duration``, ``plant``, and ``custom_data`` = ["key=value", ...]) are
+stored as strings.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ ROS_INTERNAL_TOPICS = frozenset({"/rosout", "/parameter_events"})
 # Topics whose messages rcl serialises itself (not our code): the recorder rewrites them.
 RCL_SERIALISED = "/transition_event"
 CUSTOM_DATA_PARAMS = ("scenario", "mu", "speed", "exchange_rate", "controller", "vehicle_file",
-                      "duration")
+                      "duration", "plant")
 
 
 def _to_str(value: Any) -> str:

@@ -13,13 +13,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model.chassis import chassis_params, initial_state
 from acm_vehicle_model.corners import CORNERS, Corner, axle_angle
+from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.results import RunResult
@@ -220,7 +221,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
             reports = [c.step(state) for c in corners]
         else:
             reports = [c.step_wheel(w) for c, w in zip(corners, wheels, strict=True)]
-        reports = [replace(r, steer_angle=steer_angle_on_wire(r.steer_angle)) for r in reports]
+        reports = [CornerReport(r.step, steer_angle_on_wire(r.steer_angle), r.steer_rate,
+                                r.normal_force, r.lateral_force) for r in reports]
         chassis.record(reports)
         if k in events:
             name, previous = events[k]

@@ -16,7 +16,7 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(json.dumps(summary))
         return
     rows = [
-        ("scenario", f"{summary['scenario']} ({summary['mode']})"),
+        ("scenario", f"{summary['scenario']} ({summary['mode']}, {summary['plant']} plant)"),
         ("mu / speed", f"{summary['mu']:g} / {summary['speed_kmh']:.1f} km/h"),
         ("controller", summary["controller"]),
         ("front steer peak", f"{summary['front_steer_peak_deg']:.4f} deg"),
