@@ -202,6 +202,10 @@ def write_design(params: VehicleParams, out: Path, *, plant: str = "simple") -> 
         from .frequency import multibody_report
 
         lines += multibody_report(params, gains, out)
+        # The LQG re-tuned for the multibody plant (RETUNED_LQG_WEIGHTS): `--design` file.
+        retuned = out / "design_lqg_retuned.json"
+        design(params, lin=lin, weights=RETUNED_LQG_WEIGHTS).save(retuned)
+        lines.append(f"wrote {retuned}")
     return lines
 
 
