@@ -293,9 +293,11 @@ def warm_up(params: VehicleParams) -> None:
     from acm_vehicle_model.chassis import initial_state, to_wire
 
     state = to_wire(0, initial_state(params))
+    wheel = WheelState(0, (0.0, 0.0, 0.0), (params.simulation.speed, 0.0), 4000.0, 0.0)
     for kind in FaultKind:
         module = CornerModule(params, Corner.RL)
         module.set_fault(Fault(kind, 0.5 * module.actuator.max_angle))  # within range
         module.set_command(0.01, 0)
         module.step(state)
         module.step(replace(state, step=1))
+        module.step_wheel(replace(wheel, step=2))

@@ -28,10 +28,14 @@ def main() -> None:
     gains = design(params)
     warm_corner(params)
     warm_chassis(params)
+    warm_chassis(params, "multibody")
     for kind in ("p", "lqg"):
         warm_controller(kind, gains, params)
     simulate(RunConfig(params, get("lane_change"), 0.05, controller="p", design=gains,
                        swaps=(Swap(0.02, "lqg"),), faults=((Corner.RL, Fault.parse("stuck")),)))
+    simulate(RunConfig(params, get("lane_change"), 0.05, controller="p", design=gains,
+                       plant="multibody", swaps=(Swap(0.02, "lqg"),),
+                       faults=((Corner.RL, Fault.parse("stuck")),)))
     print(f"model kernels compiled or loaded in {time.perf_counter() - start:.1f} s")
 
 
