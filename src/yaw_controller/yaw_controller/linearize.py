@@ -192,9 +192,14 @@ class MultibodyDerivative:
 def linearize_multibody(params: VehicleParams, *, step: float = 1e-6,
                         tol: float = 1e-7) -> LinearModel:
     """The multibody plant linearised at straight-ahead driving (``MultibodyDerivative``):
-    central differences of f and of the outputs, inputs as axle pairs; ``minimal`` is the
-    minreal (slycot) without the pure integrators X, Y, yaw and the modes (heave, pitch,
-    longitudinal, left-right slip differences) the outputs β, r do not see."""
+    central differences of f and of the outputs, inputs as axle pairs.
+
+    ``full``: the state as MuJoCo holds it (qpos, qvel, the relaxed slips). ``minimal``: X, Y
+    and the yaw angle removed first — with the earth-frame velocities (Ẋ, Ẏ) replaced by the
+    body-frame ones (u, v = Ẏ − U·Ψ at Ψ = 0) nothing depends on them, they only integrate —
+    then ``control.minreal`` (slycot) drops what (β, r) do not see: heave, pitch, the speed
+    loop, the left-right differences of the slips.
+    """
     f = MultibodyDerivative(params)
     x0 = f.operating_point()
     u0 = np.zeros(4)
@@ -205,5 +210,21 @@ def linearize_multibody(params: VehicleParams, *, step: float = 1e-6,
     full = control.ss(a, _axle_pairs(b4), c, np.zeros((2, 2)), inputs=list(INPUTS),
                       outputs=list(OUTPUTS), states=names)
     wheels = control.ss(a, b4, c, np.zeros((2, 4)))
-    minimal = control.minreal(full, tol=tol, verbose=False)
+    # Body-frame velocities: x' = T x with v = Ẏ − U·Ψ (u = Ẋ to first order at Ψ = 0).
+    t = np.eye(len(x0))
+    t[names.index("dY"), names.index("yaw")] = -f.speed
+    t_inv = np.linalg.inv(t)
+    a_b, b_b, c_b = t @ a @ t_inv, t @ full.B, c @ t_inv
+    drop = [names.index(n) for n in ("X", "Y", "yaw")]
+    keep = [i for i in range(len(names)) if i not in drop]
+    coupling = max(float(np.max(np.abs(a_b[np.ix_(keep, drop)]))),
+                   float(np.max(np.abs(c_b[:, drop]))))
+    if coupling > 1e-5 * float(np.max(np.abs(a))):
+        raise ValueError(f"linearize_multibody: the model depends on X, Y or the heading "
+                         f"(coupling {coupling:.3g}); it cannot drop them")
+    reduced = control.ss(a_b[np.ix_(keep, keep)], b_b[keep], c_b[:, keep], np.zeros((2, 2)),
+                         inputs=list(INPUTS), outputs=list(OUTPUTS),
+                         states=[("u" if n == "dX" else "v" if n == "dY" else n)
+                                 for n in (names[i] for i in keep)])
+    minimal = control.minreal(reduced, tol=tol, verbose=False)
     return LinearModel(full=full, wheels=wheels, minimal=minimal, operating_point=x0)
