@@ -452,12 +452,13 @@ def bode_figure(simple: LinearModel, multibody: LinearModel, idents: list[Identi
                          if i == 0 else None)
             ph.semilogx(om_id, ph_id, "o", mfc="none", color="C2")
         unit = "rad/rad" if key == "df_beta" else "1/s"
-        mag.set(title=label, ylabel=f"|G| (dB re 1 {unit})")
+        # Matplotlib's fonts drop the combining dot of Ψ̇: the figures say r.
+        mag.set(title=label.replace("Ψ̇", "r (yaw rate)"), ylabel=f"|G| (dB re 1 {unit})")
         ph.set(xlabel="Frequency (rad/s)", ylabel="phase (deg)")
         for a in (mag, ph):
             a.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Road-wheel angle (as the corners report it) to β and Ψ̇, 90 km/h")
+    fig.suptitle("Road-wheel angle (as the corners report it) to β and yaw rate r, 90 km/h")
     return _save(fig, path)
 
 
