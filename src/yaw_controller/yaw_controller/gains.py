@@ -36,10 +36,11 @@ class LqgWeights:
                 raise ValueError(f"lqg.{name}: must be > 0, got {value!r}")
 
 
-# LQG re-tuned for the multibody plant (docs/multibody.md#the-controllers-on-the-multibody-plant):
-# the tires' relaxation lag (σ/v ≈ 18 ms at 90 km/h), which the design model leaves out,
-# destabilises the thesis-tuned LQG (q_yaw = 5; a 3.7 Hz limit cycle on dry road); q_yaw = 2
-# lowers its bandwidth below that and keeps ≥ 70 % of the RMS ΔΨ̇ cut on ice on both plants.
+# LQG re-tuned for the multibody plant (docs/frequency.md): the tires' relaxation lag
+# (σ/v ≈ 18 ms at 90 km/h), which the design model leaves out, destabilises the thesis-tuned
+# LQG there (q_yaw = 5: gain margin 0.80 at 7.7 Hz, growing into a rate-limited 1.4° limit
+# cycle); q_yaw = 2 gives a gain margin of 1.30 and keeps > 70 % of the RMS ΔΨ̇ cut on ice on
+# both plants.
 RETUNED_LQG_WEIGHTS = LqgWeights(q_yaw=2.0)
 
 
