@@ -28,3 +28,38 @@ def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
     assert "design.json" in names
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert summary["minimal_states"] == 4 and summary["all_poles_stable"]
+
+
+def test_evaluate_on_the_multibody_plant_shows_both_plants_and_the_retuned_lqg(
+        tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "evaluate", "--inprocess", "--plant", "multibody",
+                           "--json", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    report = json.loads(proc.stdout)
+    assert [(r["plant"], r["mu"], r["controller"]) for r in report["nonlinear"]] == [
+        (plant, mu, ctrl) for plant in ("simple", "multibody")
+        for mu, ctrl in ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"))]
+    cut = report["rms_cut"]["multibody"]
+    # P keeps its cut; the thesis-tuned LQG does not (its loop is unstable there, the
+    # robustness verdict says so), the re-tuned one does, on both plants.
+    assert cut["p"] >= 0.5 and cut["lqg-rt"] >= 0.5 and report["rms_cut"]["simple"]["lqg-rt"] >= 0.5
+    assert cut["lqg"] < 0.5
+    assert "UNSTABLE" in report["robustness"]["thesis"]["summary"]
+    assert "UNSTABLE" not in report["robustness"]["retuned"]["summary"]
+    for row in report["retuned_lqg"]["runs"]:
+        assert row["rear_steer_peak_deg"] <= 0.5
+    assert {row["plant"] for row in report["plants"]} == {"simple", "multibody"}
+
+
+def test_design_on_the_multibody_plant_writes_bode_robustness_and_the_retuned_gains(
+        tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "design", "--plant", "multibody", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"multibody_bode.png", "multibody_robustness.png", "multibody_summary.json",
+            "design_lqg_retuned.json", "design.json"} <= names
+    assert "simple plant, linear: 4 states, poles" in proc.stdout
+    assert "multibody plant, linear: 24 → 10 states" in proc.stdout
+    summary = json.loads((tmp_path / "multibody_summary.json").read_text())
+    worst = summary["agreement_worst_to_2hz"]
+    assert worst["db"] <= 1.0 and worst["deg"] <= 5.0
