@@ -23,7 +23,7 @@ from rosidl_parser.definition import AbstractSequence, AbstractString, Array, Ba
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
-from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand
+from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.protocol import codecs, contract, messages
 
@@ -134,6 +134,53 @@ def test_command_report_imu_vector_and_clock() -> None:
     assert clock.decode_ns(clock.encode(12_345_000_000)) == 12_345_000_000
 
 
+# The multibody plant's wheels: values whose every bit matters (−0.0, a subnormal, odd ulps).
+WHEEL_STATES = tuple(WheelState(412, (30.1 + i, (-1) ** i * 0.78, 1e-3 * i - 0.0),
+                          (25.000000000000004, -0.0 if i == 0 else 0.1 / (i + 3)),
+                          3900.0 + 7.3 * i, (-1) ** i * 5e-324 if i == 3 else 0.0123 * i)
+               for i in range(4))
+
+
+def test_wheels_round_trip_bit_for_bit() -> None:
+    """/vehicle/wheels: each corner reads back its own entry, every float64 with its bits
+    (γ a plain number in twist[i].angular.x, no quaternion round trip); the general path for
+    another layout gives the same values, counted."""
+    io = codecs.WheelsIO()
+    data = io.encode(WHEEL_STATES, 412 * DT)
+    assert data == rosbags_bytes(messages.wheels_msg(WHEEL_STATES, 412 * DT))
+
+    def bits(w: WheelState) -> bytes:
+        return np.array([*w.contact_point, *w.contact_velocity, w.vertical_load,
+                         w.inclination]).tobytes()
+
+    back = io.decode_all(data, DT)
+    assert back == WHEEL_STATES and [bits(w) for w in back] == [bits(w) for w in WHEEL_STATES]
+    for i, wheel in enumerate(WHEEL_STATES):
+        assert io.decode(data, DT, i) == wheel and bits(io.decode(data, DT, i)) == bits(wheel)
+    stock = stock_bytes(messages.wheels_msg(WHEEL_STATES, 412 * DT), 0xA5)
+    assert io.codec.decode(stock) is not None  # another process's padding
+    msg = deserialize_message(data, MultiDOFJointState)
+    assert msg.header.frame_id == contract.ODOM_FRAME == "odom"
+    assert msg.joint_names == ["fl_wheel", "fr_wheel", "rl_wheel", "rr_wheel"]
+    assert msg.twist[2].angular.x == WHEEL_STATES[2].inclination
+    assert msg.wrench[1].force.z == WHEEL_STATES[1].vertical_load
+    assert msg.transforms[3].translation.y == WHEEL_STATES[3].contact_point[1]
+    assert [(q.x, q.y, q.z, q.w) for q in (t.rotation for t in msg.transforms)] == [
+        (0.0, 0.0, 0.0, 1.0)] * 4
+    assert messages.wheel_states(msg, DT) == WHEEL_STATES
+    before = io.codec.fallbacks
+    msg.header.frame_id = "map"  # another layout: general path, same values
+    assert io.decode(serialize_message(msg), DT, 2) == WHEEL_STATES[2]
+    assert io.decode_all(serialize_message(msg), DT) == WHEEL_STATES
+    assert io.codec.fallbacks == before + 2
+
+
+def test_wheels_is_a_per_step_topic_of_the_multibody_plant_only() -> None:
+    assert contract.WHEELS.name not in contract.per_step_topics()
+    assert contract.WHEELS.name in contract.per_step_topics("multibody")
+    assert contract.WHEELS.name in contract.lockstep_topics()  # watched on either plant
+
+
 def _imu(ns: int, gyro: tuple[float, float, float], accel: tuple[float, float, float]) -> Imu:
     msg = Imu()
     msg.header.stamp, msg.header.frame_id = messages.stamp(ns), contract.BASE_FRAME
@@ -179,6 +226,8 @@ CODECS = {  # codec output, and the message it stands for
             lambda: _imu(9 * DT, (0.1, 0.2, 0.3), (0.0, 0.7, 9.81))),
     "signals": (lambda: codecs.Vector3IO().encode(9 * DT, 0.25, -0.5, 1e-3),
                 lambda: _vector(9 * DT, 0.25, -0.5, 1e-3)),
+    "wheels": (lambda: codecs.WheelsIO().encode(WHEEL_STATES, 412 * DT),
+               lambda: messages.wheels_msg(WHEEL_STATES, 412 * DT)),
     "clock": (lambda: codecs.ClockIO().encode(12_345_000_000),
               lambda: Clock(clock=messages.stamp(12_345_000_000))),
 }
@@ -266,6 +315,7 @@ PADDED = {"rear command": messages.command_msg(contract.REAR_STEER_JOINT, SteerC
                                               DT),
           "corner state": messages.corner_msg("rl", CornerReport(3, 0.01, 0.0, 4000.0, -20.0), DT),
           "odometry": messages.fill_odometry(Odometry(), STATE, STATE.step * DT),
+          "wheels": messages.wheels_msg(WHEEL_STATES, 412 * DT),
           "diagnostics": PLAIN["diagnostics"]}
 
 

@@ -30,7 +30,7 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
-from ..exchange import ChassisState, CornerReport, SteerCommand
+from ..exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from ..geometry import Vec3, steer_angle, steer_quaternion
 from . import contract, messages
 from .messages import join_ns, split_ns
@@ -340,6 +340,58 @@ class CornerStateIO:
             return messages.corner_report(self.codec.fallback(data), dt_ns)
         return CornerReport(_step(v, dt_ns), steer_angle((0.0, 0.0, v.qz, v.qw)), v.steer_rate,
                             v.normal_force, v.lateral_force)
+
+
+class WheelsIO:
+    """The multibody plant's four WheelState <-> serialised MultiDOFJointState
+    (``messages.wheels_msg``, ``contract.WHEELS``): every value a float64 slot, γ in
+    ``twist[i].angular.x``, so a corner reads back the very floats the plant gave."""
+
+    N_WHEELS = 4
+    SLOTS = (*STAMP_SLOTS,
+             *[(f"{a}_{i}", f"transforms.{i}.translation.{a}") for i in range(N_WHEELS)
+               for a in "xyz"],
+             *[s for i in range(N_WHEELS) for s in (
+                 (f"vx_{i}", f"twist.{i}.linear.x"), (f"vy_{i}", f"twist.{i}.linear.y"),
+                 (f"inclination_{i}", f"twist.{i}.angular.x"))],
+             *[(f"load_{i}", f"wrench.{i}.force.z") for i in range(N_WHEELS)])
+
+    def __init__(self) -> None:
+        zero = WheelState(0, (0.0, 0.0, 0.0), (0.0, 0.0), 0.0, 0.0)
+        template = messages.wheels_msg([zero] * self.N_WHEELS, 0)
+        self.codec = RawCodec("wheels", template, self.SLOTS)
+
+    def encode(self, wheels: Sequence[WheelState], ns: int) -> bytes:
+        values: list[float | int] = [*split_ns(ns)]
+        for w in wheels:
+            values += w.contact_point
+        for w in wheels:
+            values += (*w.contact_velocity, w.inclination)
+        values += [w.vertical_load for w in wheels]
+        return self.codec.encode(*values)
+
+    def decode(self, data: bytes, dt_ns: int, index: int) -> WheelState:
+        """Entry ``index`` (the corner's, ``int(corner)``) of ``data``."""
+        v = self.codec.decode(data)
+        if v is None:  # another layout (e.g. a hand-made message): the general path
+            return messages.wheel_state(self.codec.fallback(data), dt_ns, index)
+        return self._wheel(v, _step(v, dt_ns), index)
+
+    def decode_all(self, data: bytes, dt_ns: int) -> tuple[WheelState, ...]:
+        """Every entry of ``data``."""
+        v = self.codec.decode(data)
+        if v is None:
+            return messages.wheel_states(self.codec.fallback(data), dt_ns)
+        step = _step(v, dt_ns)
+        return tuple(self._wheel(v, step, i) for i in range(self.N_WHEELS))
+
+    def _wheel(self, v: Any, step: int, index: int) -> WheelState:
+        # Slot order: the stamp (2), the contact points (3 per wheel), v_x, v_y and γ (3 per
+        # wheel), the loads (1 per wheel).
+        i = 2 + 3 * index
+        j = 2 + 3 * self.N_WHEELS + 3 * index
+        return WheelState(step, (v[i], v[i + 1], v[i + 2]), (v[j], v[j + 1]),
+                          v[2 + 6 * self.N_WHEELS + index], v[j + 2])
 
 
 class ImuIO:

@@ -25,6 +25,11 @@ def steer_joint(corner: str) -> str:
     return f"{corner}_steer_joint"
 
 
+def wheel_joint(corner: str) -> str:
+    """The wheel's entry in WHEELS (multibody plant): its hub frame, before steering."""
+    return f"{corner}_wheel"
+
+
 FRONT_STEER_JOINT = "front_steer"
 REAR_STEER_JOINT = "rear_steer"
 
@@ -44,6 +49,18 @@ ODOM = Topic("/vehicle/odom", "nav_msgs/msg/Odometry", "m, rad, m/s, rad/s",
 IMU = Topic("/vehicle/imu", "sensor_msgs/msg/Imu", "rad/s, m/s^2", BASE_FRAME, "chassis")
 FRONT_STEER_CMD = Topic("/driver/front_steer_cmd", "sensor_msgs/msg/JointState",
                         "rad (position[0] = δf)", "-", "driver")
+# The multibody plant's per-wheel contact state, one entry per corner in corner order (FL, FR,
+# RL, RR): published only on that plant, where it is the corners' input instead of ODOM.
+# Every value a float64 copied as it is (no quaternion round trip), so the graph computes the
+# in-process run's bits; γ is therefore a plain number in twist[i].angular.x, not a rotation.
+WHEELS = Topic("/vehicle/wheels", "sensor_msgs/msg/MultiDOFJointState",
+               "m, m/s, rad, N (joint_names[i] = <c>_wheel; transforms[i].translation = "
+               "contact point in odom, rotation identity; twist[i].linear.x, .y = contact-point "
+               "velocity in the hub frame; twist[i].angular.x = inclination γ [rad], an angle "
+               "about the hub x axis, > 0: top leans right; wrench[i].force.z = vertical load "
+               "F_z, > 0 up)",
+               f"{ODOM_FRAME} (translation); hub frame of <c> (twist, wrench): contact point, "
+               "x along the body's heading in the road plane, z up", "chassis")
 REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointState",
                        "rad (position[0] = δr)", "-", "yaw controller")
 
@@ -142,22 +159,26 @@ EVENTS_ENV = "ACM_SIM_EVENTS"
 # Exit codes of every node and of `acm-sim` (README "Exit codes"; lowest non-zero wins).
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
-EXIT_STOPPED = 3  # a silent or dead node stopped the run
+EXIT_STOPPED = 3  # a silent or dead node stopped the run, or the plant diverged
 EXIT_IDLE = 4  # a node heard nothing from the graph for idle_timeout
 EXIT_DEGRADED = 5  # finished, but a wall-clock fallback or a lost node: not reproducible
 EXIT_ISOLATION = 6  # domain held by another run, or a foreign publisher on a lockstep topic
 EXIT_INTERRUPTED = 130
 
 
-def per_step_topics() -> list[str]:
+def per_step_topics(plant: str = "simple") -> list[str]:
     """What chassis, corners and driver publish once per exchange step, from step 0 on,
-    whatever the controllers do."""
+    whatever the controllers do, on ``plant`` (``plant.PLANTS``: WHEELS on the multibody
+    plant only)."""
     from ..corners import CORNERS  # corners -> numba: only when asked
 
     names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name]
+    if plant == "multibody":
+        names.append(WHEELS.name)
     return names + [corner_state(c.label).name for c in CORNERS]
 
 
 def lockstep_topics() -> list[str]:
-    """Every topic a lockstep node publishes or reads: the run-membership checks watch them."""
-    return [*per_step_topics(), REAR_STEER_CMD.name, READY.name]
+    """Every topic a lockstep node publishes or reads, on either plant: the run-membership
+    checks watch them."""
+    return [*per_step_topics("multibody"), REAR_STEER_CMD.name, READY.name]

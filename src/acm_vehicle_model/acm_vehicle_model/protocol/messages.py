@@ -8,13 +8,14 @@ and come here for a message that does not fit their template.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Transform, Twist, Wrench
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
-from ..exchange import ChassisState, CornerReport, SteerCommand
+from ..exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from ..geometry import Vec3, steer_angle, steer_quaternion
 from . import contract
 
@@ -114,3 +115,44 @@ def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
     q, twist, force = msg.transforms[0].rotation, msg.twist[0], msg.wrench[0].force
     return CornerReport(step_of(msg.header.stamp, dt_ns), steer_angle((q.x, q.y, q.z, q.w)),
                         twist.angular.z, force.z, force.y)
+
+
+# --- the multibody plant's wheel states <-> sensor_msgs/MultiDOFJointState ----------------------
+
+def wheels_msg(wheels: Sequence[WheelState], ns: int) -> MultiDOFJointState:
+    """The four wheels' contact states (``contract.WHEELS``: one entry per corner, in corner
+    order), every value copied as it is; γ in ``twist[i].angular.x``."""
+    from ..corners import CORNERS  # corners -> numba: only when asked
+
+    msg = MultiDOFJointState()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = contract.ODOM_FRAME
+    msg.joint_names = [contract.wheel_joint(c.label) for c in CORNERS]
+    transforms, twists, wrenches = [], [], []
+    for wheel in wheels:
+        transform = Transform()
+        p = transform.translation
+        p.x, p.y, p.z = wheel.contact_point
+        twist = Twist()
+        twist.linear.x, twist.linear.y = wheel.contact_velocity
+        twist.angular.x = wheel.inclination
+        wrench = Wrench()
+        wrench.force.z = wheel.vertical_load
+        transforms.append(transform)
+        twists.append(twist)
+        wrenches.append(wrench)
+    msg.transforms, msg.twist, msg.wrench = transforms, twists, wrenches
+    return msg
+
+
+def wheel_state(msg: MultiDOFJointState, dt_ns: int, index: int) -> WheelState:
+    """Entry ``index`` (the corner's, ``int(corner)``) of a WHEELS message."""
+    p, twist = msg.transforms[index].translation, msg.twist[index]
+    return WheelState(step_of(msg.header.stamp, dt_ns), (p.x, p.y, p.z),
+                      (twist.linear.x, twist.linear.y), msg.wrench[index].force.z,
+                      twist.angular.x)
+
+
+def wheel_states(msg: MultiDOFJointState, dt_ns: int) -> tuple[WheelState, ...]:
+    """Every entry of a WHEELS message, in its order."""
+    return tuple(wheel_state(msg, dt_ns, i) for i in range(len(msg.transforms)))
