@@ -288,14 +288,20 @@ class CornerModule:
         )
 
 
-def warm_up(params: VehicleParams) -> None:
-    """Step a throwaway module (every fault kind) so that its kernels are compiled/loaded."""
+def warm_up(params: VehicleParams, plant: str = "simple") -> None:
+    """Step a throwaway module (every fault kind) so that its kernels are compiled/loaded;
+    on the multibody ``plant`` through ``step_wheel``."""
     from acm_vehicle_model.chassis import initial_state, to_wire
 
     state = to_wire(0, initial_state(params))
+    wheel = WheelState(0, (0.0, 0.0, 0.0), (params.simulation.speed, 0.0), 4000.0, 0.0)
     for kind in FaultKind:
         module = CornerModule(params, Corner.RL)
         module.set_fault(Fault(kind, 0.5 * module.actuator.max_angle))  # within range
         module.set_command(0.01, 0)
-        module.step(state)
-        module.step(replace(state, step=1))
+        if plant == "multibody":
+            module.step_wheel(wheel)
+            module.step_wheel(replace(wheel, step=1))
+        else:
+            module.step(state)
+            module.step(replace(state, step=1))

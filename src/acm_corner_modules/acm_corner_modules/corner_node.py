@@ -1,9 +1,10 @@
 """Corner-module node: one process per wheel (``-p corner:=fl|fr|rl|rr``).
 
-Subscribes to the chassis odometry and to its axle's steering command; publishes, once per
-step, its state (sensor_msgs/MultiDOFJointState: the steering joint's angle and rate with the
-tire's lateral and normal force) and its health (diagnostic_msgs/DiagnosticArray on
-/diagnostics).
+Subscribes to the chassis odometry — on the multibody plant (``plant:=multibody``) to the
+wheels' contact states (/vehicle/wheels) instead, of which it takes its own entry — and to
+its axle's steering command; publishes, once per step, its state
+(sensor_msgs/MultiDOFJointState: the steering joint's angle and rate with the tire's lateral
+and normal force) and its health (diagnostic_msgs/DiagnosticArray on /diagnostics).
 
 Lockstep: the state of step k is answered once the command of step k-1 has arrived (front:
 from the driver, always; rear: from the yaw controller when ``wait_for_rear_command`` is set),
@@ -28,7 +29,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
 from acm_vehicle_model.corners import Corner
-from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand
+from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
+from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_model.protocol import codecs, contract, messages
 from acm_vehicle_model.shell import guard, runtime
 
@@ -43,8 +45,14 @@ class CornerNode(Node):
         label = str(self.declare_parameter("corner", "").value)
         self.corner = Corner.parse(label)
         params = runtime.declare_vehicle_params(self)
+        self.plant = str(self.declare_parameter("plant", "simple").value)
+        if self.plant not in PLANTS:
+            raise ValueError(f"plant: {self.plant!r} is not one of {', '.join(PLANTS)}")
+        # The state it answers for: the body's odometry (simple plant: the corner computes its
+        # contact from it), or its wheel's entry of the plant's wheel states (multibody).
+        self.input_topic = contract.WHEELS if self.plant == "multibody" else contract.ODOM
         self.command_timeout = runtime.positive_parameter(self, "command_timeout", 1.0)
-        self.idle = runtime.IdleWatch(self, f"{contract.ODOM.name} from the chassis")
+        self.idle = runtime.IdleWatch(self, f"{self.input_topic.name} from the chassis")
         wait_rear = bool(self.declare_parameter("wait_for_rear_command", False).value)
         self.waits_for_command = self.corner.is_front or wait_rear
         # The first step whose answer waits for the command of the step before: 1 when a
@@ -60,7 +68,7 @@ class CornerNode(Node):
             command_max_age=runtime.float_parameter(self, "command_max_age", 0.05),
             front_hold_time=runtime.float_parameter(self, "front_hold_time", 1.0))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
-        warm_up(params)  # kernels loaded now, not at the first step of the lockstep
+        warm_up(params, self.plant)  # kernels loaded now, not at the first lockstep step
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -77,22 +85,28 @@ class CornerNode(Node):
         self.command_source = cmd_topic.publisher
         # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
         self.odom_io = codecs.OdometryIO()
+        self.wheels_io = codecs.WheelsIO()
+        self.index = int(self.corner)  # its entry in a wheels message
         self.command_io = codecs.CommandIO(
             contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
         self.report_io = codecs.CornerStateIO(c, self.module.geometry.position)
         command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,
                                                lockstep, raw=True)
-        odom_sub = self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
-                                            lockstep, raw=True)
+        if self.plant == "multibody":
+            state_sub = self.create_subscription(MultiDOFJointState, contract.WHEELS.name,
+                                                 self.on_wheels, lockstep, raw=True)
+        else:
+            state_sub = self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
+                                                 lockstep, raw=True)
         self.guard = guard.RunGuard(self)
         self.fallbacks = guard.FallbackLog(self)
         # Ready once it hears the chassis and, if it waits for them, its commands' source.
         commanded_from_start = self.waits_for_command and self.command_from == 1
         self.ready = guard.ReadyAnnouncer(
-            self, [odom_sub, command_sub] if commanded_from_start else [odom_sub],
+            self, [state_sub, command_sub] if commanded_from_start else [state_sub],
             on_ready=self.idle.touch)
         self.commands: dict[int, SteerCommand] = {}
-        self.pending: ChassisState | None = None
+        self.pending: ChassisState | WheelState | None = None
         self.pending_since = 0.0
         self.last_status: tuple[str, str, int, int, int] | None = None
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -124,6 +138,12 @@ class CornerNode(Node):
         self.pending_since = time.monotonic()
         self.try_answer()
 
+    def on_wheels(self, data: bytes) -> None:
+        self.idle.touch()
+        self.pending = self.wheels_io.decode(data, self.dt_ns, self.index)
+        self.pending_since = time.monotonic()
+        self.try_answer()
+
     def try_answer(self, *, timed_out: bool = False) -> None:
         state = self.pending
         if state is None or self.guard.refused is not None:
@@ -147,8 +167,12 @@ class CornerNode(Node):
             for old in [s for s in self.commands if s < state.step - 1]:
                 del self.commands[old]
         self.pending = None
-        report = (CornerReport(state.step, 0.0, 0.0, 0.0, 0.0) if self.noop
-                  else self.module.step(state))
+        if self.noop:
+            report = CornerReport(state.step, 0.0, 0.0, 0.0, 0.0)
+        elif isinstance(state, WheelState):
+            report = self.module.step_wheel(state)
+        else:
+            report = self.module.step(state)
         self.state_pub.publish(self.report_io.encode(report, self.dt_ns))
         self.report_status(state.step)
 

@@ -33,6 +33,11 @@ class DivergenceError(RuntimeError):
     step and the quantity."""
 
 
+# How a node's error line starts when its plant diverged (then the ``DivergenceError``'s
+# message): the launcher reports that line alone.
+DIVERGED = "the plant diverged"
+
+
 class Plant(Protocol):
     step: int
     kind: str

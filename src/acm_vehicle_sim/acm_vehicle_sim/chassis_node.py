@@ -1,9 +1,12 @@
 """Chassis node: the clock master of the lockstep exchange.
 
-Publishes /clock, odometry and the gyro (sensor_msgs/Imu) for step k, waits for all four
-corner modules' answers of step k (bounded wall time, then an error naming the
-corner), integrates to step k+1 and repeats. At the end it writes the recorded time series
-and the digest to ``result_file`` and exits.
+Publishes /clock, odometry and the gyro (sensor_msgs/Imu) for step k — on the multibody plant
+(``plant:=multibody``) also the four wheels' contact states (/vehicle/wheels), the corners'
+input there — waits for all four corner modules' answers of step k (bounded wall time, then an
+error naming the corner), integrates to step k+1 and repeats. At the end it writes the
+recorded time series and the digest to ``result_file`` and exits. A plant that diverges
+(``plant.DivergenceError``) stops the run: one error line naming the step and the quantity,
+exit code 3, and the state that diverged is never published.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from std_msgs.msg import String
 
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.exchange import CornerReport
+from acm_vehicle_model.plant import DIVERGED, PLANTS, DivergenceError
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.shell import guard, runtime
@@ -51,14 +55,22 @@ class ChassisNode(Node):
             raise ValueError(f"real_time_factor: must be >= 0, got {self.rtf!r}")
         noise = runtime.float_parameter(self, "gyro_noise_std", 0.0)
         seed = int(self.declare_parameter("noise_seed", 0).value)
+        self.plant = str(self.declare_parameter("plant", "simple").value)
+        if self.plant not in PLANTS:
+            raise ValueError(f"plant: {self.plant!r} is not one of {', '.join(PLANTS)}")
         self.params = params
         self.steps = round(duration / params.simulation.dt)
-        self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed)
-        warm_up(params)  # kernels loaded now, not at the first step of the lockstep
+        self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed,
+                              plant=self.plant)
+        try:
+            warm_up(params, self.plant)  # kernels loaded now, not at the first lockstep step
+        except DivergenceError:
+            pass  # the throwaway's made-up loads; the run's own plant reports its divergence
         # noop: middleware ceiling (acm-sim bench), the same messages with constants (the state
         # stays the initial one, nothing is integrated or recorded).
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.noop_state = self.sim.wire_state()
+        self.noop_wheels = self.sim.plant.wheel_states()
         self.noop_step = 0
         self.dt_ns = params.simulation.dt_ns
 
@@ -67,6 +79,13 @@ class ChassisNode(Node):
                                                runtime.qos(contract.CLOCK_QOS))
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
         self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
+        # The multibody plant's wheels: the corners' input there (they do not read odometry).
+        self.wheels_pub = (self.create_publisher(MultiDOFJointState, contract.WHEELS.name,
+                                                 lockstep)
+                           if self.noop_wheels is not None else None)
+        # Whose subscribers must all be there before step 0: the corners' input topic.
+        self.corner_input = (contract.ODOM.name, self.odom_pub) if self.wheels_pub is None \
+            else (contract.WHEELS.name, self.wheels_pub)
         # Per step: the corner reports received so far, by corner index.
         self.reports: dict[int, dict[int, CornerReport]] = {}
         # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
@@ -81,6 +100,7 @@ class ChassisNode(Node):
                                  runtime.qos(contract.READY_QOS))
         self.guard = guard.RunGuard(self)
         self.odom_io = codecs.OdometryIO()
+        self.wheels_io = codecs.WheelsIO()
         self.imu_io = codecs.ImuIO()
         self.clock_io = codecs.ClockIO()
         self.started = False
@@ -109,8 +129,9 @@ class ChassisNode(Node):
             topic = contract.corner_state(c.label).name
             if self.count_publishers(topic) < 1:
                 missing.append(f"publisher of {topic}")
-        if self.odom_pub.get_subscription_count() < len(CORNERS):
-            missing.append(f"{len(CORNERS)} subscribers of {contract.ODOM.name}")
+        topic, corner_input = self.corner_input
+        if corner_input.get_subscription_count() < len(CORNERS):
+            missing.append(f"{len(CORNERS)} subscribers of {topic}")
         return missing
 
     def watchdog(self) -> None:
@@ -148,7 +169,7 @@ class ChassisNode(Node):
     def fail(self, message: str) -> None:
         self.get_logger().error(message)
         print(f"error: {message}", file=sys.stderr, flush=True)
-        self.exit_code = 3
+        self.exit_code = contract.EXIT_STOPPED
         self.finished = True
 
     # --- the lockstep ----------------------------------------------------------------------
@@ -159,11 +180,17 @@ class ChassisNode(Node):
             ns = self.noop_step * self.dt_ns
             self.clock_pub.publish(self.clock_io.encode(ns))
             self.odom_pub.publish(self.odom_io.encode(self.noop_state, ns))
+            if self.wheels_pub is not None and self.noop_wheels is not None:
+                self.wheels_pub.publish(self.wheels_io.encode(self.noop_wheels, ns))
             self.imu_pub.publish(self.imu_io.encode(ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
             return
         ns = sim.time_ns
         self.clock_pub.publish(self.clock_io.encode(ns))
         self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
+        if self.wheels_pub is not None:
+            wheels = sim.plant.wheel_states()
+            assert wheels is not None  # the multibody plant's
+            self.wheels_pub.publish(self.wheels_io.encode(wheels, ns))
         imu = sim.imu()
         self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
 
@@ -192,7 +219,11 @@ class ChassisNode(Node):
         if k >= self.steps:
             self.finish()
             return
-        self.sim.advance(reports)
+        try:
+            self.sim.advance(reports)
+        except DivergenceError as exc:  # nothing of the diverged state is published
+            self.fail(f"{DIVERGED}: {exc}")
+            return
         if self.rtf > 0.0:
             self.paced_step_due = True
             self.publish_when_due()
@@ -237,7 +268,7 @@ class ChassisNode(Node):
             scenario=self.scenario, mode="graph", params=self.params,
             mu=self.params.environment.friction_coefficient,
             speed=self.params.simulation.speed,
-            rate_hz=self.params.simulation.exchange_rate,
+            rate_hz=self.params.simulation.exchange_rate, plant=self.plant,
         ).save(self.result_file)
 
 

@@ -14,6 +14,7 @@ from acm_corner_modules.corner_module import Fault
 from acm_corner_modules.corner_module import warm_up as warm_corner
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import load
+from acm_vehicle_model.plant import PLANTS
 from driver_scenarios.manoeuvres import get
 from yaw_controller.controllers import warm_up as warm_controller
 from yaw_controller.design import design
@@ -26,8 +27,9 @@ def main() -> None:
     start = time.perf_counter()
     params = load(None)
     gains = design(params)
-    warm_corner(params)
-    warm_chassis(params)
+    for plant in PLANTS:
+        warm_corner(params, plant)
+        warm_chassis(params, plant)
     for kind in ("p", "lqg"):
         warm_controller(kind, gains, params)
     simulate(RunConfig(params, get("lane_change"), 0.05, controller="p", design=gains,

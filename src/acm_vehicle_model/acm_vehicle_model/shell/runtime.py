@@ -22,6 +22,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from ..params import ParameterError, VehicleParams, load
+from ..plant import DIVERGED, DivergenceError
 from ..protocol import codecs, contract
 
 
@@ -147,7 +148,8 @@ def apply_scheduling() -> None:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create and spin a node; parameter errors exit with code 2 and one clear line.
+    """Create and spin a node; parameter errors exit with code 2 and one clear line, a plant
+    that diverges while the node is built with code 3 (``plant.DivergenceError``).
 
     SIGINT and SIGTERM end the spin loop between callbacks (never inside one), then the node
     is destroyed and the context shut down, so every process leaves cleanly. The executor
@@ -177,6 +179,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         except (ParameterError, ValueError) as exc:
             print(f"error: {exc}", file=sys.stderr, flush=True)
             return 2
+        except DivergenceError as exc:  # a plant that diverged as it was built: stopped
+            print(f"error: {DIVERGED}: {exc}", file=sys.stderr, flush=True)
+            return contract.EXIT_STOPPED
         codecs.report_fallbacks_to(node.get_logger().warning)
         executor = _executor()
         executor.add_node(node)
