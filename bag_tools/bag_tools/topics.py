@@ -24,7 +24,8 @@ def contract_topics() -> list[KnownTopic]:
     out = [KnownTopic(contract.CLOCK.name, contract.CLOCK.type, contract.CLOCK_QOS),
            KnownTopic(contract.ACTIVE_CONTROLLER.name, contract.ACTIVE_CONTROLLER.type,
                       contract.LATCHED_QOS)]
-    topics = [contract.ODOM, contract.IMU, contract.FRONT_STEER_CMD, contract.REAR_STEER_CMD]
+    topics = [contract.ODOM, contract.IMU, contract.WHEELS, contract.FRONT_STEER_CMD,
+              contract.REAR_STEER_CMD]
     topics += [contract.corner_state(c.label) for c in CORNERS]
     topics += [contract.controller_signals(node) for node in CONTROLLER_NODES]
     out += [KnownTopic(t.name, t.type, lockstep) for t in topics]
@@ -32,8 +33,9 @@ def contract_topics() -> list[KnownTopic]:
 
 
 def startup_topics() -> list[str]:
-    """What chassis, corners and driver publish from the first exchange step on: a recorder
-    that has matched their publishers on all of these misses nothing of a run."""
+    """What chassis, corners and driver publish from the first exchange step on (on the
+    simple plant; the launcher passes a multibody run's, ``per_step_topics("multibody")``):
+    a recorder that has matched their publishers on all of these misses nothing of a run."""
     return contract.per_step_topics()
 
 
@@ -41,6 +43,6 @@ def codec_topics() -> frozenset[str]:
     """The per-step topics the nodes publish through their raw codecs: canonical CDR with a
     4-byte-aligned length, so they reach the recorder exactly as rosbags would serialise
     them (every other topic loses the transport's padding, ``typestore.canonical_cdr``)."""
-    names = [*startup_topics(), contract.REAR_STEER_CMD.name]
+    names = [*contract.per_step_topics("multibody"), contract.REAR_STEER_CMD.name]
     names += [contract.controller_signals(node).name for node in CONTROLLER_NODES]
     return frozenset(names)

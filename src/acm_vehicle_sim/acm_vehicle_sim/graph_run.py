@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from acm_vehicle_model.plant import DIVERGED
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
 
@@ -141,6 +142,9 @@ def run_graph(options: RunOptions,
                          expendable=script.killed, survivable=_survivable, on_death=on_death,
                          pause=pause)
             except LaunchError as exc:
+                diverged = _divergence(chassis)
+                if diverged is not None:  # one line: the step and the quantity
+                    raise LaunchError(diverged, contract.EXIT_STOPPED) from None
                 if deaths and exc.exit_code > contract.EXIT_DEGRADED:
                     exc.exit_code = contract.EXIT_DEGRADED  # the lowest code wins
                 raise
@@ -165,6 +169,14 @@ def run_graph(options: RunOptions,
                      controller=config.controller, plant=config.plant,
                      front=config.front_commands(), events=script.log, rear_commands=rear,
                      bag=bag, fallbacks=fallbacks)
+
+
+def _divergence(chassis: Process) -> str | None:
+    """The chassis' error line if it stopped because its plant diverged (exit 3), else None."""
+    if chassis.popen.returncode != contract.EXIT_STOPPED:
+        return None
+    line = last_error(chassis)
+    return f"chassis stopped the run: {line}" if line.startswith(DIVERGED) else None
 
 
 def _survivable(process: Process) -> bool:

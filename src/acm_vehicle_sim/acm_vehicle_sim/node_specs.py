@@ -44,7 +44,8 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     rear: dict[str, object] = {"wait_for_rear_command": with_controller,
                                "rear_command_from_step": rear_command_from_step(config)}
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
-                        {**common, "corner": c.label, **({} if c.is_front else rear),
+                        {**common, "corner": c.label, "plant": config.plant,
+                         **({} if c.is_front else rear),
                          "fault": _fault_param(faults.get(c))})
                for c in CORNERS]
     schedule = schedules(config)
@@ -58,6 +59,7 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
         "scenario": config.manoeuvre.name,
+        "plant": config.plant,
         "duration": config.duration,
         "result_file": str(result_file),
         "gyro_noise_std": config.gyro_noise_std,
@@ -100,7 +102,7 @@ def step_topics(options: RunOptions) -> list[str]:
     """The topics that carry exactly one message per exchange step in this run (a killed or
     a started controller's do not)."""
     config = options.config
-    names = contract.per_step_topics()
+    names = contract.per_step_topics(config.plant)
     if not options.kill_at and not options.start_at:
         names += [contract.controller_signals(controller_node_name(n)).name
                   for n in config.controllers]
@@ -122,6 +124,9 @@ def recorder_spec(options: RunOptions, bag: Path) -> NodeSpec:
         "exchange_rate": p.simulation.exchange_rate,
         "controller": config.controller or "none", "duration": config.duration,
         "expected_steps": config.steps + 1, "expected_topics": step_topics(options),
+        # Step 0 waits until the recorder has matched what is published from it on.
+        "ready_topics": contract.per_step_topics(config.plant),
+        "custom_data": [f"plant={config.plant}"],
     }
     if options.vehicle_file is not None:
         parameters["vehicle_file"] = str(options.vehicle_file.resolve())
