@@ -70,7 +70,7 @@ class ChassisNode(Node):
         # stays the initial one, nothing is integrated or recorded).
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.noop_state = self.sim.wire_state()
-        self.noop_wheels = self.sim.plant.wheel_states()
+        self.noop_wheels = self.sim.plant.wheel_states()  # None: a plant without (simple)
         self.noop_step = 0
         self.dt_ns = params.simulation.dt_ns
 
@@ -79,7 +79,8 @@ class ChassisNode(Node):
                                                runtime.qos(contract.CLOCK_QOS))
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM.name, lockstep)
         self.imu_pub = self.create_publisher(Imu, contract.IMU.name, lockstep)
-        # The multibody plant's wheels: the corners' input there (they do not read odometry).
+        # A plant with wheel states (multibody): the corners' input, after the odometry (which
+        # they then do not read).
         self.wheels_pub = (self.create_publisher(MultiDOFJointState, contract.WHEELS.name,
                                                  lockstep)
                            if self.noop_wheels is not None else None)
