@@ -187,11 +187,12 @@ class ChassisNode(Node):
             return
         ns = sim.time_ns
         self.clock_pub.publish(self.clock_io.encode(ns))
-        self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
+        # What the corners answer first: they start while the rest goes out.
         if self.wheels_pub is not None:
             wheels = sim.plant.wheel_states()
             assert wheels is not None  # the multibody plant's
             self.wheels_pub.publish(self.wheels_io.encode(wheels, ns))
+        self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
         imu = sim.imu()
         self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
 
