@@ -187,14 +187,18 @@ class ChassisNode(Node):
             return
         ns = sim.time_ns
         self.clock_pub.publish(self.clock_io.encode(ns))
-        # What the corners answer first: they start while the rest goes out.
-        if self.wheels_pub is not None:
+        # What the lockstep waits on goes out first: the corners' input, then the gyro (the
+        # controllers'); on the multibody plant the odometry is for the recorder only, last.
+        if self.wheels_pub is None:
+            self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
+        else:
             wheels = sim.plant.wheel_states()
             assert wheels is not None  # the multibody plant's
             self.wheels_pub.publish(self.wheels_io.encode(wheels, ns))
-        self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
         imu = sim.imu()
         self.imu_pub.publish(self.imu_io.encode(ns, imu.angular_velocity, imu.linear_acceleration))
+        if self.wheels_pub is not None:
+            self.odom_pub.publish(self.odom_io.encode(sim.wire_state(), ns))
 
     def on_report(self, index: int, data: bytes) -> None:
         report = self.report_io[index].decode(data, self.dt_ns)
