@@ -28,7 +28,7 @@ from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_model.reference_model import ReferenceParams, desired_yaw_rate
+from acm_vehicle_model.reference_model import desired_yaw_rate, reference_for
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import COL, COLUMNS
 from driver_scenarios import manoeuvres
@@ -253,7 +253,8 @@ def yaw_rate_desired(run: BagRun, result: RunResult) -> tuple[np.ndarray, str]:
         cmd = run.signals[FRONT_CMD]
         ks = np.arange(int(steps[0]), int(steps[-1]) + 1)
         front = np.nan_to_num(cmd.at(ks, 0))
-        r_des = np.array(desired_yaw_rate(ReferenceParams(), run.dt_ns * 1e-9, front.tolist()))
+        r_des = np.array(desired_yaw_rate(reference_for(run.params), run.dt_ns * 1e-9,
+                                          front.tolist()))
         return r_des[np.searchsorted(ks, steps)], FRONT_CMD
     return result.yaw_rate_desired(), f"scenario {run.scenario}"
 

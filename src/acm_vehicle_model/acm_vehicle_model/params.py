@@ -103,9 +103,19 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "relaxation_length": Spec("m", 0.0, 5.0, lo_inclusive=True),
         "timestep": Spec("s", 1e-5, 0.01),
     },
+    # What the standard tests need (docs/standard_tests.md): the footprint, the steering ratio.
+    "dimensions": {
+        "width": Spec("m", 0.5, 5.0),
+        "length": Spec("m", 1.0, 30.0),
+        "front_overhang": Spec("m", 0.0, 5.0, lo_inclusive=True),
+        "rear_overhang": Spec("m", 0.0, 10.0, lo_inclusive=True),
+    },
+    "steering": {
+        "ratio": Spec("1", 1.0, 100.0),
+    },
 }
-# Sections a vehicle file may leave out (only the plant that needs one asks for it).
-OPTIONAL_SECTIONS = frozenset({"multibody"})
+# Sections a vehicle file may leave out (only the plant or test that needs one asks for it).
+OPTIONAL_SECTIONS = frozenset({"multibody", "dimensions", "steering"})
 
 
 @dataclass(frozen=True)
@@ -199,6 +209,22 @@ class Multibody:
 
 
 @dataclass(frozen=True)
+class Dimensions:
+    """The body's footprint: overall width and length, overhangs ahead of the front axle and
+    behind the rear axle (wheelbase + overhangs = length, checked)."""
+
+    width: float
+    length: float
+    front_overhang: float
+    rear_overhang: float
+
+
+@dataclass(frozen=True)
+class Steering:
+    ratio: float  # hand-wheel angle / road-wheel angle [-]
+
+
+@dataclass(frozen=True)
 class VehicleParams:
     body: Body
     suspension_front: Suspension
@@ -209,6 +235,8 @@ class VehicleParams:
     environment: Environment
     simulation: Simulation
     multibody: Multibody | None = None  # absent from the file: the simple plant only
+    dimensions: Dimensions | None = None  # absent: no test that needs the footprint
+    steering: Steering | None = None  # absent: no test given in hand-wheel angles
 
     def with_overrides(
         self,
@@ -244,6 +272,8 @@ _SECTION_TYPES: dict[str, type[Any]] = {
     "environment": Environment,
     "simulation": Simulation,
     "multibody": Multibody,
+    "dimensions": Dimensions,
+    "steering": Steering,
 }
 
 
@@ -329,6 +359,19 @@ def _check_consistency(params: VehicleParams) -> None:
                 f"body.{name}: {j:g} kg*m^2 exceeds the sum of the other two principal "
                 f"moments ({others:g}); no rigid body has such an inertia")
     sim = params.simulation
+    dims = params.dimensions
+    if dims is not None:
+        overall = b.wheelbase + dims.front_overhang + dims.rear_overhang
+        if abs(overall - dims.length) > 1e-3:
+            raise ParameterError(
+                f"dimensions.length: {dims.length:g} m is not the wheelbase ({b.wheelbase:g} m) "
+                f"plus the overhangs ({dims.front_overhang:g} + {dims.rear_overhang:g} m) = "
+                f"{overall:g} m")
+        for side, half in (("front", b.half_track_front), ("rear", b.half_track_rear)):
+            if dims.width < 2.0 * half:
+                raise ParameterError(
+                    f"dimensions.width: {dims.width:g} m is narrower than the {side} track "
+                    f"({2.0 * half:g} m)")
     if abs(1e9 / sim.exchange_rate - sim.dt_ns) > 1e-3:
         raise ParameterError(
             f"simulation.exchange_rate: {sim.exchange_rate:g} Hz does not give a whole number "

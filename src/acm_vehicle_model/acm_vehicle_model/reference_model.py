@@ -2,6 +2,9 @@
 
 Discretised exactly for a front-steer command held over the controller step (zero-order
 hold): r_des[k+1] = a·r_des[k] + (1 − a)·Kr·δf[k], a = exp(−dt/τr).
+
+Kr depends on the speed (``reference_for``): the nominal car's linear steady-state yaw-rate
+gain at v, scaled so that at the thesis's 90 km/h it is the thesis's Kr = 7.9963 1/s exactly.
 """
 
 from __future__ import annotations
@@ -10,10 +13,14 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from .corners import Corner, corner_geometry
 from .jit import kernel
+from .params import VehicleParams
+from .tire import cornering_stiffness
 
 THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
 THESIS_TAU_R = 0.1  # s
+THESIS_SPEED = 25.0  # m/s (90 km/h): the speed the thesis's Kr belongs to
 
 
 @dataclass(frozen=True)
@@ -30,6 +37,28 @@ class ReferenceParams:
             raise ValueError(f"kr: must be > 0 1/s, got {self.kr!r}")
         if not (math.isfinite(self.tau_r) and self.tau_r > 0.0):
             raise ValueError(f"tau_r: must be > 0 s, got {self.tau_r!r}")
+
+
+def single_track_yaw_gain(params: VehicleParams, speed: float) -> float:
+    """Steady-state r/δf [1/s] of the linear single-track model of ``params`` at ``speed``:
+    v / (L + K_us·v²), K_us = m (b/C_f − a/C_r) / L [rad·s²/m], C_f, C_r the axles' cornering
+    stiffnesses at their static loads (a, b: CG to the front and rear axle)."""
+    body = params.body
+    c_f = 2.0 * cornering_stiffness(params.tire, corner_geometry(params, Corner.FL).static_load)
+    c_r = 2.0 * cornering_stiffness(params.tire, corner_geometry(params, Corner.RL).static_load)
+    length = body.wheelbase
+    k_us = body.mass * (body.cg_to_rear_axle / c_f - body.cg_to_front_axle / c_r) / length
+    return speed / (length + k_us * speed * speed)
+
+
+def reference_for(params: VehicleParams, tau_r: float = THESIS_TAU_R) -> ReferenceParams:
+    """The reference at the speed of ``params``: Kr(v) = THESIS_KR · G(v) / G(90 km/h) with G
+    the single-track gain (``single_track_yaw_gain``) — THESIS_KR itself at 90 km/h."""
+    speed = params.simulation.speed
+    if speed == THESIS_SPEED:
+        return ReferenceParams(THESIS_KR, tau_r)
+    scale = single_track_yaw_gain(params, speed) / single_track_yaw_gain(params, THESIS_SPEED)
+    return ReferenceParams(THESIS_KR * scale, tau_r)
 
 
 @kernel

@@ -16,16 +16,16 @@ import numpy as np
 from . import metrics
 from .corners import axle_angle
 from .params import VehicleParams
-from .reference_model import ReferenceParams, desired_yaw_rate
+from .reference_model import ReferenceParams, desired_yaw_rate, reference_for
 from .series import COL
 
 
-def yaw_rate_desired(t: np.ndarray, front: np.ndarray, ref: ReferenceParams | None = None
+def yaw_rate_desired(t: np.ndarray, front: np.ndarray, ref: ReferenceParams
                      ) -> np.ndarray:
     """Ψ̇des (thesis eq. 7.2) per step of the times ``t`` from the driver's δf per step, as
     the controllers compute it."""
     dt = float(t[1] - t[0])
-    return np.array(desired_yaw_rate(ref or ReferenceParams(), dt, front.tolist()))
+    return np.array(desired_yaw_rate(ref, dt, front.tolist()))
 
 
 @dataclass
@@ -63,7 +63,7 @@ class RunResult:
         if len(self.front) != len(self.series):
             raise ValueError(f"run result: {len(self.front)} front-steer commands for "
                              f"{len(self.series)} steps")
-        return yaw_rate_desired(self.column("t"), self.front, ref)
+        return yaw_rate_desired(self.column("t"), self.front, ref or reference_for(self.params))
 
     def command_series(self) -> np.ndarray:
         """Rear-steer commands seen on the topic, one per step (first seen wins), by step."""

@@ -16,6 +16,7 @@ import numpy as np
 
 from acm_vehicle_model.metrics import run_metrics
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 from acm_vehicle_model.results import yaw_rate_desired
 from acm_vehicle_model.series import COL, series_digest
 from driver_scenarios.manoeuvres import Manoeuvre
@@ -58,14 +59,17 @@ class SweepResult:
     pack_time_s: float  # building the inputs (designs excluded: see design_time_s)
     run_time_s: float  # the compiled engine
     design_time_s: float  # one controller design per speed
+    references: list[ReferenceParams]  # per scenario: Ψ̇des at its speed (reference_for)
 
     def digest(self, i: int) -> str:
         return series_digest(self.series[i])
 
     def metrics(self) -> dict[str, np.ndarray]:
         """Per scenario, the figures of ``acm-sim run --json`` (``metrics.run_metrics``)."""
-        r_des = yaw_rate_desired(self.series[0, :, COL["t"]], self.front)
-        rows = [run_metrics(series, r_des) for series in self.series]
+        t = self.series[0, :, COL["t"]]
+        r_des = {ref: yaw_rate_desired(t, self.front, ref) for ref in set(self.references)}
+        rows = [run_metrics(series, r_des[ref])
+                for series, ref in zip(self.series, self.references, strict=True)]
         return {key: np.array([row[key] for row in rows]) for key in rows[0]}
 
 
@@ -92,4 +96,5 @@ def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scena
     t3 = time.perf_counter()
     return SweepResult(list(scenarios), series, control, front,
                        configs[0].steps * dt_ns * 1e-9,
-                       pack_time_s=t2 - t1, run_time_s=t3 - t2, design_time_s=t1 - t0)
+                       pack_time_s=t2 - t1, run_time_s=t3 - t2, design_time_s=t1 - t0,
+                       references=[reference_for(c.params) for c in configs])

@@ -38,7 +38,7 @@ from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.exchange import SteerCommand
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.protocol import codecs, contract
-from acm_vehicle_model.reference_model import THESIS_KR, ReferenceParams
+from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 from acm_vehicle_model.shell import guard, runtime
 
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
@@ -81,7 +81,7 @@ class YawControllerNode(LifecycleNode):
                              f"{', '.join(INITIAL_STATES)}")
         self.design_file = str(self.declare_parameter("design_file", "").value)
         self.p_gain = runtime.float_parameter(self, "p_gain", 1.3)
-        self.kr = runtime.float_parameter(self, "kr", THESIS_KR)
+        self.kr = runtime.float_parameter(self, "kr", 0.0)  # 0: Kr(v) of the vehicle
         self.tau_r = runtime.float_parameter(self, "tau_r", 0.1)
         self.handover_time = runtime.float_parameter(self, "handover_time", 0.1)
         self.schedule = parse_schedule(
@@ -167,8 +167,9 @@ class YawControllerNode(LifecycleNode):
                                  f"runs at {self.params.simulation.dt:g} s")
         else:  # design from the vehicle file (imports python-control: slower start)
             from .design import design
-            gains = design(self.params, ref=ReferenceParams(self.kr, self.tau_r),
-                           p_gain=self.p_gain)
+            ref = (ReferenceParams(self.kr, self.tau_r) if self.kr != 0.0
+                   else reference_for(self.params, self.tau_r))
+            gains = design(self.params, ref=ref, p_gain=self.p_gain)
         core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
                       handover_time=self.handover_time)
         warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step

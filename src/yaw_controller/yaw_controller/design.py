@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.reference_model import ReferenceParams
+from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 
 from .gains import Design, LqgWeights
 from .linearize import LinearModel, linearize
@@ -98,7 +98,7 @@ def zoh(a: Array, b: Array, dt: float) -> tuple[Array, Array]:
 
 def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain: float = 1.3,
            weights: LqgWeights | None = None, lin: LinearModel | None = None) -> Design:
-    ref = ref or ReferenceParams()
+    ref = ref or reference_for(params)
     weights = weights or LqgWeights()
     if not (math.isfinite(p_gain) and p_gain >= 0.0):
         raise ValueError(f"p_gain: must be >= 0 s, got {p_gain!r}")

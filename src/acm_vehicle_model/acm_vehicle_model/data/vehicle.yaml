@@ -47,6 +47,15 @@ simulation:
   exchange_rate: {value: 200.0, unit: Hz, source: "lockstep exchange rate of the node graph (issue: default 200 Hz)"}
   physics_substeps: {value: 1, unit: "1", source: "RK4 substeps of the chassis per exchange step"}
 
+# What the standard tests need (docs/standard_tests.md).
+dimensions:
+  width: {value: 1.804, unit: m, source: "V70 (2000-2007) overall width without mirrors 1804 mm (Volvo data)"}
+  length: {value: 4.710, unit: m, source: "V70 (2000-2007) overall length 4710 mm (Volvo data)"}
+  front_overhang: {value: 0.927, unit: m, source: "assumption: 0.927 m ahead of the front axle, the rest of length minus wheelbase behind the rear"}
+  rear_overhang: {value: 1.020, unit: m, source: "length 4.710 m minus wheelbase 2.763 m minus front_overhang"}
+steering:
+  ratio: {value: 15.5, unit: "1", source: "assumption: overall steering ratio of a Volvo P2-platform car with speed-sensitive power steering, typically 15-16:1"}
+
 # The multibody plant (`--plant multibody`, docs/multibody.md); the simple plant reads none of it.
 multibody:
   unsprung_mass_front: {value: 45.0, unit: kg, source: "assumption: McPherson corner of a mid-size car (wheel 205/55 R16 ~20 kg, hub, brake, upright, half the links)"}
