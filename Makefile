@@ -103,7 +103,7 @@ demo: setup
 CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
 	$(addprefix src/acm_vehicle_model/acm_vehicle_model/protocol/,__init__.py contract.py) \
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
-	src/driver_scenarios/driver_scenarios/manoeuvres.py \
+	$(wildcard src/driver_scenarios/driver_scenarios/manoeuvres/*.py) \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py inprocess.py frequency.py \
 	calibrate.py launcher.py linear_sim.py engine.py lockstep.py commonroad_mb.py sweep.py warmup.py \
 	run_options.py node_specs.py) \

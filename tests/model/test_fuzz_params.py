@@ -63,6 +63,9 @@ def with_value(path: str, value: object, doc: dict[str, Any] = DOC) -> dict[str,
 def assert_finite_and_in_range(p: vp.VehicleParams) -> None:
     for path in FIELDS:
         section, key = path.split(".")
+        if getattr(p, section) is None:  # an optional section the document left out
+            assert section in vp.OPTIONAL_SECTIONS, section
+            continue
         value = getattr(getattr(p, section), key)
         assert valid_per_schema(path, value), (path, value)
     assert math.isfinite(p.body.wheelbase) and p.simulation.dt > 0.0

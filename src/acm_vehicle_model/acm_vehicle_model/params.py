@@ -359,24 +359,33 @@ def _check_consistency(params: VehicleParams) -> None:
                 f"body.{name}: {j:g} kg*m^2 exceeds the sum of the other two principal "
                 f"moments ({others:g}); no rigid body has such an inertia")
     sim = params.simulation
-    dims = params.dimensions
-    if dims is not None:
-        overall = b.wheelbase + dims.front_overhang + dims.rear_overhang
-        if abs(overall - dims.length) > 1e-3:
-            raise ParameterError(
-                f"dimensions.length: {dims.length:g} m is not the wheelbase ({b.wheelbase:g} m) "
-                f"plus the overhangs ({dims.front_overhang:g} + {dims.rear_overhang:g} m) = "
-                f"{overall:g} m")
-        for side, half in (("front", b.half_track_front), ("rear", b.half_track_rear)):
-            if dims.width < 2.0 * half:
-                raise ParameterError(
-                    f"dimensions.width: {dims.width:g} m is narrower than the {side} track "
-                    f"({2.0 * half:g} m)")
     if abs(1e9 / sim.exchange_rate - sim.dt_ns) > 1e-3:
         raise ParameterError(
             f"simulation.exchange_rate: {sim.exchange_rate:g} Hz does not give a whole number "
             "of nanoseconds per step; choose a rate that divides 1e9 (e.g. 100, 200, 500, 1000)"
         )
+
+
+def check_dimensions(params: VehicleParams) -> Dimensions:
+    """The dimensions section, checked against the body (a test that needs the footprint
+    calls this; a run that does not, does not depend on the section)."""
+    dims = params.dimensions
+    if dims is None:
+        raise ParameterError("dimensions: missing section (width, length, front_overhang, "
+                             "rear_overhang; the packaged vehicle.yaml has one to copy)")
+    b = params.body
+    overall = b.wheelbase + dims.front_overhang + dims.rear_overhang
+    if abs(overall - dims.length) > 1e-3:
+        raise ParameterError(
+            f"dimensions.length: {dims.length:g} m is not the wheelbase ({b.wheelbase:g} m) "
+            f"plus the overhangs ({dims.front_overhang:g} + {dims.rear_overhang:g} m) = "
+            f"{overall:g} m")
+    for side, half in (("front", b.half_track_front), ("rear", b.half_track_rear)):
+        if dims.width < 2.0 * half:
+            raise ParameterError(
+                f"dimensions.width: {dims.width:g} m is narrower than the {side} track "
+                f"({2.0 * half:g} m)")
+    return dims
 
 
 # Semi-implicit Euler keeps an undamped oscillator stable up to ω·h = 2; the wheel-hop mode

@@ -18,6 +18,7 @@ import numpy as np
 from acm_vehicle_model.plant import DIVERGED
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
+from driver_scenarios.manoeuvres import spec
 
 from .inprocess import RunConfig
 from .launcher import (
@@ -161,7 +162,7 @@ def run_graph(options: RunOptions,
     fallbacks.sort(key=lambda e: (int(e["step"]), str(e["node"])))
     script.mark_scripted(fallbacks, config)
     return RunResult(series=data["series"], digest=str(data["digest"]),
-                     wall_time_s=_wall_time(chassis.log_path), scenario=config.manoeuvre.name,
+                     wall_time_s=_wall_time(chassis.log_path), scenario=spec(config.manoeuvre),
                      mode="graph", params=config.params,
                      mu=config.params.environment.friction_coefficient,
                      speed=config.params.simulation.speed,

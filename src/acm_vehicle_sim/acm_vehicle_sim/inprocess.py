@@ -25,7 +25,7 @@ from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import series_digest
-from driver_scenarios.manoeuvres import Manoeuvre
+from driver_scenarios.manoeuvres import Manoeuvre, spec
 from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import Design
 
@@ -183,7 +183,7 @@ def simulate(config: RunConfig) -> RunResult:
         series=series,
         digest=series_digest(series),
         wall_time_s=time.perf_counter() - start,
-        scenario=config.manoeuvre.name,
+        scenario=spec(config.manoeuvre),
         mode="inprocess",
         params=params,
         mu=params.environment.friction_coefficient,
@@ -256,7 +256,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         series=chassis.series(),
         digest=chassis.digest,
         wall_time_s=time.perf_counter() - start,
-        scenario=config.manoeuvre.name,
+        scenario=spec(config.manoeuvre),
         mode="inprocess",
         params=params,
         mu=params.environment.friction_coefficient,

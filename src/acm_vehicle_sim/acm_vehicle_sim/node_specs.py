@@ -9,6 +9,7 @@ from pathlib import Path
 from acm_corner_modules.corner_module import Fault
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
+from driver_scenarios.manoeuvres import spec
 
 from .inprocess import RunConfig, activations, schedules
 from .launcher import NodeSpec
@@ -54,11 +55,11 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
                                    schedule=schedule[name])
                    for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
-                      {**common, "scenario": config.manoeuvre.name})
+                      {**common, "scenario": spec(config.manoeuvre)})
     answering = [s.name for s in (*corners, driver, *controllers)]
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
-        "scenario": config.manoeuvre.name,
+        "scenario": spec(config.manoeuvre),
         "plant": config.plant,
         "duration": config.duration,
         "result_file": str(result_file),
@@ -119,7 +120,7 @@ def recorder_spec(options: RunOptions, bag: Path) -> NodeSpec:
     p = config.params
     parameters: dict[str, object] = {
         "bag_path": str(bag), "storage": options.bag_storage,
-        "ready_node": "recorder_ready", "scenario": config.manoeuvre.name,
+        "ready_node": "recorder_ready", "scenario": spec(config.manoeuvre),
         "mu": p.environment.friction_coefficient, "speed": p.simulation.speed,
         "exchange_rate": p.simulation.exchange_rate,
         "controller": config.controller or "none", "duration": config.duration,
