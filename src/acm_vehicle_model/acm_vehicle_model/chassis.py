@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from .aero import N_WIND, W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswind_params
 from .corners import CORNERS, CornerGeometry, corner_geometry, corner_params
 from .exchange import ChassisState
 from .geometry import Quat, Vec3, euler_to_quaternion
@@ -57,7 +58,8 @@ def initial_state(params: VehicleParams) -> State:
 # followed by the four contact points (x, y, z) relative to the CG, FL..RR.
 P_MASS, P_JX, P_JY, P_JZ, P_WEIGHT, P_GRAVITY = range(6)
 P_CONTACTS = 6
-N_CHASSIS_PARAMS = P_CONTACTS + 12
+P_WIND = P_CONTACTS + 12  # then the crosswind's constants (aero.N_WIND; all 0: no wind)
+N_CHASSIS_PARAMS = P_WIND + N_WIND
 # One row per corner: (δ, F_N, F_y), the corner's report as the chassis integrates it.
 L_STEER, L_NORMAL, L_LATERAL = range(3)
 
@@ -75,6 +77,16 @@ def road_forces(loads: Array, out: Array) -> None:
 
 
 @kernel
+def wind_force(cp: Array, x: Array, out: Array) -> None:
+    """Row 4 of the road-frame forces ``out``: the crosswind's side force for state ``x``
+    (left as it is without wind: ``derivative_into`` reads it only with wind)."""
+    if cp[P_WIND + W_SPEED] != 0.0:
+        out[4, 0] = 0.0
+        out[4, 1] = crosswind_force(cp[P_WIND:], x)
+        out[4, 2] = 0.0
+
+
+@kernel
 def derivative_into(cp: Array, x: Array, forces: Array, out: Array) -> None:
     """ẋ into ``out`` for the state ``x``, the chassis constants ``cp`` and the corners'
     road-frame forces (``road_forces``)."""
@@ -86,7 +98,10 @@ def derivative_into(cp: Array, x: Array, forces: Array, out: Array) -> None:
 
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
-    for i in range(4):
+    # The corners' forces, then (row 4, if there is wind) the crosswind's at its centre of
+    # pressure; without wind the sums are the four corners' alone, bit for bit.
+    windy = cp[P_WIND + W_SPEED] != 0.0
+    for i in range(5 if windy else 4):
         # Road frame -> body frame: Rx(Φ)ᵀ Ry(Θ)ᵀ.
         rx_, ry_, rz_ = forces[i, 0], forces[i, 1], forces[i, 2]
         gx = cth * rx_ - sth * rz_
@@ -94,8 +109,11 @@ def derivative_into(cp: Array, x: Array, forces: Array, out: Array) -> None:
         bx = gx
         by = cphi * ry_ + sphi * gz
         bz = -sphi * ry_ + cphi * gz
-        j = P_CONTACTS + 3 * i
-        px, py, pz = cp[j], cp[j + 1], cp[j + 2]
+        if i < 4:
+            j = P_CONTACTS + 3 * i
+            px, py, pz = cp[j], cp[j + 1], cp[j + 2]
+        else:
+            px, py, pz = cp[P_WIND + W_ARM], 0.0, cp[P_WIND + W_HEIGHT]
         fx += bx
         fy += by
         fz += bz
@@ -139,8 +157,9 @@ def derivative_into(cp: Array, x: Array, forces: Array, out: Array) -> None:
 @kernel
 def derivative(cp: Array, x: Array, loads: Array) -> Array:
     """ẋ for the state ``x``, the chassis constants ``cp`` and the (4, 3) corner loads."""
-    forces = np.empty((4, 3))
+    forces = np.empty((5, 3))
     road_forces(loads, forces)
+    wind_force(cp, x, forces)
     out = np.empty(N_STATES)
     derivative_into(cp, x, forces, out)
     return out
@@ -150,10 +169,11 @@ def derivative(cp: Array, x: Array, loads: Array) -> Array:
 def rk4_into(cp: Array, x: Array, loads: Array, dt: float, substeps: int, forces: Array,
              scratch: Array) -> None:
     """Advance ``x`` in place by ``dt`` with classical RK4 in ``substeps`` steps, corner
-    loads held (ZOH); work space: ``forces`` (4, 3) and ``scratch`` (5, 12)."""
+    loads and crosswind held (ZOH); work space: ``forces`` (5, 3) and ``scratch`` (5, 12)."""
     h = dt / substeps
     k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     road_forces(loads, forces)
+    wind_force(cp, x, forces)
     for _ in range(substeps):
         derivative_into(cp, x, forces, k1)
         for i in range(N_STATES):
@@ -173,7 +193,7 @@ def rk4_into(cp: Array, x: Array, loads: Array, dt: float, substeps: int, forces
 def rk4_step(cp: Array, x: Array, loads: Array, dt: float, substeps: int) -> Array:
     """``rk4_into`` on a copy of ``x``: the state after ``dt``."""
     out = x.copy()
-    rk4_into(cp, out, loads, dt, substeps, np.empty((4, 3)), np.empty((5, N_STATES)))
+    rk4_into(cp, out, loads, dt, substeps, np.empty((5, 3)), np.empty((5, N_STATES)))
     return out
 
 
@@ -193,12 +213,12 @@ def specific_force(cp: Array, x: Array, loads: Array) -> tuple[float, float, flo
             az + g * cth * math.cos(roll))
 
 
-def chassis_params(params: VehicleParams) -> Array:
+def chassis_params(params: VehicleParams, wind: Crosswind | None = None) -> Array:
     body = params.body
     contacts = [v for c in CORNERS for v in corner_geometry(params, c).position]
     return np.array([body.mass, body.inertia_xx, body.inertia_yy, body.inertia_zz,
                      body.mass * params.environment.gravity, params.environment.gravity,
-                     *contacts])
+                     *contacts, *crosswind_params(params, wind)])
 
 
 def pack_loads(loads: Sequence[WheelLoad]) -> Array:

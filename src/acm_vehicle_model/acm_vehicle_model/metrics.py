@@ -95,6 +95,15 @@ def friction_use_peak(series: Array, mu: float) -> dict[str, float]:
     return out
 
 
+def lateral_drift_m(x: Array, y: Array, x_from: float, x_to: float) -> float:
+    """Y where the CG first reaches X = ``x_to`` minus Y where it first reaches ``x_from``
+    [m] (the last step if the run ends first): the sideways drift over a stretch of road."""
+    def y_at(x_mark: float) -> float:
+        past = np.nonzero(x >= x_mark)[0]
+        return float(y[past[0]] if len(past) else y[-1])
+    return y_at(x_to) - y_at(x_from)
+
+
 def roll_peak_deg(series: Array) -> float:
     """Peak |Φ| over the run [°]."""
     return math.degrees(float(np.max(np.abs(series[:, COL["roll"]]))))

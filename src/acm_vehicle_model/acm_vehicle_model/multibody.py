@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .aero import W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswind_params
 from .chassis import N_STATES, corner_inputs
 from .corners import CORNERS, corner_geometry
 from .exchange import ChassisState, WheelState
@@ -303,6 +304,28 @@ def applied_forces(geo: Array, veh: Array, qpos: Array, qvel: Array, loads: Arra
 
 
 @kernel
+def body_point_force(qpos: Array, arm: float, height: float, side: float,
+                     qfrc: Array) -> None:
+    """Add to ``qfrc`` the generalised forces of a road-frame side force ``side`` (+ = left,
+    horizontal, ⟂ to the heading) acting on the sprung body at (``arm``, 0, ``height``)
+    from the CG in body axes: the crosswind at its centre of pressure."""
+    yaw, pitch, roll = qpos[Q_YAW], qpos[Q_PITCH], qpos[Q_ROLL]
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    px = cy * cp * arm + (cy * sp * cr + sy * sr) * height
+    py = sy * cp * arm + (sy * sp * cr - cy * sr) * height
+    pz = -sp * arm + cp * cr * height
+    fx, fy = -side * sy, side * cy
+    qfrc[Q_X] += fx
+    qfrc[Q_Y] += fy
+    mx, my, mz = -pz * fy, pz * fx, px * fy - py * fx
+    qfrc[Q_YAW] += mz
+    qfrc[Q_PITCH] += -sy * mx + cy * my
+    qfrc[Q_ROLL] += cy * cp * mx + sy * cp * my - sp * mz
+
+
+@kernel
 def body_state(veh: Array, qpos: Array, qvel: Array, out: Array) -> None:
     """The 12 body states of the simple plant's layout (X, Y, Z, Φ, Θ, Ψ, body-frame v, ω)
     and the joint states (travel, travel rate per corner) into ``out`` (12 + 8)."""
@@ -334,8 +357,10 @@ class MultibodyPlant:
 
     kind = "multibody"
 
-    def __init__(self, params: VehicleParams) -> None:
+    def __init__(self, params: VehicleParams, wind: Crosswind | None = None) -> None:
         mb = _multibody(params)
+        self._wind = crosswind_params(params, wind)
+        self._windy = bool(self._wind[W_SPEED] != 0.0)
         mujoco.set_mju_user_warning(_keep_warning)
         self.model = mujoco.MjModel.from_xml_string(mjcf(params))
         self.data = mujoco.MjData(self.model)
@@ -385,9 +410,14 @@ class MultibodyPlant:
         held = self._held
         held[:, :] = loads
         m, d = self.model, self.data
+        # The crosswind's side force of this step's state, held like the corners' forces.
+        side = crosswind_force(self._wind, self.state) if self._windy else 0.0
         for _ in range(self.substeps):
             applied_forces(self.geo, self.veh, self._qpos, self._qvel, held, self._qfrc,
                            self.wheels, self._external)
+            if side != 0.0:
+                body_point_force(self._qpos, self._wind[W_ARM], self._wind[W_HEIGHT], side,
+                                 self._qfrc)
             mujoco.mj_step(m, d)
         self.step += 1
         self._refresh()

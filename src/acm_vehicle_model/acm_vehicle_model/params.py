@@ -113,9 +113,17 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "steering": {
         "ratio": Spec("1", 1.0, 100.0),
     },
+    # A crosswind's force on the body (aero.py): linear in the aerodynamic slip angle.
+    "aerodynamics": {
+        "air_density": Spec("kg/m^3", 0.1, 5.0),
+        "frontal_area": Spec("m^2", 0.1, 50.0),
+        "side_force_derivative": Spec("1/rad", 0.01, 20.0),
+        "yaw_moment_derivative": Spec("1/rad", 0.0, 10.0, lo_inclusive=True),
+        "pressure_centre_height": Spec("m", 0.0, 5.0, lo_inclusive=True),
+    },
 }
 # Sections a vehicle file may leave out (only the plant or test that needs one asks for it).
-OPTIONAL_SECTIONS = frozenset({"multibody", "dimensions", "steering"})
+OPTIONAL_SECTIONS = frozenset({"multibody", "dimensions", "steering", "aerodynamics"})
 
 
 @dataclass(frozen=True)
@@ -225,6 +233,15 @@ class Steering:
 
 
 @dataclass(frozen=True)
+class Aerodynamics:
+    air_density: float
+    frontal_area: float
+    side_force_derivative: float  # dC_Y/dβ_a on the frontal area
+    yaw_moment_derivative: float  # dC_N/dβ_a, reference length the wheelbase
+    pressure_centre_height: float  # above the road
+
+
+@dataclass(frozen=True)
 class VehicleParams:
     body: Body
     suspension_front: Suspension
@@ -237,6 +254,7 @@ class VehicleParams:
     multibody: Multibody | None = None  # absent from the file: the simple plant only
     dimensions: Dimensions | None = None  # absent: no test that needs the footprint
     steering: Steering | None = None  # absent: no test given in hand-wheel angles
+    aerodynamics: Aerodynamics | None = None  # absent: no crosswind
 
     def with_overrides(
         self,
@@ -274,6 +292,7 @@ _SECTION_TYPES: dict[str, type[Any]] = {
     "multibody": Multibody,
     "dimensions": Dimensions,
     "steering": Steering,
+    "aerodynamics": Aerodynamics,
 }
 
 

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from .aero import Crosswind
 from .chassis import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
 from .chassis import specific_force as _specific_force
 from .exchange import ChassisState, WheelState
@@ -69,13 +70,13 @@ class RigidBodyPlant:
 
     kind = "simple"
 
-    def __init__(self, params: VehicleParams) -> None:
-        self.packed = chassis_params(params)
+    def __init__(self, params: VehicleParams, wind: Crosswind | None = None) -> None:
+        self.packed = chassis_params(params, wind)
         self.dt = params.simulation.dt
         self.substeps = params.simulation.physics_substeps
         self.x = np.array(initial_state(params))  # float64, little-endian like the digest
         self.step = 0
-        self._forces = np.empty((4, 3))
+        self._forces = np.empty((5, 3))
         self._scratch = np.empty((5, N_STATES))
 
     @property

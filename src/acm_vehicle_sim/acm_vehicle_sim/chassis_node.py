@@ -28,6 +28,7 @@ from acm_vehicle_model.plant import DIVERGED, PLANTS, DivergenceError
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.shell import guard, runtime
+from driver_scenarios import manoeuvres
 
 from .chassis_sim import ChassisSim, warm_up
 
@@ -60,8 +61,10 @@ class ChassisNode(Node):
             raise ValueError(f"plant: {self.plant!r} is not one of {', '.join(PLANTS)}")
         self.params = params
         self.steps = round(duration / params.simulation.dt)
+        # The plant drives through the scenario's wind, if it has one (side_wind).
+        wind = manoeuvres.crosswind(manoeuvres.get(self.scenario)) if self.scenario else None
         self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed,
-                              plant=self.plant)
+                              plant=self.plant, wind=wind)
         try:
             warm_up(params, self.plant)  # kernels loaded now, not at the first lockstep step
         except DivergenceError:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from acm_vehicle_model.aero import Crosswind
 from acm_vehicle_model.exchange import ChassisState, CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
@@ -52,23 +53,24 @@ class GyroNoise:
         return (g(0.0, self.std), g(0.0, self.std), g(0.0, self.std))
 
 
-def make_plant(kind: str, params: VehicleParams) -> Plant:
-    """The plant ``kind`` (one of ``PLANTS``) for ``params``."""
+def make_plant(kind: str, params: VehicleParams, wind: Crosswind | None = None) -> Plant:
+    """The plant ``kind`` (one of ``PLANTS``) for ``params``, in ``wind`` if any."""
     if kind == "simple":
-        return RigidBodyPlant(params)
+        return RigidBodyPlant(params, wind)
     if kind == "multibody":
         from acm_vehicle_model.multibody import MultibodyPlant  # MuJoCo only when asked
 
-        return MultibodyPlant(params)
+        return MultibodyPlant(params, wind)
     raise ValueError(f"plant: unknown {kind!r}; choose one of {', '.join(PLANTS)}")
 
 
 class ChassisSim:
     def __init__(self, params: VehicleParams, *, steps: int, gyro_noise_std: float = 0.0,
-                 noise_seed: int = 0, plant: Plant | str = "simple") -> None:
+                 noise_seed: int = 0, plant: Plant | str = "simple",
+                 wind: Crosswind | None = None) -> None:
         self.noise = GyroNoise(gyro_noise_std, noise_seed)
         self.params = params
-        self.plant = make_plant(plant, params) if isinstance(plant, str) else plant
+        self.plant = make_plant(plant, params, wind) if isinstance(plant, str) else plant
         self.dt_ns = params.simulation.dt_ns
         self._digest = Digest()
         # Preallocated: recording an hour-long run does not grow the process.

@@ -25,7 +25,7 @@ from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import series_digest
-from driver_scenarios.manoeuvres import Manoeuvre, spec
+from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import Design
 
@@ -104,7 +104,7 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
     n = max((c.ad.shape[0] for c in cores), default=0)
 
     return Vehicle(
-        chassis=chassis_params(params),
+        chassis=chassis_params(params, crosswind(config.manoeuvre)),
         corners=np.array([c.packed for c in corners]),
         actuators=np.array([(c.actuator.gain, c.actuator.max_step, c.actuator.max_angle)
                             for c in corners]),
@@ -206,7 +206,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
     start = time.perf_counter()
     steps = config.steps
     chassis = ChassisSim(params, steps=steps, gyro_noise_std=config.gyro_noise_std,
-                         noise_seed=config.noise_seed, plant=config.plant)
+                         noise_seed=config.noise_seed, plant=config.plant,
+                         wind=crosswind(config.manoeuvre))
     corners = [CornerModule(params, c) for c in CORNERS]
     for which, fault in config.faults:
         corners[which].set_fault(fault)

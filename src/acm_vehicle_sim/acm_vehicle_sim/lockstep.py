@@ -57,7 +57,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     commands = np.zeros(4)
     stuck = np.full(4, math.nan)
     loads = np.zeros((4, 3))
-    forces = np.empty((4, 3))
+    forces = np.empty((5, 3))
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
     z = np.zeros((n_ctrl, ad.shape[1]))

@@ -55,6 +55,12 @@ dimensions:
   rear_overhang: {value: 1.020, unit: m, source: "length 4.710 m minus wheelbase 2.763 m minus front_overhang"}
 steering:
   ratio: {value: 15.5, unit: "1", source: "assumption: overall steering ratio of a Volvo P2-platform car with speed-sensitive power steering, typically 15-16:1"}
+aerodynamics:
+  air_density: {value: 1.2, unit: kg/m^3, source: "ISA sea level at 15-20 C, rounded"}
+  frontal_area: {value: 2.2, unit: m^2, source: "assumption: V70 (2000-2007) frontal area about 2.2 m^2 (1.80 m wide x 1.49 m high x 0.82)"}
+  side_force_derivative: {value: 3.0, unit: 1/rad, source: "assumption: dC_Y/dbeta of a passenger estate on the frontal area, typically 2.5-3.5 per rad (Hucho, Aerodynamics of Road Vehicles, ch. 4)"}
+  yaw_moment_derivative: {value: 0.9, unit: 1/rad, source: "assumption: dC_N/dbeta on frontal area and wheelbase, typically 0.7-1.1 per rad (Hucho, ch. 4): centre of pressure 0.83 m ahead of the CG"}
+  pressure_centre_height: {value: 0.6, unit: m, source: "assumption: about 40 % of the car's height"}
 
 # The multibody plant (`--plant multibody`, docs/multibody.md); the simple plant reads none of it.
 multibody:

@@ -14,7 +14,10 @@ import dataclasses
 import math
 from typing import Any, Protocol
 
+from acm_vehicle_model.aero import Crosswind
+
 from .lane_change import LaneChange
+from .side_wind import SideWind
 from .soak import RepeatedLaneChange
 from .step_steer import StepSteer
 from .straight import Straight
@@ -33,8 +36,15 @@ class Manoeuvre(Protocol):
 
 
 SCENARIOS: dict[str, Manoeuvre] = {
-    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange())
+    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
+                        SideWind())
 }
+
+
+def crosswind(manoeuvre: Manoeuvre) -> Crosswind | None:
+    """The wind section a manoeuvre drives through (``side_wind``), None for the others."""
+    wind = getattr(manoeuvre, "crosswind", None)
+    return wind if isinstance(wind, Crosswind) else None
 
 
 def get(text: str) -> Manoeuvre:
@@ -84,5 +94,5 @@ def _numeric_fields(manoeuvre: Any) -> list[str]:
             if isinstance(getattr(manoeuvre, f.name), float)]
 
 
-__all__ = ["SCENARIOS", "LaneChange", "Manoeuvre", "RepeatedLaneChange", "StepSteer",
-           "Straight", "get", "spec"]
+__all__ = ["SCENARIOS", "LaneChange", "Manoeuvre", "RepeatedLaneChange", "SideWind",
+           "StepSteer", "Straight", "crosswind", "get", "spec"]

@@ -1,0 +1,38 @@
+"""Side-wind gust with the steering fixed: the disturbance a yaw controller exists for.
+
+Straight ahead (δf = 0 throughout) through a crosswind section (``aero.Crosswind``): wind of
+``wind_speed`` m/s from the left over ``length`` metres of road from X = ``start`` (the car
+reaches it after start / v seconds: 2.8 s at 90 km/h with the defaults). In the spirit of
+ISO 12021 (crosswind sensitivity, open loop): the figures are the peak yaw rate and the lateral
+drift over the section.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from acm_vehicle_model.aero import Crosswind
+
+
+@dataclass(frozen=True)
+class SideWind:
+    wind_speed: float = 10.0
+    start: float = 70.0
+    length: float = 50.0
+    name: str = "side_wind"
+    duration: float = 8.0
+
+    def __post_init__(self) -> None:
+        if not (-60.0 <= self.wind_speed <= 60.0):
+            raise ValueError(f"scenario side_wind: wind_speed must be in [-60, 60] m/s, got "
+                             f"{self.wind_speed!r}")
+        if not (self.length > 0.0 and self.start >= 0.0):
+            raise ValueError("scenario side_wind: start must be >= 0 m and length > 0 m, got "
+                             f"start={self.start!r}, length={self.length!r}")
+
+    @property
+    def crosswind(self) -> Crosswind:
+        return Crosswind(self.wind_speed, self.start, self.length)
+
+    def front_steer(self, t: float) -> float:
+        return 0.0
