@@ -8,6 +8,8 @@
     acm-sim evaluate [--plant simple|multibody] [--json] [--out DIR]
     acm-sim design [--plant simple|multibody] [--out DIR]
     acm-sim bench [--plant simple|multibody] [--smoke] [--json]
+    acm-sim report-card [--plant P,...] [--controller C,...] [--mu MU,...] [--test T,...]
+                        [--graph] [--quick] [--json] [--out DIR]
     acm-sim demo
     acm-sim calibrate
 """
@@ -179,10 +181,48 @@ def build_parser() -> argparse.ArgumentParser:
                        help="every part once at a tiny size (checks the command, not speed)")
     bench.add_argument("--out", type=Path, default=DEFAULT_OUT / "bench")
     _add_plant_option(bench)
+    card = sub.add_parser("report-card", help="every standard test for every controller: "
+                                              "verdicts, values, figures, report.md")
+    card.add_argument("--plant", type=_choices("--plant", PLANTS), default=["simple"])
+    card.add_argument("--controller", type=_choices("--controller", ("none", *CONTROLLERS)),
+                      default=["none", *CONTROLLERS])
+    card.add_argument("--mu", type=_numbers("--mu", 0.0, 2.0), default=[0.7, 0.07])
+    card.add_argument("--test", type=_choices("--test", None), default=None,
+                      help="tests to run (default: all; names in docs/standard_tests.md)")
+    card.add_argument("--graph", action="store_true",
+                      help="every run through the node graph, recorded (default: in-process)")
+    card.add_argument("--quick", action="store_true", help="a reduced amplitude set (tests)")
+    card.add_argument("--json", action="store_true")
+    card.add_argument("--out", type=Path, default=DEFAULT_OUT / "report_card")
     des = sub.add_parser("design", help="write the design figures and the design file")
     des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
     _add_plant_option(des)
     return parser
+
+
+def _choices(flag: str, allowed: Sequence[str] | None) -> Any:
+    """A comma list of names from ``allowed`` (None: checked by the command)."""
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if allowed is not None and n not in allowed]
+        if not names or bad:
+            raise argparse.ArgumentTypeError(
+                f"{flag}: {bad[0] if bad else text!r} is not one of "
+                f"{', '.join(allowed or ())}")
+        return list(dict.fromkeys(names))
+    return parse
+
+
+def _numbers(flag: str, lo: float, hi: float) -> Any:
+    """A comma list of finite numbers in (lo, hi]."""
+    one = _number(flag, lo, hi)
+
+    def parse(text: str) -> list[float]:
+        values = [one(v) for v in text.split(",") if v.strip()]
+        if not values:
+            raise argparse.ArgumentTypeError(f"{flag}: no value in {text!r}")
+        return list(dict.fromkeys(values))
+    return parse
 
 
 def _fault(text: str) -> tuple[Corner, Fault]:
@@ -309,8 +349,14 @@ def _command(args: argparse.Namespace) -> int:
         from .hot_swap import swap_controller
 
         return swap_controller(args.name, args.domain_id)
-    if args.command in ("demo", "evaluate", "soak", "bench", "design"):
+    if args.command in ("demo", "evaluate", "soak", "bench", "design", "report-card"):
         writable_dir(args.out)
+    if args.command == "report-card":
+        from .report_card import report_card
+
+        return report_card(args.out, plants=args.plant, mus=args.mu, tests=args.test,
+                           controllers=[None if c == "none" else c for c in args.controller],
+                           graph=args.graph, quick=args.quick, as_json=args.json)
     if args.command == "demo":
         return demo(args.out, as_json=args.json)
     if args.command == "evaluate":

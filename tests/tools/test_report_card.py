@@ -1,0 +1,40 @@
+"""`acm-sim report-card`: the verdict table, its values (the runs' own metrics), bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from acm_vehicle_model.params import load
+from acm_vehicle_sim.inprocess import RunConfig, simulate
+from driver_scenarios import manoeuvres
+
+
+def test_report_card_values_are_the_runs_metrics(tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "report-card", "--test", "side_wind,lane_change",
+                           "--controller", "none,p", "--mu", "0.07", "--quick", "--json",
+                           "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    report = json.loads(proc.stdout)
+    cases = [(v["test"], v["controller"]) for v in report["verdicts"]]
+    assert cases == [("side_wind", "none"), ("lane_change", "none"), ("side_wind", "p"),
+                     ("lane_change", "p")]
+    lc = manoeuvres.get("lane_change")
+    ice = load().with_overrides(mu=0.07)
+    summary = simulate(RunConfig(ice, lc, lc.duration, controller="p")).summarize()
+    row = report["verdicts"][3]["values"]
+    assert row["yaw_rate_error_rms_deg_s"] == summary["yaw_rate_error_rms_deg_s"]
+    text = (tmp_path / "report.md").read_text()
+    assert "## side-wind gust" in text and "| simple | 0.07 | p |" in text
+    assert (tmp_path / "side_wind_simple_mu0.07_p.png").exists()
+    assert "4/4 runs" in proc.stderr  # the progress line's last state
+
+
+def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path) -> None:
+    for argv in (["--test", "slalom"], ["--mu", "0"], ["--controller", "pid"],
+                 ["--plant", "rocket"]):
+        proc = subprocess.run(["acm-sim", "report-card", *argv, "--out", str(tmp_path)],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr
