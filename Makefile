@@ -104,9 +104,10 @@ CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
 	$(addprefix src/acm_vehicle_model/acm_vehicle_model/protocol/,__init__.py contract.py) \
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
 	$(wildcard src/driver_scenarios/driver_scenarios/manoeuvres/*.py) \
+	$(addprefix src/driver_scenarios/driver_scenarios/,path_driver.py courses.py closed_loop.py) \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py inprocess.py frequency.py \
 	calibrate.py launcher.py linear_sim.py engine.py lockstep.py commonroad_mb.py sweep.py warmup.py \
-	run_options.py node_specs.py) \
+	run_options.py node_specs.py course_runs.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py gains.py \
 	design.py controllers.py) \
 	$(addprefix bag_tools/bag_tools/,storage.py qos.py write_queue.py recorder.py typestore.py \

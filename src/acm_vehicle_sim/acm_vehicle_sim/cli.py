@@ -15,6 +15,8 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import math
 import signal
 import sys
@@ -28,6 +30,7 @@ from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.plant import PLANTS, DivergenceError
 from acm_vehicle_model.protocol import contract
 from driver_scenarios import manoeuvres
+from driver_scenarios.closed_loop import ClosedLoop
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design
 
@@ -118,6 +121,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    metavar="T:CORNER:KIND[:VALUE]",
                    help="actuator fault from sim time T: stuck, free, offset:RAD, "
                         "reduced_rate:FACTOR (repeatable)")
+    p.add_argument("--course", type=Path, metavar="FILE",
+                   help="closed-loop scenarios (iso3888_1, iso3888_2): drive this course file "
+                        "instead of the built-in (docs/courses.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -151,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="start controller NAME as a new process at sim time T (it takes over)")
     sim = sub.add_parser("simulate", help="run the same configuration in-process")
     _add_run_options(sim)
+    sim.add_argument("--find-max-speed", nargs="?", const="30:150", metavar="LO:HI",
+                     help="closed-loop scenarios: bisect the entry speed over LO..HI km/h "
+                          "(default 30:150) to 0.5 km/h for no cone hit (docs/courses.md)")
     demo = sub.add_parser("demo", help="lane change on dry and ice through the graph")
     demo.add_argument("--out", type=Path, default=DEFAULT_OUT)
     demo.add_argument("--json", action="store_true")
@@ -217,11 +226,18 @@ def configure(args: argparse.Namespace) -> RunConfig:
     """The simulation `run` or `simulate` asks for, every value checked (ParameterError
     naming the option)."""
     manoeuvre = manoeuvres.get(args.scenario)
+    if args.course is not None:
+        if not isinstance(manoeuvre, ClosedLoop):
+            raise ParameterError(f"--course: scenario {args.scenario!r} is not closed-loop; "
+                                 "use iso3888_1 or iso3888_2")
+        manoeuvre = dataclasses.replace(manoeuvre, course_file=str(args.course))
     params: VehicleParams = load(args.vehicle).with_overrides(
         mu=args.mu,
         speed=None if args.speed_kmh is None else args.speed_kmh / 3.6,
         exchange_rate=args.rate,
     )
+    if isinstance(manoeuvre, ClosedLoop):  # the course and the driver file, checked now
+        manoeuvre.driver(params)
     duration = args.duration or manoeuvre.duration
     check_run_length("--duration", duration, params)
     check_plant(args.plant, params)
@@ -336,14 +352,51 @@ def _command(args: argparse.Namespace) -> int:
         if options.noop:  # nothing was simulated: only the exchange rate
             print_noop(options.config.steps, result.wall_time_s, args.json)
             return 0
+    elif getattr(args, "find_max_speed", None) is not None:
+        return _find_max_speed(args)
     else:
-        result = simulate(configure(args))
+        config = configure(args)
+        result = simulate(config)
+        if isinstance(config.manoeuvre, ClosedLoop) and not args.json:
+            print_course(config, result)
     print_summary(result.summarize(), args.json)
     message = degraded_message(result)
     if message is not None:
         print(f"acm-sim: {message}", file=sys.stderr)
         return contract.EXIT_DEGRADED
     return 0
+
+
+def _find_max_speed(args: argparse.Namespace) -> int:
+    from .course_runs import find_max_speed
+
+    config = configure(args)
+    if not isinstance(config.manoeuvre, ClosedLoop):
+        raise ParameterError(f"--find-max-speed: scenario {args.scenario!r} is not closed-loop")
+    lo, _sep, hi = str(args.find_max_speed).partition(":")
+    try:
+        bounds = float(lo), float(hi)
+    except ValueError:
+        raise ParameterError(f"--find-max-speed: {args.find_max_speed!r} is not LO:HI "
+                             "[km/h]") from None
+    found = find_max_speed(config, *bounds)
+    if args.json:
+        print(json.dumps(found.summary()))
+    else:
+        for r in found.runs:
+            print(f"  {r.speed_kmh:7.2f} km/h: {r.cones_hit} cones hit, {r.gates_missed} gates "
+                  f"missed, peak |a_y| {r.peak_lateral_acceleration:.2f} m/s^2")
+        print("max speed without a cone hit: " + (
+            "none in the range" if found.speed_kmh is None else f"{found.speed_kmh:.2f} km/h"))
+    return 0
+
+
+def print_course(config: RunConfig, result: Any) -> None:
+    from .course_runs import metrics
+
+    m = metrics(config, result)
+    print(f"course: {m.cones_hit} cones hit, {m.gates_missed} gates missed, peak |a_y| "
+          f"{m.peak_lateral_acceleration:.2f} m/s^2")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import series_digest
+from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre, spec
 from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import Design
@@ -169,8 +170,9 @@ def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int
 
 def simulate(config: RunConfig) -> RunResult:
     """The run ``config`` in-process: compiled (``engine``) on the simple plant, the nodes'
-    cores in the lockstep order (``simulate_cores``) on the multibody plant."""
-    if config.plant != "simple":
+    cores in the lockstep order (``simulate_cores``) on the multibody plant and for a
+    closed-loop manoeuvre (its driver steers from the state)."""
+    if config.plant != "simple" or is_closed_loop(config.manoeuvre):
         return simulate_cores(config)
     params = config.params
     controllers = make_controllers(config)
@@ -210,11 +212,16 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
     corners = [CornerModule(params, c) for c in CORNERS]
     for which, fault in config.faults:
         corners[which].set_fault(fault)
+    # Closed loop: the driver answers each step from the odometry of that step (its fields as
+    # the driver node decodes them), filled in step by step.
+    driver = closed_loop_driver(config.manoeuvre, params)
     front = config.front_commands()
     events = {step: (name, previous) for step, name, previous in activations(config)}
     active: str | None = None
     rows: list[list[float]] = []
     for k in range(steps + 1):
+        if driver is not None:
+            front[k] = driver.steer(chassis.wire_state())
         wheels = chassis.plant.wheel_states()
         if wheels is None:
             state = chassis.wire_state()

@@ -9,6 +9,7 @@ from pathlib import Path
 from acm_corner_modules.corner_module import Fault
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
+from driver_scenarios.closed_loop import ClosedLoop
 from driver_scenarios.manoeuvres import spec
 
 from .inprocess import RunConfig, activations, schedules
@@ -55,7 +56,7 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
                                    schedule=schedule[name])
                    for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
-                      {**common, "scenario": spec(config.manoeuvre)})
+                      {**common, "scenario": spec(config.manoeuvre), **driver_params(config)})
     answering = [s.name for s in (*corners, driver, *controllers)]
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
@@ -70,6 +71,16 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
         "ready_nodes": answering,
     })
     return [*corners, driver, *controllers, chassis]
+
+
+def driver_params(config: RunConfig) -> dict[str, object]:
+    """A closed-loop manoeuvre's course and driver files for the driver node ("" = built-in
+    course / packaged driver.yaml)."""
+    m = config.manoeuvre
+    if not isinstance(m, ClosedLoop):
+        return {}
+    return {"course": str(Path(m.course_file).resolve()) if m.course_file else "",
+            "driver_file": str(Path(m.driver_file).resolve()) if m.driver_file else ""}
 
 
 def rear_command_from_step(config: RunConfig) -> int:

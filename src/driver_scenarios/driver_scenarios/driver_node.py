@@ -1,20 +1,27 @@
 """Driver node: plays a manoeuvre from the library as the front-steer command.
 
 Each /clock tick of the lockstep (step k) is answered with δf(t_k) on the front-steer topic,
-stamped t_k; the front corner modules apply it from step k+1 on.
+stamped t_k; the front corner modules apply it from step k+1 on. A closed-loop manoeuvre
+(``closed_loop``: a course and the path-following driver) also subscribes to the odometry and
+answers step k once it has both the tick and the odometry of step k, from that state
+(parameters ``course``: a course file, "" for the scenario's built-in; ``driver_file``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from acm_vehicle_model.exchange import SteerCommand
+from acm_vehicle_model.exchange import ChassisState, SteerCommand
 from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.shell import guard, runtime
 
 from . import manoeuvres
+from .closed_loop import ClosedLoop
 
 
 class DriverNode(Node):
@@ -23,6 +30,15 @@ class DriverNode(Node):
         params = runtime.declare_vehicle_params(self)
         scenario = str(self.declare_parameter("scenario", "lane_change").value)
         self.manoeuvre = manoeuvres.get(scenario)
+        course = str(self.declare_parameter("course", "").value)
+        driver_file = str(self.declare_parameter("driver_file", "").value)
+        self.driver = None
+        if isinstance(self.manoeuvre, ClosedLoop):
+            self.manoeuvre = dataclasses.replace(self.manoeuvre, course_file=course,
+                                                 driver_file=driver_file)
+            self.driver = self.manoeuvre.driver(params)
+        self.clock_step = -1
+        self.state: ChassisState | None = None
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.dt_ns = params.simulation.dt_ns
@@ -36,17 +52,44 @@ class DriverNode(Node):
         self.command_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
         clock_sub = self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
                                              runtime.qos(contract.CLOCK_QOS), raw=True)
+        subs = [clock_sub]
+        if self.driver is not None:
+            self.odom_io = codecs.OdometryIO()
+            subs.append(self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
+                                                 runtime.qos(contract.LOCKSTEP_QOS), raw=True))
         self.guard = guard.RunGuard(self)
-        self.ready = guard.ReadyAnnouncer(self, [clock_sub], on_ready=self.idle.touch)
+        self.ready = guard.ReadyAnnouncer(self, subs, on_ready=self.idle.touch)
 
     def on_clock(self, data: bytes) -> None:
         self.idle.touch()
         step = round(self.clock_io.decode_ns(data) / self.dt_ns)
         if step <= self.last_step or self.guard.refused is not None:
             return
+        if self.driver is not None:
+            self.clock_step = step
+            self.answer()
+            return
         self.last_step = step
         angle = 0.0 if self.noop else self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
         self.pub.publish(self.command_io.encode(SteerCommand(step, angle), self.dt_ns))
+
+    def on_odom(self, data: bytes) -> None:
+        self.idle.touch()
+        state = self.odom_io.decode(data, self.dt_ns)
+        if state.step <= self.last_step:
+            return
+        self.state = state
+        self.answer()
+
+    def answer(self) -> None:
+        """Closed loop: step k once both its tick and its odometry are in."""
+        state = self.state
+        if state is None or state.step != self.clock_step or self.guard.refused is not None:
+            return
+        assert self.driver is not None
+        self.last_step = state.step
+        angle = 0.0 if self.noop else self.driver.steer(state)
+        self.pub.publish(self.command_io.encode(SteerCommand(state.step, angle), self.dt_ns))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -14,6 +14,7 @@ import dataclasses
 import math
 from typing import Any, Protocol
 
+from ..closed_loop import ClosedLoop
 from .lane_change import LaneChange
 from .soak import RepeatedLaneChange
 from .step_steer import StepSteer
@@ -33,7 +34,9 @@ class Manoeuvre(Protocol):
 
 
 SCENARIOS: dict[str, Manoeuvre] = {
-    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange())
+    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
+                        ClosedLoop("iso3888_1", "iso3888_1", 9.0),
+                        ClosedLoop("iso3888_2", "iso3888_2", 5.5))
 }
 
 

@@ -1,0 +1,59 @@
+"""Closed-loop manoeuvres (pure core): a cone course and the path-following driver.
+
+A closed-loop manoeuvre satisfies the ``Manoeuvre`` protocol (``name``, ``duration``) and
+marks itself with ``closed_loop = True``; it has no δf(t) (``front_steer`` is NaN): its driver
+(``driver(params)``, a ``PathDriver``) answers each step from the vehicle state of that step.
+The course is a built-in (``course``: ``iso3888_1``, ``iso3888_2``) unless ``course_file``
+names a course YAML; ``driver_file`` a driver YAML (default: the packaged driver.yaml).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from acm_vehicle_model.params import VehicleParams, check_dimensions
+
+from .courses import Course, Footprint, built_in, load_course
+from .path_driver import PathDriver, load_driver
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    name: str
+    course: str
+    duration: float  # default run length [s] (the course at 60 km/h, with its run-in)
+    course_file: str = ""
+    driver_file: str = ""
+    closed_loop: ClassVar[bool] = True
+
+    def front_steer(self, t: float) -> float:
+        """No open-loop δf: the driver steers from the state (NaN)."""
+        return math.nan
+
+    def layout(self, params: VehicleParams) -> Course:
+        """The course for the vehicle of ``params`` (the ISO lane widths scale with its width)."""
+        if self.course_file:
+            return load_course(self.course_file)
+        return built_in(self.course, check_dimensions(params).width)
+
+    def driver(self, params: VehicleParams) -> PathDriver:
+        return PathDriver(self.layout(params).centre_line, params.body.wheelbase,
+                          load_driver(self.driver_file or None))
+
+
+def footprint(params: VehicleParams) -> Footprint:
+    dims = check_dimensions(params)
+    b = params.body
+    return Footprint(b.cg_to_front_axle + dims.front_overhang,
+                     b.cg_to_rear_axle + dims.rear_overhang, dims.width / 2.0)
+
+
+def is_closed_loop(manoeuvre: object) -> bool:
+    return bool(getattr(manoeuvre, "closed_loop", False))
+
+
+def closed_loop_driver(manoeuvre: object, params: VehicleParams) -> PathDriver | None:
+    """The driver of a closed-loop manoeuvre; None for an open-loop one."""
+    return manoeuvre.driver(params) if isinstance(manoeuvre, ClosedLoop) else None
