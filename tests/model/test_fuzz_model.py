@@ -19,6 +19,7 @@ from acm_vehicle_model.actuator import ActuatorStep
 from acm_vehicle_model.chassis import ChassisModel, State, WheelLoad, to_wire
 from acm_vehicle_model.corners import Corner
 from driver_scenarios import manoeuvres
+from driver_scenarios.closed_loop import is_closed_loop  # no δf(t): steers from the state
 
 from ..strategies import (
     ACTUATORS,
@@ -171,7 +172,8 @@ def amplitude(m: object) -> float:
 
 
 @fuzz(300)
-@given(st.sampled_from(sorted(manoeuvres.SCENARIOS)), finite)
+@given(st.sampled_from(sorted(n for n, m in manoeuvres.SCENARIOS.items()
+                              if not is_closed_loop(m))), finite)
 def test_manoeuvres_finite_for_any_time(name: str, t: float) -> None:
     m = manoeuvres.get(name)
     delta = m.front_steer(t)
