@@ -357,9 +357,10 @@ def _command(args: argparse.Namespace) -> int:
     else:
         config = configure(args)
         result = simulate(config)
-        if isinstance(config.manoeuvre, ClosedLoop) and not args.json:
-            print_course(config, result)
-    print_summary(result.summarize(), args.json)
+    summary = result.summarize()
+    if isinstance(manoeuvres.get(args.scenario), ClosedLoop):
+        summary["course"] = course_summary(args, result)
+    print_summary(summary, args.json)
     message = degraded_message(result)
     if message is not None:
         print(f"acm-sim: {message}", file=sys.stderr)
@@ -391,12 +392,15 @@ def _find_max_speed(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_course(config: RunConfig, result: Any) -> None:
+def course_summary(args: argparse.Namespace, result: Any) -> dict[str, Any]:
+    """A closed-loop run's cones hit, gates missed and peak |a_y| (``course_runs.metrics``)."""
     from .course_runs import metrics
 
-    m = metrics(config, result)
-    print(f"course: {m.cones_hit} cones hit, {m.gates_missed} gates missed, peak |a_y| "
-          f"{m.peak_lateral_acceleration:.2f} m/s^2")
+    m = metrics(configure(args), result).summary()
+    if not args.json:
+        print(f"course: {m['cones_hit']} cones hit, {m['gates_missed']} gates missed, "
+              f"peak |a_y| {m['peak_lateral_acceleration']:.2f} m/s^2")
+    return m
 
 
 if __name__ == "__main__":
