@@ -18,6 +18,7 @@ import numpy as np
 from acm_vehicle_model.plant import DIVERGED
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
+from driver_scenarios.closed_loop import is_closed_loop
 from driver_scenarios.manoeuvres import spec
 
 from .inprocess import RunConfig
@@ -168,8 +169,24 @@ def run_graph(options: RunOptions,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
                      controller=config.controller, plant=config.plant,
-                     front=config.front_commands(), events=script.log, rear_commands=rear,
+                     front=_front_commands(config, bag), events=script.log, rear_commands=rear,
                      bag=bag, fallbacks=fallbacks)
+
+
+def _front_commands(config: RunConfig, bag: Path | None) -> np.ndarray:
+    """The driver's δf per step: precomputed for an open-loop manoeuvre; a closed-loop one's
+    (steered from the state) as recorded on /driver/front_steer_cmd (NaN without a bag)."""
+    front = config.front_commands()
+    if bag is None or not is_closed_loop(config.manoeuvre):
+        return front
+    from bag_tools.bag_reader import read_messages, stamp_ns  # rosbags, only when recorded
+
+    dt_ns = config.params.simulation.dt_ns
+    for _, _, msg in read_messages(bag, [contract.FRONT_STEER_CMD.name]):
+        ns = stamp_ns(msg)
+        if ns is not None and 0 <= round(ns / dt_ns) < len(front):
+            front[round(ns / dt_ns)] = msg.position[0]
+    return front
 
 
 def _divergence(chassis: Process) -> str | None:
