@@ -168,10 +168,7 @@ def parse_course(document: object, origin: str = "<course>") -> Course:
             if not isinstance(g, Mapping) or set(g) != set(GATE_KEYS):
                 raise ParameterError(f"{where}: expected exactly the keys {', '.join(GATE_KEYS)}")
             gates.append(Gate(*(_number(g[k], f"{where}.{k}") for k in GATE_KEYS)))
-        try:
-            check_gates(gates, f"{origin}: gates")
-        except ParameterError:
-            raise
+        check_gates(gates, f"{origin}: gates")
         return from_gates(name, gates, radius)
     cones = _points(document.get("cones", []), f"{origin}: cones", minimum=0)
     line = _points(document.get("centre_line"), f"{origin}: centre_line", minimum=2)
