@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 from acm_vehicle_model.aero import Crosswind
 
+from ..closed_loop import ClosedLoop
 from .lane_change import LaneChange
 from .side_wind import SideWind
 from .soak import RepeatedLaneChange
@@ -37,7 +38,8 @@ class Manoeuvre(Protocol):
 
 SCENARIOS: dict[str, Manoeuvre] = {
     m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
-                        SideWind())
+                        SideWind(), ClosedLoop("iso3888_1", "iso3888_1", 9.0),
+                        ClosedLoop("iso3888_2", "iso3888_2", 5.5))
 }
 
 
