@@ -14,7 +14,10 @@ import dataclasses
 import math
 from typing import Any, Protocol
 
+from .chirp import Chirp
 from .lane_change import LaneChange
+from .sine_with_dwell import SineWithDwell
+from .slowly_increasing_steer import SlowlyIncreasingSteer
 from .soak import RepeatedLaneChange
 from .step_steer import StepSteer
 from .straight import Straight
@@ -33,7 +36,8 @@ class Manoeuvre(Protocol):
 
 
 SCENARIOS: dict[str, Manoeuvre] = {
-    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange())
+    m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
+                        SlowlyIncreasingSteer(), SineWithDwell(), Chirp())
 }
 
 
