@@ -101,11 +101,13 @@ demo: setup
 # The pure cores (no rclpy import): mypy --strict. The ROS shells (acm_vehicle_model/shell/,
 # protocol/messages.py and codecs.py, the nodes) are exercised by the graph tests.
 CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
+	$(wildcard src/acm_vehicle_model/acm_vehicle_model/standards/*.py) \
 	$(addprefix src/acm_vehicle_model/acm_vehicle_model/protocol/,__init__.py contract.py) \
 	src/acm_corner_modules/acm_corner_modules/corner_module.py \
 	$(wildcard src/driver_scenarios/driver_scenarios/manoeuvres/*.py) \
 	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py inprocess.py frequency.py \
 	calibrate.py launcher.py linear_sim.py engine.py lockstep.py commonroad_mb.py sweep.py warmup.py \
+	standard_tests.py \
 	run_options.py node_specs.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py gains.py \
 	design.py controllers.py) \
