@@ -238,3 +238,52 @@ def all_tests(params: VehicleParams, *, controllers: Iterable[str | None] = (Non
         "iso7401_frequency": [iso7401_frequency(runner, controller=c) for c in names],
         "iso4138": [iso4138(runner, controller=c) for c in names],
     }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m acm_vehicle_sim.standard_tests [--controllers none,p,lqg] [--plant P]
+    [--out FILE]``: every test, JSON on stdout (or to FILE) and a one-line-per-result
+    summary on stderr (the figures of docs/standard_tests.md)."""
+    import argparse
+    import json
+    import sys
+
+    from acm_vehicle_model.params import load
+
+    parser = argparse.ArgumentParser(prog="python -m acm_vehicle_sim.standard_tests")
+    parser.add_argument("--controllers", default="none",
+                        help="comma-separated: none, p, lqg (default none)")
+    parser.add_argument("--plant", default="simple")
+    parser.add_argument("--vehicle", default=None, help="vehicle YAML (default: packaged)")
+    parser.add_argument("--out", default=None, help="write the JSON here instead of stdout")
+    args = parser.parse_args(argv)
+    names = [None if c == "none" else c for c in args.controllers.split(",")]
+    out = all_tests(load(args.vehicle), controllers=names, plant=args.plant)
+    text = json.dumps(out, indent=1, allow_nan=False)
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+    else:
+        print(text)
+    for series in out["sine_with_dwell"]["series"]:
+        print(f"SWD {series['controller']:>4} mu={series['mu']}: A={series['a_deg']:.2f} deg, "
+              f"passed={series['passed']}, first failure at "
+              f"{series['first_failure_hw_deg']} deg hand-wheel", file=sys.stderr)
+    for step in out["iso7401_step"]:
+        y = step["yaw_rate"]
+        print(f"ISO 7401 step {step['controller']:>4}: T90={y['response_time_s']:.3f} s, "
+              f"Tpeak={y['peak_response_time_s']}, overshoot={y['overshoot']:.4f}, "
+              f"gain={y['gain']:.3f} 1/s", file=sys.stderr)
+    for freq in out["iso7401_frequency"]:
+        print(f"ISO 7401 freq {freq['controller']:>4}: gain0={freq['steady_gain']:.3f} 1/s, "
+              f"resonance={freq['resonance_hz']} Hz, phase(1 Hz)={freq['phase_1hz_deg']:.1f} "
+              f"deg", file=sys.stderr)
+    for c in out["iso4138"]:
+        print(f"ISO 4138 {c['controller']:>4}: U={c['understeer_gradient_deg_g']:.3f} deg/g, "
+              f"dbeta/day={c['sideslip_gradient_deg_g']:.3f} deg/g, "
+              f"ay_max={c['ay_max']:.2f} m/s^2", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
