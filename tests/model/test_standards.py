@@ -287,3 +287,28 @@ def test_iso4138_gradients_near_the_single_track_car(runner: st.Runner) -> None:
     k_us *= 1.0 / v  # per a_y = v·r: K_us [rad/(m/s²)]
     assert out["understeer_gradient"] == pytest.approx(k_us, rel=0.15)
     assert out["sideslip_gradient"] < 0.0 and out["ay_max"] > 7.0
+
+
+def test_the_sine_with_dwell_procedure(runner: st.Runner) -> None:
+    """The full series without a controller: JSON-able, A at 0.3 g, the verdicts of
+    docs/standard_tests.md, rate-limited exactly above 40 °/s / (2π·0.7 Hz) road-wheel."""
+    out = st.sine_with_dwell(runner)
+    json.dumps(out, allow_nan=False)
+    assert "constant speed" in out["note"]
+    limit_hw = out["rate_limited_from_hw_deg"]
+    assert limit_hw == pytest.approx(math.degrees(MAX_RATE) * RATIO / (2 * math.pi * 0.7),
+                                     rel=1e-9)  # 140.96°
+    dry, wet = out["series"]
+    assert (dry["mu"], wet["mu"]) == (0.9, 0.3) and dry["a_deg"] == wet["a_deg"]
+    a = dry["a_deg"]
+    for series in (dry, wet):
+        amps = [r["amplitude_hw_deg"] for r in series["runs"]]
+        assert amps[0] == pytest.approx(1.5 * a) and amps[-1] == pytest.approx(270.0)
+        for r in series["runs"]:
+            assert r["rate_limited"] is (r["amplitude_hw_deg"] > limit_hw + 1e-6)
+            assert r["displacement_required"] is (r["amplitude_hw_deg"] >= 5 * a - 1e-9)
+    # measured (docs/standard_tests.md): dry passes up to 3.5·A, spins from 4·A
+    assert all(r["passed"] for r in dry["runs"] if r["amplitude_over_a"] < 3.75)
+    assert dry["first_failure_hw_deg"] == pytest.approx(4.0 * a)
+    assert wet["first_failure_hw_deg"] == pytest.approx(1.5 * a)
+    assert not dry["passed"] and not wet["passed"]
