@@ -17,8 +17,11 @@ from typing import Any, Protocol
 from acm_vehicle_model.aero import Crosswind
 
 from ..closed_loop import ClosedLoop
+from .chirp import Chirp
 from .lane_change import LaneChange
 from .side_wind import SideWind
+from .sine_with_dwell import SineWithDwell
+from .slowly_increasing_steer import SlowlyIncreasingSteer
 from .soak import RepeatedLaneChange
 from .step_steer import StepSteer
 from .straight import Straight
@@ -38,7 +41,8 @@ class Manoeuvre(Protocol):
 
 SCENARIOS: dict[str, Manoeuvre] = {
     m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
-                        SideWind(), ClosedLoop("iso3888_1", "iso3888_1", 9.0),
+                        SideWind(), SlowlyIncreasingSteer(), SineWithDwell(), Chirp(),
+                        ClosedLoop("iso3888_1", "iso3888_1", 9.0),
                         ClosedLoop("iso3888_2", "iso3888_2", 5.5))
 }
 
