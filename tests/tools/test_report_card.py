@@ -38,3 +38,20 @@ def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path) -> None:
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, (argv, proc.stderr)
         assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "report-card", "--controller", "p", "--mu", "0.9",
+                           "--quick", "--json", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    verdicts = {v["test"]: v for v in json.loads(proc.stdout)["verdicts"]}
+    assert set(verdicts) == {"lane_change", "side_wind", "sine_with_dwell", "iso7401_step",
+                             "iso7401_frequency", "iso4138", "iso3888_1", "iso3888_2"}
+    swd = verdicts["sine_with_dwell"]
+    assert isinstance(swd["passed"], bool) and swd["values"]["amplitudes"] == 3.0
+    assert 15.0 < swd["values"]["a_hw_deg"] < 25.0
+    assert 0.1 < verdicts["iso7401_step"]["values"]["response_time_s"] < 0.5
+    assert 0.0 < verdicts["iso4138"]["values"]["understeer_gradient_deg_g"] < 2.0
+    for course in ("iso3888_1", "iso3888_2"):
+        assert 30.0 < verdicts[course]["values"]["max_speed_kmh"] < 100.0
+    assert "FMVSS 126" in (tmp_path / "report.md").read_text()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,14 +63,15 @@ def metrics(config: RunConfig, result: RunResult) -> CourseMetrics:
                          float(np.max(np.abs(ay))), np.column_stack([x, y, yaw]))
 
 
-def run_at(config: RunConfig, speed_kmh: float) -> CourseMetrics:
+def run_at(config: RunConfig, speed_kmh: float,
+           run: Callable[[RunConfig], RunResult] = simulate) -> CourseMetrics:
     """The course of ``config`` at entry speed ``speed_kmh``, run past its end."""
     params = config.params.with_overrides(speed=speed_kmh / 3.6)
     assert isinstance(config.manoeuvre, ClosedLoop)
     course = config.manoeuvre.layout(params)
-    run = dataclasses.replace(config, params=params,
-                              duration=course_duration(course, speed_kmh / 3.6))
-    return metrics(run, simulate(run))
+    config_at = dataclasses.replace(config, params=params,
+                                    duration=course_duration(course, speed_kmh / 3.6))
+    return metrics(config_at, run(config_at))
 
 
 def check_range(lo: float, hi: float) -> None:
@@ -91,14 +93,15 @@ class MaxSpeed:
                 "tolerance_kmh": TOLERANCE_KMH, "runs": [r.summary() for r in self.runs]}
 
 
-def find_max_speed(config: RunConfig, lo: float = 30.0, hi: float = 150.0) -> MaxSpeed:
+def find_max_speed(config: RunConfig, lo: float = 30.0, hi: float = 150.0,
+                   run: Callable[[RunConfig], RunResult] = simulate) -> MaxSpeed:
     """Bisection over the entry speed [lo, hi] km/h to ``TOLERANCE_KMH`` for the largest speed
     with no cone hit and no gate missed (assumes one clean/hit boundary in the range)."""
     check_range(lo, hi)
     runs: list[CourseMetrics] = []
 
     def clean(v: float) -> bool:
-        runs.append(run_at(config, v))
+        runs.append(run_at(config, v, run))
         return runs[-1].cones_hit == 0 and runs[-1].gates_missed == 0
 
     if not clean(lo):

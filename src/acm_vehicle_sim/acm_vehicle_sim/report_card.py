@@ -28,6 +28,7 @@ from acm_vehicle_model.params import VehicleParams, load
 from acm_vehicle_model.results import RunResult
 from driver_scenarios import manoeuvres
 
+from . import course_runs, standard_tests
 from .inprocess import RunConfig, simulate
 
 Runner = Callable[[RunConfig], RunResult]
@@ -108,6 +109,136 @@ def lane_change(case: Case, run: Runner) -> Verdict:
     return _verdict("lane_change", case, None, values)
 
 
+def _runner(case: Case, run: Runner) -> standard_tests.Runner:
+    return standard_tests.Runner(case.params, plant=case.plant, run=run)
+
+
+def _mu(case: Case) -> float:
+    return case.params.environment.friction_coefficient
+
+
+def sine_with_dwell(case: Case, run: Runner) -> Verdict:
+    """FMVSS 126 / UN R140: A found on μ 0.9 with this controller, the series on this μ."""
+    runner = _runner(case, run)
+    a_deg = standard_tests.slowly_increasing_steer(
+        runner, mu=standard_tests.SWD_MUS[0], controller=case.controller)["a_deg"]
+    out = standard_tests.sine_with_dwell(runner, controllers=(case.controller,),
+                                         mus=(_mu(case),), a_deg=a_deg, quick=case.quick)
+    series = out["series"][-1]
+    runs = series["runs"]
+    values = {"a_hw_deg": series["a_deg"],
+              "first_failure_hw_deg": _number(series["first_failure_hw_deg"]),
+              "ratio_1s_max": max(_number(r["ratio_1s"]) for r in runs),
+              "ratio_175s_max": max(_number(r["ratio_175s"]) for r in runs),
+              "displacement_min_m": min((_number(r["lateral_displacement_m"]) for r in runs
+                                         if r["displacement_required"]), default=math.nan),
+              "amplitudes": float(len(runs))}
+    limited = [r["amplitude_hw_deg"] for r in runs if r["rate_limited"]]
+    notes = [out["note"]]
+    if limited:
+        notes.append(f"rate-limited (front actuator {out['front_max_rate_deg_s']:.0f} °/s "
+                     f"road-wheel) from {min(limited):.0f}° hand-wheel")
+    figure = case.out / f"sine_with_dwell_{case.plant}_mu{values_key(case)}.png"
+    _plot_ratios(figure, runs, f"sine with dwell, {case.label}")
+    return _verdict("sine_with_dwell", case, bool(series["passed"]), values,
+                    thresholds={"ratio_1s_max": "≤ 0.35", "ratio_175s_max": "≤ 0.20",
+                                "displacement_min_m": "≥ 1.83 (amplitudes ≥ 5·A)"},
+                    notes=notes, figures=[str(figure)])
+
+
+def _step_level(case: Case) -> float:
+    """ISO 7401's 4 m/s², or half of what the surface carries (μ·g) where that is less."""
+    return min(standard_tests.STEP_AY, 0.5 * _mu(case) * case.params.environment.gravity)
+
+
+def _step_notes(case: Case) -> list[str]:
+    level = _step_level(case)
+    return [] if level == standard_tests.STEP_AY else [
+        f"steady-state level {level:.2f} m/s² (0.5·μ·g) instead of 4 m/s² on μ {_mu(case):g}"]
+
+
+def iso7401_step(case: Case, run: Runner) -> Verdict:
+    runner = _runner(case, run)
+    amplitude = standard_tests.step_amplitude(runner, mu=_mu(case), ay=_step_level(case))
+    out = standard_tests.iso7401_step(runner, mu=_mu(case), controller=case.controller,
+                                      amplitude=amplitude)
+    yaw = out["yaw_rate"]
+    values = {"amplitude_hw_deg": out["amplitude_hw_deg"],
+              "response_time_s": _number(yaw["response_time_s"]),
+              "peak_response_time_s": _number(yaw["peak_response_time_s"]),
+              "overshoot": _number(yaw["overshoot"]), "gain_1_s": _number(yaw["gain"]),
+              "ay_response_time_s": _number(out["lateral_acceleration"]["response_time_s"])}
+    return _verdict("iso7401_step", case, None, values, notes=_step_notes(case))
+
+
+def iso7401_frequency(case: Case, run: Runner) -> Verdict:
+    runner = _runner(case, run)
+    amplitude = standard_tests.step_amplitude(runner, mu=_mu(case), ay=_step_level(case))
+    out = standard_tests.iso7401_frequency(runner, mu=_mu(case), controller=case.controller,
+                                           amplitude=amplitude)
+    values = {"steady_gain_1_s": _number(out["steady_gain"]),
+              "resonance_hz": _number(out["resonance_hz"]),
+              "peak_gain_ratio": _number(out["peak_gain_ratio"]),
+              "phase_1hz_deg": _number(out["phase_1hz_deg"])}
+    return _verdict("iso7401_frequency", case, None, values, notes=_step_notes(case))
+
+
+ISO4138_AY_HIGH = 4.0  # m/s²: the top of the gradient fit (standards.steady_state_circular)
+
+
+def iso4138(case: Case, run: Runner) -> Verdict:
+    limit = _mu(case) * case.params.environment.gravity
+    if limit < 1.1 * ISO4138_AY_HIGH:  # the fit window would lie past the friction limit
+        return _verdict("iso4138", case, None, dict.fromkeys(
+            ("understeer_gradient_deg_g", "sideslip_gradient_deg_g", "ay_max"), math.nan),
+            notes=[f"not run on μ {_mu(case):g}: the gradients are fitted up to "
+                   f"{ISO4138_AY_HIGH:g} m/s², past μ·g = {limit:.2f} m/s²"])
+    out = standard_tests.iso4138(_runner(case, run), mu=_mu(case), controller=case.controller)
+    values = {"understeer_gradient_deg_g": _number(out["understeer_gradient_deg_g"]),
+              "sideslip_gradient_deg_g": _number(out["sideslip_gradient_deg_g"]),
+              "ay_max": _number(out["ay_max"])}
+    return _verdict("iso4138", case, None, values)
+
+
+def _course(name: str) -> Callable[[Case, Runner], Verdict]:
+    def judge(case: Case, run: Runner) -> Verdict:
+        config = RunConfig(case.params, manoeuvres.get(name), 1.0, controller=case.controller,
+                           plant=case.plant)
+        found = course_runs.find_max_speed(config, *COURSE_RANGE_KMH, run=run)
+        best = [r for r in found.runs if found.speed_kmh is not None
+                and r.speed_kmh == found.speed_kmh]
+        values = {"max_speed_kmh": _number(found.speed_kmh),
+                  "peak_ay_at_max": best[0].peak_lateral_acceleration if best else math.nan,
+                  "runs": float(len(found.runs))}
+        return _verdict(name, case, None, values, notes=[
+            f"entry speeds {COURSE_RANGE_KMH[0]:g}-{COURSE_RANGE_KMH[1]:g} km/h, bisection to "
+            f"{course_runs.TOLERANCE_KMH:g} km/h; clean = no cone hit, no gate missed"])
+    return judge
+
+
+COURSE_RANGE_KMH = (10.0, 150.0)
+
+
+def _number(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _plot_ratios(path: Path, runs: Sequence[dict[str, Any]], title: str) -> None:
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    amps = [r["amplitude_hw_deg"] for r in runs]
+    ax.plot(amps, [_number(r["ratio_1s"]) for r in runs], "o-", label="Ψ̇(T0+1.00 s)/peak")
+    ax.plot(amps, [_number(r["ratio_175s"]) for r in runs], "s-", label="Ψ̇(T0+1.75 s)/peak")
+    ax.axhline(0.35, color="C0", ls="--", lw=0.8)
+    ax.axhline(0.20, color="C1", ls="--", lw=0.8)
+    ax.set(xlabel="Hand-wheel amplitude (deg)", ylabel="Yaw-rate ratio (-)", title=title)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def values_key(case: Case) -> str:
     return f"{case.params.environment.friction_coefficient:g}_{case.controller or 'none'}"
 
@@ -128,6 +259,18 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
                  lane_change),
     StandardTest("side_wind", "side-wind gust, steering fixed, 90 km/h", lambda q: 1,
                  side_wind),
+    StandardTest("sine_with_dwell", "FMVSS 126 / UN R140 sine with dwell, 80 km/h",
+                 lambda q: 2 + (3 if q else 26), sine_with_dwell),
+    StandardTest("iso7401_step", "ISO 7401 step steer, 80 km/h, 4 m/s²", lambda q: 2,
+                 iso7401_step),
+    StandardTest("iso7401_frequency", "ISO 7401 frequency response (0.1-3 Hz sweep), 80 km/h",
+                 lambda q: 2, iso7401_frequency),
+    StandardTest("iso4138", "ISO 4138 steady-state circular, constant speed 80 km/h",
+                 lambda q: 1, iso4138),  # (none on low μ: the estimate stays an upper bound)
+    StandardTest("iso3888_1", "ISO 3888-1 double lane change, closed loop: highest clean "
+                              "entry speed", lambda q: 11, _course("iso3888_1")),
+    StandardTest("iso3888_2", "ISO 3888-2 obstacle avoidance, closed loop: highest clean "
+                              "entry speed", lambda q: 11, _course("iso3888_2")),
 )}
 
 
@@ -141,6 +284,7 @@ class Progress:
 
     def step(self, label: str) -> None:
         self.done += 1
+        self.total = max(self.total, self.done)  # the count was an estimate
         elapsed = time.monotonic() - self.start
         eta = elapsed / self.done * (self.total - self.done)
         filled = round(20 * self.done / self.total)

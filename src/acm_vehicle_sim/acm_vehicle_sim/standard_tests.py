@@ -15,7 +15,7 @@ sine with dwell, throttle released at the start of steer), this one holds its sp
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -74,9 +74,11 @@ def ratio_of(params: VehicleParams) -> float:
 class Runner:
     """Runs manoeuvres on one vehicle, designing each controller once per (μ, speed)."""
 
-    def __init__(self, params: VehicleParams, *, plant: str = "simple") -> None:
+    def __init__(self, params: VehicleParams, *, plant: str = "simple",
+                 run: Callable[[RunConfig], RunResult] = simulate) -> None:
         self.params = params.with_overrides(speed=SPEED)
         self.plant = plant
+        self._run = run  # in-process, or through the graph (acm-sim report-card --graph)
         self._designs: dict[float, Design] = {}
 
     def at(self, mu: float) -> VehicleParams:
@@ -91,8 +93,8 @@ class Runner:
                 from yaw_controller.design import design as compute
                 self._designs[mu] = compute(params)
             design = self._designs[mu]
-        return simulate(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
-                                  controller=controller, design=design, plant=self.plant))
+        return self._run(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
+                                   controller=controller, design=design, plant=self.plant))
 
 
 def hand_wheel_at(result: RunResult, ay_level: float) -> float:
@@ -142,7 +144,7 @@ def swd_amplitudes(a_hw: float) -> list[float]:
 
 def sine_with_dwell(runner: Runner, *, controllers: Iterable[str | None] = (None,),
                     mus: Sequence[float] = SWD_MUS, directions: Sequence[float] = (1.0,),
-                    a_deg: float | None = None) -> dict[str, Any]:
+                    a_deg: float | None = None, quick: bool = False) -> dict[str, Any]:
     """FMVSS 126 S7.9 per controller: A from its slowly increasing steer on μ ``mus[0]``
     (``a_deg`` given: that A for all), then the sine-with-dwell series on each μ."""
     ratio = ratio_of(runner.params)
@@ -158,7 +160,11 @@ def sine_with_dwell(runner: Runner, *, controllers: Iterable[str | None] = (None
             slowly_increasing_steer(runner, mu=mus[0], controller=controller)["a_deg"]))
         for mu in mus:
             runs = []
-            for amplitude in swd_amplitudes(a):
+            amplitudes = swd_amplitudes(a)
+            if quick:  # the first, the middle and the last amplitude
+                amplitudes = sorted({amplitudes[0], amplitudes[len(amplitudes) // 2],
+                                     amplitudes[-1]})
+            for amplitude in amplitudes:
                 for direction in directions:
                     m = SineWithDwell(amplitude=amplitude / ratio, direction=direction)
                     verdict = swd.evaluate_result(runner.run(m, mu=mu, controller=controller),
