@@ -29,6 +29,19 @@ def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> Quat:
 
 
 @kernel
+def euler_to_matrix(roll: float, pitch: float, yaw: float) -> Mat3:
+    """R(Φ, Θ, Ψ) = Rz(Ψ) · Ry(Θ) · Rx(Φ), body to earth."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    return (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+
+
+@kernel
 def quaternion_to_matrix(q: Quat) -> Mat3:
     """Body-to-earth rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = q

@@ -32,7 +32,7 @@ from .aero import W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswin
 from .chassis import N_STATES, corner_inputs
 from .corners import CORNERS, corner_geometry
 from .exchange import ChassisState, WheelState
-from .geometry import Vec3
+from .geometry import Vec3, euler_to_matrix
 from .jit import kernel
 from .params import Multibody, ParameterError, VehicleParams, check_multibody
 from .plant import DivergenceError
@@ -207,12 +207,7 @@ def applied_forces(geo: Array, veh: Array, qpos: Array, qvel: Array, loads: Arra
     """
     yaw, pitch, roll = qpos[Q_YAW], qpos[Q_PITCH], qpos[Q_ROLL]
     cy, sy = math.cos(yaw), math.sin(yaw)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cr, sr = math.cos(roll), math.sin(roll)
-    # Body-to-earth R = Rz(Ψ) Ry(Θ) Rx(Φ).
-    r00, r01, r02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    r10, r11, r12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    r20, r21, r22 = -sp, cp * sr, cp * cr
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = euler_to_matrix(roll, pitch, yaw)
     # Joint axes in the earth frame (the hinges turn about the vehicle's CG).
     ay = (0.0, 0.0, 1.0)
     ap = (-sy, cy, 0.0)
@@ -312,10 +307,10 @@ def body_point_force(qpos: Array, arm: float, height: float, side: float,
     yaw, pitch, roll = qpos[Q_YAW], qpos[Q_PITCH], qpos[Q_ROLL]
     cy, sy = math.cos(yaw), math.sin(yaw)
     cp, sp = math.cos(pitch), math.sin(pitch)
-    cr, sr = math.cos(roll), math.sin(roll)
-    px = cy * cp * arm + (cy * sp * cr + sy * sr) * height
-    py = sy * cp * arm + (sy * sp * cr - cy * sr) * height
-    pz = -sp * arm + cp * cr * height
+    (r00, _, r02), (r10, _, r12), (r20, _, r22) = euler_to_matrix(roll, pitch, yaw)
+    px = r00 * arm + r02 * height
+    py = r10 * arm + r12 * height
+    pz = r20 * arm + r22 * height
     fx, fy = -side * sy, side * cy
     qfrc[Q_X] += fx
     qfrc[Q_Y] += fy
@@ -330,12 +325,9 @@ def body_state(veh: Array, qpos: Array, qvel: Array, out: Array) -> None:
     """The 12 body states of the simple plant's layout (X, Y, Z, Φ, Θ, Ψ, body-frame v, ω)
     and the joint states (travel, travel rate per corner) into ``out`` (12 + 8)."""
     yaw, pitch, roll = qpos[Q_YAW], qpos[Q_PITCH], qpos[Q_ROLL]
-    cy, sy = math.cos(yaw), math.sin(yaw)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cr, sr = math.cos(roll), math.sin(roll)
-    r00, r01, r02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    r10, r11, r12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    r20, r21, r22 = -sp, cp * sr, cp * cr
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = euler_to_matrix(roll, pitch, yaw)
     out[0], out[1], out[2] = qpos[Q_X], qpos[Q_Y], veh[V_CG_HEIGHT] + qpos[Q_Z]
     out[3], out[4], out[5] = roll, pitch, yaw
     vx_e, vy_e, vz_e = qvel[Q_X], qvel[Q_Y], qvel[Q_Z]

@@ -174,27 +174,14 @@ def simulate(config: RunConfig) -> RunResult:
     closed-loop manoeuvre (its driver steers from the state)."""
     if config.plant != "simple" or is_closed_loop(config.manoeuvre):
         return simulate_cores(config)
-    params = config.params
     controllers = make_controllers(config)
     start = time.perf_counter()
     pack = vehicle(config, controllers)
     series, control = engine.run(Batch.stack([pack]))
     series, control = series[0], control[0]
     active = control[:, 0] >= 0
-    return RunResult(
-        series=series,
-        digest=series_digest(series),
-        wall_time_s=time.perf_counter() - start,
-        scenario=spec(config.manoeuvre),
-        mode="inprocess",
-        params=params,
-        mu=params.environment.friction_coefficient,
-        speed=params.simulation.speed,
-        rate_hz=params.simulation.exchange_rate,
-        controller=config.controller,
-        front=pack.front,
-        control=np.column_stack([series[active, 0], control[active]]),
-    )
+    return _result(config, series, series_digest(series), start, pack.front,
+                   np.column_stack([series[active, 0], control[active]]))
 
 
 def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunResult:
@@ -260,9 +247,17 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
             for c in corners[2:]:
                 c.set_command(command.rear_command, k)
         chassis.advance(reports)
+    return _result(config, chassis.series(), chassis.digest, start, front,
+                   np.array(rows).reshape(-1, 6))
+
+
+def _result(config: RunConfig, series: np.ndarray, digest: str, start: float,
+            front: np.ndarray, control: np.ndarray) -> RunResult:
+    """The in-process run's result (``start``: its perf_counter at the beginning)."""
+    params = config.params
     return RunResult(
-        series=chassis.series(),
-        digest=chassis.digest,
+        series=series,
+        digest=digest,
         wall_time_s=time.perf_counter() - start,
         scenario=spec(config.manoeuvre),
         mode="inprocess",
@@ -273,5 +268,5 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         controller=config.controller,
         plant=config.plant,
         front=front,
-        control=np.array(rows).reshape(-1, 6),
+        control=control,
     )
