@@ -18,7 +18,8 @@ import numpy as np
 from acm_vehicle_model.plant import DIVERGED
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
-from driver_scenarios.closed_loop import is_closed_loop
+from acm_vehicle_model.series import STATES
+from driver_scenarios.closed_loop import closed_loop_driver, front_from_states
 from driver_scenarios.manoeuvres import spec
 
 from .inprocess import RunConfig
@@ -169,16 +170,20 @@ def run_graph(options: RunOptions,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
                      controller=config.controller, plant=config.plant,
-                     front=_front_commands(config, bag), events=script.log, rear_commands=rear,
+                     front=_front_commands(config, data["series"], bag), events=script.log, rear_commands=rear,
                      bag=bag, fallbacks=fallbacks)
 
 
-def _front_commands(config: RunConfig, bag: Path | None) -> np.ndarray:
+def _front_commands(config: RunConfig, series: np.ndarray, bag: Path | None) -> np.ndarray:
     """The driver's δf per step: precomputed for an open-loop manoeuvre; a closed-loop one's
-    (steered from the state) as recorded on /driver/front_steer_cmd (NaN without a bag)."""
+    (steered from the state) as recorded on /driver/front_steer_cmd, or without a bag as its
+    driver answers the recorded states (the same bits: a test)."""
     front = config.front_commands()
-    if bag is None or not is_closed_loop(config.manoeuvre):
+    driver = closed_loop_driver(config.manoeuvre, config.params)
+    if driver is None:
         return front
+    if bag is None:
+        return front_from_states(driver, series[:, STATES])
     from bag_tools.bag_reader import read_messages, stamp_ns  # rosbags, only when recorded
 
     dt_ns = config.params.simulation.dt_ns

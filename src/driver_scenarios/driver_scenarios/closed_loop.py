@@ -13,6 +13,11 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+import numpy.typing as npt
+
+from acm_vehicle_model.chassis import corner_inputs
+from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.params import VehicleParams, check_dimensions
 
 from .courses import Course, Footprint, built_in, load_course
@@ -57,3 +62,11 @@ def is_closed_loop(manoeuvre: object) -> bool:
 def closed_loop_driver(manoeuvre: object, params: VehicleParams) -> PathDriver | None:
     """The driver of a closed-loop manoeuvre; None for an open-loop one."""
     return manoeuvre.driver(params) if isinstance(manoeuvre, ClosedLoop) else None
+
+
+def front_from_states(driver: PathDriver, states: npt.NDArray[np.float64]) -> np.ndarray:
+    """δf per step that ``driver`` answers to the body states (steps, 12) of a run: the
+    odometry the driver node decodes is ``corner_inputs`` of the state, so these are the
+    bits it published (a graph run without a bag recovers its δf from its series)."""
+    return np.array([driver.steer(ChassisState(k, *corner_inputs(x)))
+                     for k, x in enumerate(np.asarray(states, dtype=np.float64))])
