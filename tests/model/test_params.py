@@ -86,3 +86,31 @@ def test_overrides_are_validated() -> None:
         p.with_overrides(mu=-0.1)
     with pytest.raises(vp.ParameterError, match=r"simulation\.speed"):
         p.with_overrides(speed=0.0)
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "fragment"),
+    [
+        ("dimensions.length", 4.8, "dimensions.length: 4.8 m is not the wheelbase (2.763 m) plus "
+                                   "the overhangs (0.927 + 1.02 m) = 4.71 m"),
+        ("dimensions.width", 1.5, "dimensions.width: 1.5 m is narrower than the front track"),
+        ("dimensions.gross_vehicle_weight_rating", 1400.0,
+         "dimensions.gross_vehicle_weight_rating: 1400 kg is below the body's mass (1450 kg)"),
+    ],
+)
+def test_the_footprint_is_checked_against_the_body(path: str, value: float,
+                                                   fragment: str) -> None:
+    """Only what needs the footprint (courses, sine with dwell) checks it, naming the field."""
+    p = vp.parse(edit(path, value))
+    with pytest.raises(vp.ParameterError) as info:
+        vp.check_dimensions(p)
+    assert fragment in str(info.value)
+
+
+def test_a_vehicle_without_dimensions_runs_but_has_no_footprint() -> None:
+    doc = document()
+    del doc["dimensions"]
+    p = vp.parse(doc)
+    assert p.dimensions is None
+    with pytest.raises(vp.ParameterError, match=r"dimensions: missing section .*gross_vehicle"):
+        vp.check_dimensions(p)

@@ -312,3 +312,16 @@ def test_the_sine_with_dwell_procedure(runner: st.Runner) -> None:
     assert dry["first_failure_hw_deg"] == pytest.approx(4.0 * a)
     assert wet["first_failure_hw_deg"] == pytest.approx(1.5 * a)
     assert not dry["passed"] and not wet["passed"]
+
+
+@pytest.mark.parametrize(("gvwr", "limit"), [(2100.0, 1.83), (3500.0, 1.83), (3500.1, 1.52)])
+def test_the_displacement_limit_follows_the_gvwr(gvwr: float, limit: float) -> None:
+    """S5.3.1/S5.3.2: 1.83 m up to 3 500 kg GVWR, 1.52 m above; D = 1.60 m passes only the
+    heavy vehicle's criterion."""
+    amplitude_hw = 0.1 * RATIO
+    case = swd_case(0.1, 0.05, 1.60)
+    v = swd.evaluate(case["t"], case["steer"], case["r"], case["x"], case["y"], case["yaw"],
+                     ratio=RATIO, max_rate=MAX_RATE, a_hw=amplitude_hw / 5.0, t0=2.93,
+                     gvwr=gvwr)
+    assert v.displacement_limit_m == limit
+    assert v.responsiveness is (limit == 1.52)

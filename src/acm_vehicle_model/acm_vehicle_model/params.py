@@ -109,6 +109,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "length": Spec("m", 1.0, 30.0),
         "front_overhang": Spec("m", 0.0, 5.0, lo_inclusive=True),
         "rear_overhang": Spec("m", 0.0, 10.0, lo_inclusive=True),
+        "gross_vehicle_weight_rating": Spec("kg", 100.0, 100000.0),
     },
     "steering": {
         "ratio": Spec("1", 1.0, 100.0),
@@ -219,12 +220,14 @@ class Multibody:
 @dataclass(frozen=True)
 class Dimensions:
     """The body's footprint: overall width and length, overhangs ahead of the front axle and
-    behind the rear axle (wheelbase + overhangs = length, checked)."""
+    behind the rear axle (wheelbase + overhangs = length, checked); and the gross vehicle
+    weight rating, which picks the sine with dwell's displacement limit (≥ the mass, checked)."""
 
     width: float
     length: float
     front_overhang: float
     rear_overhang: float
+    gross_vehicle_weight_rating: float
 
 
 @dataclass(frozen=True)
@@ -391,7 +394,8 @@ def check_dimensions(params: VehicleParams) -> Dimensions:
     dims = params.dimensions
     if dims is None:
         raise ParameterError("dimensions: missing section (width, length, front_overhang, "
-                             "rear_overhang; the packaged vehicle.yaml has one to copy)")
+                             "rear_overhang, gross_vehicle_weight_rating; the packaged "
+                             "vehicle.yaml has one to copy)")
     b = params.body
     overall = b.wheelbase + dims.front_overhang + dims.rear_overhang
     if abs(overall - dims.length) > 1e-3:
@@ -404,6 +408,10 @@ def check_dimensions(params: VehicleParams) -> Dimensions:
             raise ParameterError(
                 f"dimensions.width: {dims.width:g} m is narrower than the {side} track "
                 f"({2.0 * half:g} m)")
+    if dims.gross_vehicle_weight_rating < b.mass:
+        raise ParameterError(
+            f"dimensions.gross_vehicle_weight_rating: {dims.gross_vehicle_weight_rating:g} kg "
+            f"is below the body's mass ({b.mass:g} kg)")
     return dims
 
 

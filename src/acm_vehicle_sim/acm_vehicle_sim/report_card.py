@@ -142,7 +142,8 @@ def sine_with_dwell(case: Case, run: Runner) -> Verdict:
     _plot_ratios(figure, runs, f"sine with dwell, {case.label}")
     return _verdict("sine_with_dwell", case, bool(series["passed"]), values,
                     thresholds={"ratio_1s_max": "≤ 0.35", "ratio_175s_max": "≤ 0.20",
-                                "displacement_min_m": "≥ 1.83 (amplitudes ≥ 5·A)"},
+                                "displacement_min_m": f"≥ {runs[0]['displacement_limit_m']:.2f} "
+                                                      "(amplitudes ≥ 5·A)"},
                     notes=notes, figures=[str(figure)])
 
 

@@ -53,6 +53,7 @@ dimensions:
   length: {value: 4.710, unit: m, source: "V70 (2000-2007) overall length 4710 mm (Volvo data)"}
   front_overhang: {value: 0.927, unit: m, source: "assumption: 0.927 m ahead of the front axle, the rest of length minus wheelbase behind the rear"}
   rear_overhang: {value: 1.020, unit: m, source: "length 4.710 m minus wheelbase 2.763 m minus front_overhang"}
+  gross_vehicle_weight_rating: {value: 2100.0, unit: kg, source: "assumption: V70 (2000-2007) maximum permitted total weight about 2 100 kg (kerb mass 1 460 kg plus about 600 kg of payload); only its side of 3 500 kg matters (FMVSS 126 S5.3.1)"}
 steering:
   ratio: {value: 15.5, unit: "1", source: "assumption: overall steering ratio of a Volvo P2-platform car with speed-sensitive power steering, typically 15-16:1"}
 aerodynamics:

@@ -13,7 +13,7 @@ steer (the first sample after the dwell's last quarter where the steer is back a
 - lateral displacement 1.07 s after the beginning of steer (BOS: the first time |δ_hw|
   reaches 5°), of the CG relative to its straight path at BOS (origin the CG at BOS, axis the
   heading ψ(BOS)): D = s·(−sin ψ_B·(X − X_B) + cos ψ_B·(Y − Y_B)) ≥ 1.83 m for a vehicle of
-  GVWR ≤ 3 500 kg (S5.3.1), required for amplitudes ≥ 5·A (A: the hand-wheel angle at 0.3 g
+  GVWR ≤ 3 500 kg (S5.3.1), ≥ 1.52 m above (S5.3.2; the GVWR from the vehicle file), required for amplitudes ≥ 5·A (A: the hand-wheel angle at 0.3 g
   of the slowly increasing steer), the standard's S5.3;
 - ``rate_limited``: the commanded road-wheel rate exceeds the front actuator's max_rate
   (the standard's steering robot reaches 270° of hand-wheel at 0.7 Hz, ≈ 1 190 °/s; the ACM
@@ -31,13 +31,16 @@ from typing import Any
 
 import numpy as np
 
+from ..params import check_dimensions
 from ..results import RunResult
 from .signals import Array, first_crossing, front_steer, peak_rate, steering_ratio
 
 RATIO_LIMIT_1S = 0.35  # S5.2.1: ψ̇(T0 + 1.00 s) / ψ̇_peak
 RATIO_LIMIT_175S = 0.20  # S5.2.2: ψ̇(T0 + 1.75 s) / ψ̇_peak
 RATIO_TIMES = (1.00, 1.75)  # s after T0
-DISPLACEMENT_LIMIT = 1.83  # m, S5.3.1: GVWR ≤ 3 500 kg (1.52 m above)
+DISPLACEMENT_LIMIT = 1.83  # m, S5.3.1: GVWR ≤ 3 500 kg
+DISPLACEMENT_LIMIT_HEAVY = 1.52  # m, S5.3.2: GVWR > 3 500 kg
+HEAVY_GVWR = 3500.0  # kg
 DISPLACEMENT_TIME = 1.07  # s after BOS
 BOS_ANGLE = math.radians(5.0)  # hand-wheel: the beginning of steer
 DISPLACEMENT_FROM = 5.0  # × A: the amplitudes the responsiveness criterion applies to
@@ -81,6 +84,11 @@ class SineWithDwellVerdict:
                 "responsiveness": self.responsiveness, "passed": self.passed}
 
 
+def displacement_limit(gvwr: float) -> float:
+    """The responsiveness criterion's lateral displacement [m] for a GVWR [kg]."""
+    return DISPLACEMENT_LIMIT if gvwr <= HEAVY_GVWR else DISPLACEMENT_LIMIT_HEAVY
+
+
 def end_of_steer(t: Array, steer: Array) -> float:
     """T0: the first sample after the last nonzero steer (NaN if the steer never ends)."""
     nonzero = np.nonzero(steer != 0.0)[0]
@@ -104,12 +112,12 @@ def yaw_rate_peak(t: Array, steer: Array, r: Array, direction: float) -> float:
 
 def evaluate(t: Array, steer: Array, r: Array, x: Array, y: Array, yaw: Array, *,
              ratio: float, max_rate: float, a_hw: float | None = None,
-             t0: float | None = None) -> SineWithDwellVerdict:
+             t0: float | None = None, gvwr: float = HEAVY_GVWR) -> SineWithDwellVerdict:
     """The verdict of one sine-with-dwell run from its columns: ``steer`` the road-wheel
     steer [rad] per sample (hand-wheel = · ``ratio``), ``r`` [rad/s], ``x``, ``y`` [m] and
     ``yaw`` [rad] of the CG; ``max_rate`` the front actuator's [rad/s], ``a_hw`` the
     hand-wheel angle A [rad] at 0.3 g (None: no responsiveness criterion), ``t0`` the end of
-    steer (None: from ``steer``)."""
+    steer (None: from ``steer``), ``gvwr`` [kg] the vehicle's (``displacement_limit``)."""
     hand = steer * ratio
     k = int(np.argmax(np.abs(hand)))
     amplitude = float(abs(hand[k]))
@@ -143,12 +151,15 @@ def evaluate(t: Array, steer: Array, r: Array, x: Array, y: Array, yaw: Array, *
         steer_rate_peak_deg_s=math.degrees(rate),
         max_rate_deg_s=math.degrees(max_rate),
         rate_limited=rate > max_rate * (1.0 + 1e-9),
+        displacement_limit_m=displacement_limit(gvwr),
     )
 
 
 def evaluate_result(result: RunResult, a_hw: float | None = None) -> SineWithDwellVerdict:
-    """``evaluate`` on a run (in-process, graph or bag): the driver's command as the steer."""
+    """``evaluate`` on a run (in-process, graph or bag): the driver's command as the steer,
+    the GVWR from the run's vehicle file."""
     col = result.column
+    gvwr = check_dimensions(result.params).gross_vehicle_weight_rating
     return evaluate(col("t"), front_steer(result), col("r"), col("X"), col("Y"), col("yaw"),
                     ratio=steering_ratio(result),
-                    max_rate=result.params.actuator_front.max_rate, a_hw=a_hw)
+                    max_rate=result.params.actuator_front.max_rate, a_hw=a_hw, gvwr=gvwr)
