@@ -170,8 +170,8 @@ def run_graph(options: RunOptions,
                      speed=config.params.simulation.speed,
                      rate_hz=config.params.simulation.exchange_rate,
                      controller=config.controller, plant=config.plant,
-                     front=_front_commands(config, data["series"], bag), events=script.log, rear_commands=rear,
-                     bag=bag, fallbacks=fallbacks)
+                     front=_front_commands(config, data["series"], bag), events=script.log,
+                     rear_commands=rear, bag=bag, fallbacks=fallbacks)
 
 
 def _front_commands(config: RunConfig, series: np.ndarray, bag: Path | None) -> np.ndarray:

@@ -13,8 +13,9 @@ steer (the first sample after the dwell's last quarter where the steer is back a
 - lateral displacement 1.07 s after the beginning of steer (BOS: the first time |δ_hw|
   reaches 5°), of the CG relative to its straight path at BOS (origin the CG at BOS, axis the
   heading ψ(BOS)): D = s·(−sin ψ_B·(X − X_B) + cos ψ_B·(Y − Y_B)) ≥ 1.83 m for a vehicle of
-  GVWR ≤ 3 500 kg (S5.3.1), ≥ 1.52 m above (S5.3.2; the GVWR from the vehicle file), required for amplitudes ≥ 5·A (A: the hand-wheel angle at 0.3 g
-  of the slowly increasing steer), the standard's S5.3;
+  GVWR ≤ 3 500 kg (S5.3.1), ≥ 1.52 m above (S5.3.2; the GVWR from the vehicle file),
+  required for amplitudes ≥ 5·A (A: the hand-wheel angle at 0.3 g of the slowly increasing
+  steer), the standard's S5.3;
 - ``rate_limited``: the commanded road-wheel rate exceeds the front actuator's max_rate
   (the standard's steering robot reaches 270° of hand-wheel at 0.7 Hz, ≈ 1 190 °/s; the ACM
   actuator 40 °/s road-wheel): then the car did not get the standard's input, and the verdict
