@@ -23,6 +23,7 @@ from driver_scenarios.courses import (
     cones_hit,
     iso3888_1,
     iso3888_2,
+    load_course,
     parse_course,
 )
 from driver_scenarios.path_driver import PathDriver, load_driver, parse_driver
@@ -173,3 +174,26 @@ def test_cli_bad_input_one_line_exit_2(argv: list[str], named: str, tmp_path: Pa
 def test_footprint_of_the_v70() -> None:
     fp = footprint(load())
     assert fp.front + fp.rear == pytest.approx(4.710, abs=1e-3) and fp.half_width == 0.902
+
+
+@pytest.mark.parametrize("loader", [load_course, load_driver])
+@pytest.mark.parametrize(("content", "named"), [
+    (None, "cannot read"),
+    (b"gates: [unclosed\n", "not valid YAML"),
+    (b"\xff\xfe centre_line", "not a UTF-8 text file"),
+    (b"[" * 100_000, "nested too deeply"),
+    (b"#" * 1_000_001, "1000001 bytes"),
+])
+def test_course_and_driver_files_are_read_like_the_vehicle_file(
+        loader: object, content: bytes | None, named: str, tmp_path: Path) -> None:
+    """One reader (``params.read_yaml``) for every parameter file: one line naming the file,
+    what it is and why."""
+    f = tmp_path / "file.yaml"
+    if content is not None:
+        f.write_bytes(content)
+    with pytest.raises(ParameterError) as info:
+        loader(f)  # type: ignore[operator]
+    what = "course file" if loader is load_course else "driver file"
+    message = str(info.value)
+    assert message.startswith(f"{f}: ") and named in message and what in message
+    assert "\n" not in message

@@ -458,27 +458,30 @@ def check_multibody(params: VehicleParams) -> Multibody:
 MAX_FILE_BYTES = 1_000_000  # a vehicle file is a few kB; refuse anything absurd up front
 
 
+def read_yaml(file: Path, what: str = "vehicle parameter file") -> object:
+    """The parsed YAML document of ``file``, a ``what`` (named in every refusal): at most
+    MAX_FILE_BYTES, UTF-8, valid YAML, not nested absurdly — else one-line ParameterError.
+    Every parameter file of the project (vehicle, course, driver) is read through here."""
+    try:
+        if file.stat().st_size > MAX_FILE_BYTES:
+            raise ParameterError(f"{file}: {file.stat().st_size} bytes; a {what} is at most "
+                                 f"{MAX_FILE_BYTES} bytes")
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{file}: cannot read {what} ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{file}: not a UTF-8 text file (byte {exc.start}: "
+                             f"{exc.reason}); a {what} is YAML") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        reason = " ".join(str(exc).split())  # one line: PyYAML's has a caret drawing
+        raise ParameterError(f"{file}: {what} is not valid YAML ({reason})") from None
+    except RecursionError:
+        raise ParameterError(f"{file}: nested too deeply to be a {what}") from None
+
+
 def load(path: str | Path | None = None) -> VehicleParams:
     """Load and validate a vehicle parameter file (default: the packaged V70-like car)."""
     file = Path(path) if path is not None else DEFAULT_VEHICLE_FILE
-    try:
-        if file.stat().st_size > MAX_FILE_BYTES:
-            raise ParameterError(f"{file}: {file.stat().st_size} bytes; a vehicle parameter "
-                                 f"file is at most {MAX_FILE_BYTES} bytes")
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(
-            f"{file}: cannot read vehicle parameter file ({exc.strerror})"
-        ) from None
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{file}: not a UTF-8 text file (byte {exc.start}: "
-                             f"{exc.reason}); a vehicle file is YAML") from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        reason = " ".join(str(exc).split())  # one line: PyYAML's has a caret drawing
-        raise ParameterError(f"{file}: not valid YAML ({reason})") from None
-    except RecursionError:
-        raise ParameterError(f"{file}: nested too deeply to be a vehicle file "
-                             "(sections of {value, unit, source} entries)") from None
-    return parse(document, origin=str(file))
+    return parse(read_yaml(file), origin=str(file))

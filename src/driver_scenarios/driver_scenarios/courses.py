@@ -20,10 +20,9 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
 from acm_vehicle_model.jit import kernel
-from acm_vehicle_model.params import ParameterError
+from acm_vehicle_model.params import ParameterError, read_yaml
 
 CONE_RADIUS = 0.1  # [m] default base radius of a cone (a 0.2 m base footprint)
 START_X = 10.0  # [m] the first gate's entry ahead of the CG's start for the built-ins
@@ -179,13 +178,7 @@ def parse_course(document: object, origin: str = "<course>") -> Course:
 
 def load_course(path: str | Path) -> Course:
     file = Path(path)
-    try:
-        document = yaml.safe_load(file.read_text())
-    except OSError as exc:
-        raise ParameterError(f"course file {file}: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"course file {file}: not valid YAML ({exc})") from None
-    return parse_course(document, str(file))
+    return parse_course(read_yaml(file, "course file"), str(file))
 
 
 def _number(value: object, where: str) -> float:

@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
 from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.jit import kernel
-from acm_vehicle_model.params import ParameterError, Spec
+from acm_vehicle_model.params import ParameterError, Spec, read_yaml
 
 DEFAULT_DRIVER_FILE = Path(__file__).parent / "data" / "driver.yaml"
 
@@ -74,13 +73,7 @@ def parse_driver(document: object, origin: str = "<driver parameters>") -> Drive
 def load_driver(path: str | Path | None = None) -> DriverParams:
     """The driver parameters of ``path`` (default: the packaged driver.yaml)."""
     file = Path(path) if path else DEFAULT_DRIVER_FILE
-    try:
-        document = yaml.safe_load(file.read_text())
-    except OSError as exc:
-        raise ParameterError(f"driver file {file}: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"driver file {file}: not valid YAML ({exc})") from None
-    return parse_driver(document, str(file))
+    return parse_driver(read_yaml(file, "driver file"), str(file))
 
 
 def yaw_of(orientation: tuple[float, float, float, float]) -> float:
