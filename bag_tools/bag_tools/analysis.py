@@ -32,6 +32,7 @@ from acm_vehicle_model.reference_model import desired_yaw_rate, reference_for
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import COL, COLUMNS
 from driver_scenarios import manoeuvres
+from driver_scenarios.closed_loop import is_closed_loop
 
 from .bag_reader import BagError, custom_data, read_messages, stamp_ns, topic_names
 from .topics import CONTROLLER_NODES
@@ -213,7 +214,11 @@ def run_result(run: BagRun) -> RunResult:
         manoeuvre = manoeuvres.get(run.scenario)
     except ValueError as exc:
         raise BagError(f"{run.path}: {exc}") from None
-    front = np.array([manoeuvre.front_steer(t) for t in data[:, COL["t"]].tolist()])
+    if is_closed_loop(manoeuvre):  # its driver steered from the state: as it published
+        front = (run.signals[FRONT_CMD].at(run.steps(), 0) if FRONT_CMD in run.signals
+                 else np.full(len(data), math.nan))
+    else:
+        front = np.array([manoeuvre.front_steer(t) for t in data[:, COL["t"]].tolist()])
     return RunResult(series=data, digest="", wall_time_s=wall, scenario=run.scenario,
                      mode="bag", params=p, mu=p.environment.friction_coefficient,
                      speed=p.simulation.speed, rate_hz=p.simulation.exchange_rate,

@@ -75,7 +75,17 @@ def test_a_crosswind_needs_the_aerodynamics_section() -> None:
         aero.crosswind_params(bare, aero.Crosswind(10.0, 0.0, 10.0))
 
 
-@pytest.mark.parametrize("text", ["side_wind:wind_speed=100", "side_wind:length=0"])
+@pytest.mark.parametrize("text", ["side_wind:wind_speed=100", "side_wind:length=0",
+                                  "side_wind_driven:wind_speed=-61", "side_wind_driven:start=-1"])
 def test_an_impossible_gust_is_refused(text: str) -> None:
-    with pytest.raises(ValueError, match=r"^scenario side_wind: "):
+    with pytest.raises(ValueError, match=rf"^scenario {text.partition(':')[0]}: "):
         manoeuvres.get(text)
+
+
+def test_the_driven_gust_is_the_fixed_one_with_a_driver() -> None:
+    """Same wind section; the driver steers against it, so the car drifts less."""
+    fixed, driven = manoeuvres.get("side_wind"), manoeuvres.get("side_wind_driven")
+    assert manoeuvres.crosswind(fixed) == manoeuvres.crosswind(driven)
+    runs = [simulate(RunConfig(PARAMS, m, m.duration)) for m in (fixed, driven)]
+    drift = [abs(r.column("Y")[-1]) for r in runs]
+    assert drift[1] < 0.1 * drift[0]

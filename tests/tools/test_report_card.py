@@ -45,8 +45,9 @@ def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> No
                            "--quick", "--json", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300, check=True)
     verdicts = {v["test"]: v for v in json.loads(proc.stdout)["verdicts"]}
-    assert set(verdicts) == {"lane_change", "side_wind", "sine_with_dwell", "iso7401_step",
-                             "iso7401_frequency", "iso4138", "iso3888_1", "iso3888_2"}
+    assert set(verdicts) == {"lane_change", "side_wind", "side_wind_driven", "sine_with_dwell",
+                             "iso7401_step", "iso7401_frequency", "iso4138", "iso3888_1",
+                             "iso3888_2"}
     swd = verdicts["sine_with_dwell"]
     assert isinstance(swd["passed"], bool) and swd["values"]["amplitudes"] == 3.0
     assert 15.0 < swd["values"]["a_hw_deg"] < 25.0
@@ -54,4 +55,14 @@ def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> No
     assert 0.0 < verdicts["iso4138"]["values"]["understeer_gradient_deg_g"] < 2.0
     for course in ("iso3888_1", "iso3888_2"):
         assert 30.0 < verdicts[course]["values"]["max_speed_kmh"] < 100.0
-    assert "FMVSS 126" in (tmp_path / "report.md").read_text()
+    # the driver holds the lane the fixed steering leaves: less drift, the same gust
+    driven, fixed = verdicts["side_wind_driven"]["values"], verdicts["side_wind"]["values"]
+    assert abs(driven["lateral_drift_m"]) < 0.5 * abs(fixed["lateral_drift_m"])
+    assert driven["front_steer_peak_deg"] > 0.01 and fixed["front_steer_peak_deg"] == 0.0
+    text = (tmp_path / "report.md").read_text()
+    assert "FMVSS 126" in text
+    # the figures: sine-with-dwell ratios, step response, each course with its paths, gusts
+    for test in ("sine_with_dwell", "iso7401_step", "iso3888_1", "iso3888_2", "side_wind",
+                 "side_wind_driven"):
+        figure = tmp_path / f"{test}_simple_mu0.9_p.png"
+        assert figure.stat().st_size > 10_000 and f"]({figure.name})" in text, test

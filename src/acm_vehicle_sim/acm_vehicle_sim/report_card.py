@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -26,7 +27,10 @@ import matplotlib.pyplot as plt
 from acm_vehicle_model import metrics
 from acm_vehicle_model.params import VehicleParams, load
 from acm_vehicle_model.results import RunResult
+from acm_vehicle_model.standards import step_response as iso7401
+from acm_vehicle_model.standards.signals import front_steer, lateral_acceleration
 from driver_scenarios import manoeuvres
+from driver_scenarios.closed_loop import ClosedLoop
 
 from . import course_runs, standard_tests
 from .inprocess import RunConfig, simulate
@@ -78,23 +82,29 @@ def _verdict(test: str, case: Case, passed: bool | None, values: dict[str, float
                    case.controller or "none", passed, values, **extra)
 
 
-def side_wind(case: Case, run: Runner) -> Verdict:
-    """Values only (no standard sets thresholds here): docs/side_wind.md."""
-    gust = manoeuvres.get("side_wind")
-    wind = manoeuvres.crosswind(gust)
-    assert wind is not None
-    result = run(RunConfig(case.params, gust, gust.duration, controller=case.controller,
-                           plant=case.plant))
-    x, y, r = result.column("X"), result.column("Y"), result.column("r")
-    values = {"yaw_rate_peak_deg_s": metrics.yaw_rate_peak_deg_s(r),
-              "lateral_drift_m": metrics.lateral_drift_m(x, y, wind.start,
-                                                         wind.start + wind.length),
-              "beta_peak_deg": metrics.beta_peak_deg(result.column("beta")),
-              "rear_steer_peak_deg": metrics.rear_steer_peak_deg(
-                  result.column("rl_steer_angle"), result.column("rr_steer_angle"))}
-    figure = case.out / f"side_wind_{case.plant}_mu{values_key(case)}.png"
-    _plot_yaw_rate(figure, result, f"side wind {wind.speed:g} m/s, {case.label}")
-    return _verdict("side_wind", case, None, values, figures=[str(figure)])
+def _gust(name: str) -> Callable[[Case, Runner], Verdict]:
+    """The side-wind gust ``name`` (steering fixed, or the closed-loop driver holding the lane):
+    values only (no standard sets thresholds here), docs/side_wind.md."""
+    def judge(case: Case, run: Runner) -> Verdict:
+        gust = manoeuvres.get(name)
+        wind = manoeuvres.crosswind(gust)
+        assert wind is not None
+        result = run(RunConfig(case.params, gust, gust.duration, controller=case.controller,
+                               plant=case.plant))
+        x, y, r, col = result.column("X"), result.column("Y"), result.column("r"), result.column
+        values = {"yaw_rate_peak_deg_s": metrics.yaw_rate_peak_deg_s(r),
+                  "lateral_drift_m": metrics.lateral_drift_m(x, y, wind.start,
+                                                             wind.start + wind.length),
+                  "lateral_deviation_max_m": float(np.max(np.abs(y))),
+                  "beta_peak_deg": metrics.beta_peak_deg(col("beta")),
+                  "front_steer_peak_deg": metrics.front_steer_peak_deg(
+                      col("fl_steer_angle"), col("fr_steer_angle")),
+                  "rear_steer_peak_deg": metrics.rear_steer_peak_deg(
+                      col("rl_steer_angle"), col("rr_steer_angle"))}
+        figure = case.out / f"{name}_{case.plant}_mu{values_key(case)}.png"
+        _plot_yaw_rate(figure, result, f"{name} {wind.speed:g} m/s, {case.label}")
+        return _verdict(name, case, None, values, figures=[str(figure)])
+    return judge
 
 
 def lane_change(case: Case, run: Runner) -> Verdict:
@@ -158,7 +168,18 @@ def _step_notes(case: Case) -> list[str]:
         f"steady-state level {level:.2f} m/s² (0.5·μ·g) instead of 4 m/s² on μ {_mu(case):g}"]
 
 
+def _recording(run: Runner) -> tuple[Runner, list[RunResult]]:
+    """``run`` that also keeps each result (a test's figure draws its last run)."""
+    kept: list[RunResult] = []
+
+    def recording(config: RunConfig) -> RunResult:
+        kept.append(run(config))
+        return kept[-1]
+    return recording, kept
+
+
 def iso7401_step(case: Case, run: Runner) -> Verdict:
+    run, kept = _recording(run)
     runner = _runner(case, run)
     amplitude = standard_tests.step_amplitude(runner, mu=_mu(case), ay=_step_level(case))
     out = standard_tests.iso7401_step(runner, mu=_mu(case), controller=case.controller,
@@ -169,7 +190,10 @@ def iso7401_step(case: Case, run: Runner) -> Verdict:
               "peak_response_time_s": _number(yaw["peak_response_time_s"]),
               "overshoot": _number(yaw["overshoot"]), "gain_1_s": _number(yaw["gain"]),
               "ay_response_time_s": _number(out["lateral_acceleration"]["response_time_s"])}
-    return _verdict("iso7401_step", case, None, values, notes=_step_notes(case))
+    figure = case.out / f"iso7401_step_{case.plant}_mu{values_key(case)}.png"
+    _plot_step(figure, kept[-1], f"ISO 7401 step steer, {case.label}")
+    return _verdict("iso7401_step", case, None, values, notes=_step_notes(case),
+                    figures=[str(figure)])
 
 
 def iso7401_frequency(case: Case, run: Runner) -> Verdict:
@@ -211,7 +235,9 @@ def _course(name: str) -> Callable[[Case, Runner], Verdict]:
         values = {"max_speed_kmh": _number(found.speed_kmh),
                   "peak_ay_at_max": best[0].peak_lateral_acceleration if best else math.nan,
                   "runs": float(len(found.runs))}
-        return _verdict(name, case, None, values, notes=[
+        figure = case.out / f"{name}_{case.plant}_mu{values_key(case)}.png"
+        _plot_course(figure, config, found, f"{name}, {case.label}")
+        return _verdict(name, case, None, values, figures=[str(figure)], notes=[
             f"entry speeds {COURSE_RANGE_KMH[0]:g}-{COURSE_RANGE_KMH[1]:g} km/h, bisection to "
             f"{course_runs.TOLERANCE_KMH:g} km/h; clean = no cone hit, no gate missed"])
     return judge
@@ -234,10 +260,7 @@ def _plot_ratios(path: Path, runs: Sequence[dict[str, Any]], title: str) -> None
     ax.set(xlabel="Hand-wheel amplitude (deg)", ylabel="Yaw-rate ratio (-)", title=title)
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def values_key(case: Case) -> str:
@@ -249,6 +272,62 @@ def _plot_yaw_rate(path: Path, result: RunResult, title: str) -> None:
     ax.plot(result.column("t"), [math.degrees(v) for v in result.column("r")])
     ax.set(xlabel="Time (s)", ylabel="Yaw rate (deg/s)", title=title)
     ax.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def _plot_step(path: Path, result: RunResult, title: str) -> None:
+    """Yaw rate and lateral acceleration over their steady states (ISO 7401's 90 % and the
+    peak marked), with the steer over its own."""
+    figures = iso7401.step_result(result)
+    t, steer = result.column("t"), front_steer(result)
+    ay = lateral_acceleration(t, result.column("vx"), result.column("vy"), result.column("r"))
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(t, steer / figures["yaw_rate"].steer_ss, color="0.5", lw=1, label="δf / δf,ss")
+    for (key, label), y in zip((("yaw_rate", "Ψ̇ / Ψ̇ss"),
+                                ("lateral_acceleration", "a_y / a_y,ss")),
+                               (result.column("r"), ay), strict=True):
+        f = figures[key]
+        line, = ax.plot(t, y / f.steady_state, label=label)
+        ax.plot([f.reference_time_s + f.response_time_s], [0.9], "o", color=line.get_color())
+        ax.plot([f.reference_time_s + f.peak_response_time_s], [f.peak / f.steady_state], "v",
+                color=line.get_color())
+    ax.axhline(0.9, color="k", ls=":", lw=0.8)
+    ax.axvline(figures["yaw_rate"].reference_time_s, color="k", ls=":", lw=0.8)
+    ax.set(xlabel="Time (s)", ylabel="Over steady state (-)", title=title,
+           xlim=(0.0, min(float(t[-1]), figures["yaw_rate"].reference_time_s + 3.0)))
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def _plot_course(path: Path, config: RunConfig, found: course_runs.MaxSpeed,
+                 title: str) -> None:
+    """The cones, the driver's centre line and the path of the CG at the highest clean speed
+    and at the lowest speed that hit a cone (the cones it hit in red)."""
+    assert isinstance(config.manoeuvre, ClosedLoop)
+    course = config.manoeuvre.layout(config.params)
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    shown = course.centre_line[:, 0] <= course.end_x + course_runs.RUN_OUT
+    ax.plot(*course.centre_line[shown].T, "--", color="0.6", lw=1, label="centre line")
+    ax.plot(*course.cones.T, "o", color="tab:orange", ms=4, label="cones")
+    clean = [r for r in found.runs if r.cones_hit == 0 and r.gates_missed == 0]
+    dirty = [r for r in found.runs if r.cones_hit or r.gates_missed]
+    for runs, pick, colour, style, what in ((dirty, min, "tab:red", "--", "hit"),
+                                            (clean, max, "tab:green", "-", "clean")):
+        if runs:
+            r = pick(runs, key=lambda m: m.speed_kmh)
+            ax.plot(r.path[:, 0], r.path[:, 1], style, color=colour, lw=1.2,
+                    label=f"{r.speed_kmh:.1f} km/h ({what}: {r.cones_hit} cones)")
+            if r.hit:
+                ax.plot(*course.cones[list(r.hit)].T, "x", color="tab:red", ms=7)
+    ax.set(xlabel="X (m)", ylabel="Y (m)", title=title,
+           xlim=(-5.0, course.end_x + course_runs.RUN_OUT))
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def _save(fig: Any, path: Path) -> None:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
@@ -259,7 +338,9 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
     StandardTest("lane_change", "thesis lane change, 90 km/h (open loop)", lambda q: 1,
                  lane_change),
     StandardTest("side_wind", "side-wind gust, steering fixed, 90 km/h", lambda q: 1,
-                 side_wind),
+                 _gust("side_wind")),
+    StandardTest("side_wind_driven", "side-wind gust, closed-loop driver holding the lane, "
+                                     "90 km/h", lambda q: 1, _gust("side_wind_driven")),
     StandardTest("sine_with_dwell", "FMVSS 126 / UN R140 sine with dwell, 80 km/h",
                  lambda q: 2 + (3 if q else 26), sine_with_dwell),
     StandardTest("iso7401_step", "ISO 7401 step steer, 80 km/h, 4 m/s²", lambda q: 2,

@@ -76,7 +76,14 @@ def iso3888_2(width: float, start: float = START_X) -> Course:
     return from_gates("iso3888_2", gates, CONE_RADIUS, length=61.0)
 
 
-BUILT_IN = {"iso3888_1": iso3888_1, "iso3888_2": iso3888_2}
+def straight(width: float, length: float = 5000.0) -> Course:
+    """A straight lane, no cones: the centre line y = 0 from behind the start to ``length``
+    ahead (``side_wind_driven``: the driver holds the lane through a gust)."""
+    return Course("straight", np.empty((0, 2)), np.array([[-10.0, 0.0], [length, 0.0]]),
+                  CONE_RADIUS)
+
+
+BUILT_IN = {"iso3888_1": iso3888_1, "iso3888_2": iso3888_2, "straight": straight}
 
 
 def check_gates(gates: Sequence[Gate], origin: str = "gates") -> None:

@@ -20,6 +20,7 @@ from ..closed_loop import ClosedLoop
 from .chirp import Chirp
 from .lane_change import LaneChange
 from .side_wind import SideWind
+from .side_wind_driven import SideWindDriven
 from .sine_with_dwell import SineWithDwell
 from .slowly_increasing_steer import SlowlyIncreasingSteer
 from .soak import RepeatedLaneChange
@@ -41,14 +42,16 @@ class Manoeuvre(Protocol):
 
 SCENARIOS: dict[str, Manoeuvre] = {
     m.name: m for m in (LaneChange(), StepSteer(), Straight(), RepeatedLaneChange(),
-                        SideWind(), SlowlyIncreasingSteer(), SineWithDwell(), Chirp(),
+                        SideWind(), SideWindDriven(), SlowlyIncreasingSteer(),
+                        SineWithDwell(), Chirp(),
                         ClosedLoop("iso3888_1", "iso3888_1", 9.0),
                         ClosedLoop("iso3888_2", "iso3888_2", 5.5))
 }
 
 
 def crosswind(manoeuvre: Manoeuvre) -> Crosswind | None:
-    """The wind section a manoeuvre drives through (``side_wind``), None for the others."""
+    """The wind section a manoeuvre drives through (``side_wind``, ``side_wind_driven``),
+    None for the others."""
     wind = getattr(manoeuvre, "crosswind", None)
     return wind if isinstance(wind, Crosswind) else None
 
@@ -101,4 +104,4 @@ def _numeric_fields(manoeuvre: Any) -> list[str]:
 
 
 __all__ = ["SCENARIOS", "LaneChange", "Manoeuvre", "RepeatedLaneChange", "SideWind",
-           "StepSteer", "Straight", "crosswind", "get", "spec"]
+           "SideWindDriven", "StepSteer", "Straight", "crosswind", "get", "spec"]

@@ -23,12 +23,7 @@ class SideWind:
     duration: float = 8.0
 
     def __post_init__(self) -> None:
-        if not (-60.0 <= self.wind_speed <= 60.0):
-            raise ValueError(f"scenario side_wind: wind_speed must be in [-60, 60] m/s, got "
-                             f"{self.wind_speed!r}")
-        if not (self.length > 0.0 and self.start >= 0.0):
-            raise ValueError("scenario side_wind: start must be >= 0 m and length > 0 m, got "
-                             f"start={self.start!r}, length={self.length!r}")
+        check_wind(self.name, self.wind_speed, self.start, self.length)
 
     @property
     def crosswind(self) -> Crosswind:
@@ -36,3 +31,13 @@ class SideWind:
 
     def front_steer(self, t: float) -> float:
         return 0.0
+
+
+def check_wind(name: str, wind_speed: float, start: float, length: float) -> None:
+    """ValueError naming the scenario and the key of a wind section out of range."""
+    if not (-60.0 <= wind_speed <= 60.0):
+        raise ValueError(f"scenario {name}: wind_speed must be in [-60, 60] m/s, got "
+                         f"{wind_speed!r}")
+    if not (length > 0.0 and start >= 0.0):
+        raise ValueError(f"scenario {name}: start must be >= 0 m and length > 0 m, got "
+                         f"start={start!r}, length={length!r}")
