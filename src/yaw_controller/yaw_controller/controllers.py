@@ -37,6 +37,9 @@ class ControllerOutput:
     yaw_rate_desired: float  # Ψ̇des [rad/s]
     yaw_rate_error: float  # ΔΨ̇ = Ψ̇ − Ψ̇des [rad/s]
     beta_estimate: float | None  # β̂ [rad] (LQG only)
+    # Δδf [rad] the front corners add to the driver's δf from step k+1 (four-wheel-steering
+    # laws); 0 for the rear-only laws, whose graph publishes none.
+    front_correction: float = 0.0
 
 
 # Control laws as the kernel selects them.
