@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 
-CONTROLLER_NODES = ("yaw_p", "yaw_lqg")  # acm_vehicle_sim.node_specs.controller_node_name(...)
+# acm_vehicle_sim.node_specs.controller_node_name(...) of yaw_controller.controllers.CONTROLLERS
+CONTROLLER_NODES = ("yaw_p", "yaw_lqg", "yaw_ff", "yaw_4ws")
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ def contract_topics() -> list[KnownTopic]:
            KnownTopic(contract.ACTIVE_CONTROLLER.name, contract.ACTIVE_CONTROLLER.type,
                       contract.LATCHED_QOS)]
     topics = [contract.ODOM, contract.IMU, contract.WHEELS, contract.FRONT_STEER_CMD,
-              contract.REAR_STEER_CMD]
+              contract.REAR_STEER_CMD, contract.FRONT_CORRECTION]
     topics += [contract.corner_state(c.label) for c in CORNERS]
     topics += [contract.controller_signals(node) for node in CONTROLLER_NODES]
     out += [KnownTopic(t.name, t.type, lockstep) for t in topics]
@@ -43,6 +44,7 @@ def codec_topics() -> frozenset[str]:
     """The per-step topics the nodes publish through their raw codecs: canonical CDR with a
     4-byte-aligned length, so they reach the recorder exactly as rosbags would serialise
     them (every other topic loses the transport's padding, ``typestore.canonical_cdr``)."""
-    names = [*contract.per_step_topics("multibody"), contract.REAR_STEER_CMD.name]
+    names = [*contract.per_step_topics("multibody"), contract.REAR_STEER_CMD.name,
+             contract.FRONT_CORRECTION.name]
     names += [contract.controller_signals(node).name for node in CONTROLLER_NODES]
     return frozenset(names)

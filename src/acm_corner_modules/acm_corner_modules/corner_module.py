@@ -31,7 +31,7 @@ from enum import Enum
 import numpy as np
 import numpy.typing as npt
 
-from acm_vehicle_model.actuator import ActuatorStep, advance, saturate_command
+from acm_vehicle_model.actuator import ActuatorStep, advance, corrected_command, saturate_command
 from acm_vehicle_model.corners import (
     Corner,
     contact_forces,
@@ -293,6 +293,7 @@ def warm_up(params: VehicleParams, plant: str = "simple") -> None:
     on the multibody ``plant`` through ``step_wheel``."""
     from acm_vehicle_model.chassis import initial_state, to_wire
 
+    corrected_command(0.01, 0.001)  # the front corners' driver + correction (corner_node)
     state = to_wire(0, initial_state(params))
     wheel = WheelState(0, (0.0, 0.0, 0.0), (params.simulation.speed, 0.0), 4000.0, 0.0)
     for kind in FaultKind:

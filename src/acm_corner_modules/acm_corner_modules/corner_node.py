@@ -28,6 +28,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
+from acm_vehicle_model.actuator import corrected_command
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from acm_vehicle_model.plant import PLANTS
@@ -61,6 +62,14 @@ class CornerNode(Node):
         # later, a standby swapped in by hand).
         self.command_from = 1 if self.corner.is_front else int(
             self.declare_parameter("rear_command_from_step", 1).value)
+        # A front corner in a graph with a four-wheel-steering controller also waits for the
+        # active controller's correction of the step before (from the step after the first
+        # activation, like the rear's command), and steers the driver's δf plus it.
+        self.waits_for_correction = self.corner.is_front and bool(
+            self.declare_parameter("wait_for_front_correction", False).value)
+        self.correction_from = int(self.declare_parameter("front_correction_from_step", 1).value)
+        self.corrections: dict[int, float] = {}
+        self.correction_lost = False
         self.commands_seen = False
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(
@@ -92,6 +101,10 @@ class CornerNode(Node):
         self.report_io = codecs.CornerStateIO(c, self.module.geometry.position)
         command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,
                                                lockstep, raw=True)
+        if self.waits_for_correction:
+            self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
+            self.create_subscription(JointState, contract.FRONT_CORRECTION.name,
+                                     self.on_correction, lockstep, raw=True)
         if self.plant == "multibody":
             state_sub = self.create_subscription(MultiDOFJointState, contract.WHEELS.name,
                                                  self.on_wheels, lockstep, raw=True)
@@ -132,6 +145,22 @@ class CornerNode(Node):
                                    f"(step {command.step})")
         self.try_answer()
 
+    def on_correction(self, data: bytes) -> None:
+        self.idle.touch()
+        correction = self.correction_io.decode(data, self.dt_ns)
+        self.corrections[correction.step] = correction.angle
+        if self.correction_lost:
+            self.correction_lost = False
+            self.get_logger().info(f"front corrections from the yaw controller again "
+                                   f"(step {correction.step})")
+        self.try_answer()
+
+    def expects_correction(self, step: int) -> bool:
+        if not self.waits_for_correction:
+            return False
+        return step >= self.correction_from if self.correction_from >= 0 else \
+            bool(self.corrections)
+
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()
         self.pending = self.odom_io.decode(data, self.dt_ns)
@@ -149,11 +178,27 @@ class CornerNode(Node):
         if state is None or self.guard.refused is not None:
             return
         if state.step > 0:
-            command = self.commands.pop(state.step - 1, None)
-            if command is not None:
-                self.module.set_command(command.angle, command.step)
-            elif self.expects_command(state.step) and not self.command_lost and not timed_out:
+            previous = state.step - 1
+            if previous not in self.commands and self.expects_command(state.step) \
+                    and not self.command_lost and not timed_out:
                 return  # wait for the command of the previous step
+            if previous not in self.corrections and self.expects_correction(state.step):
+                if not self.correction_lost and not timed_out:
+                    return  # and for the controller's correction of it
+                if not self.correction_lost:
+                    self.correction_lost = True
+                    self.fallbacks.record(
+                        previous, "correction_timeout",
+                        f"no front correction from the yaw controller within "
+                        f"{self.command_timeout:g} s wall; steering the driver's command "
+                        "alone until corrections return")
+            correction = self.corrections.pop(previous, 0.0)
+            for old in [s for s in self.corrections if s < previous]:
+                del self.corrections[old]
+            command = self.commands.pop(previous, None)
+            if command is not None:
+                self.module.set_command(corrected_command(command.angle, correction),
+                                        command.step)
             elif self.expects_command(state.step):
                 self.module.missed_commands += 1
                 if not self.command_lost:

@@ -52,6 +52,13 @@ def advance(angle: float, command: float, gain: float, max_step: float,
 
 
 @kernel
+def corrected_command(driver: float, correction: float) -> float:
+    """A front corner's command: the driver's δf plus a four-wheel-steering controller's
+    correction Δδf [rad] (the driver's bits untouched where there is none)."""
+    return driver + correction if correction != 0.0 else driver
+
+
+@kernel
 def saturate_command(command: float, max_angle: float) -> float:
     """A finite command clamped to ±max_angle (what the corner module accepts) [rad]."""
     if abs(command) > max_angle:

@@ -48,7 +48,8 @@ class Vehicle:
     bd: Array  # (C, n, 2)
     lq: Array  # (C, n)
     beta_row: Array  # (C, n)
-    ref: Array  # (C, 4): ref_a, Kr, handover decay, max angle
+    ffc: Array  # (C, N_FEEDFORWARD) the ff and 4ws laws' gains (gains.Feedforward.vector)
+    ref: Array  # (C, 5): ref_a, Kr, handover decay, max angle, max front correction
     handovers: IntArray  # (H, 3): step, controller becoming active, previous (-1: none)
     dt_ns: int
     substeps: int
@@ -99,7 +100,8 @@ def run(batch: Batch) -> tuple[Array, Array]:
     control = np.full((n, steps, N_CONTROL), np.nan)
     _run_all(a["chassis"], a["corners"], a["actuators"], a["x0"], a["front"], a["yaw_noise"],
              a["fault_kind"], a["fault_value"], a["fault_step"], a["law"], a["n_estimate"],
-             a["p_gain"], a["ad"], a["bd"], a["lq"], a["beta_row"], a["ref"], a["handovers"],
+             a["p_gain"], a["ad"], a["bd"], a["lq"], a["beta_row"], a["ffc"], a["ref"],
+             a["handovers"],
              a["dt_ns"], a["substeps"], series, control)
     return series, control
 
@@ -108,10 +110,11 @@ def run(batch: Batch) -> tuple[Array, Array]:
 def _run_all(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
              yaw_noise: Array, fault_kind: IntArray, fault_value: Array, fault_step: IntArray,
              law: IntArray, n_estimate: IntArray, p_gain: Array, ad: Array, bd: Array,
-             lq: Array, beta_row: Array, ref: Array, handovers: IntArray, dt_ns: IntArray,
+             lq: Array, beta_row: Array, ffc: Array, ref: Array, handovers: IntArray,
+             dt_ns: IntArray,
              substeps: IntArray, series: Array, control: Array) -> None:
     for v in prange(x0.shape[0]):
         run_vehicle(chassis[v], corners[v], actuators[v], x0[v], front[v], yaw_noise[v],
                     fault_kind[v], fault_value[v], fault_step[v], law[v], n_estimate[v],
-                    p_gain[v], ad[v], bd[v], lq[v], beta_row[v], ref[v], handovers[v],
+                    p_gain[v], ad[v], bd[v], lq[v], beta_row[v], ffc[v], ref[v], handovers[v],
                     dt_ns[v], substeps[v], series[v], control[v])

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acm_corner_modules.corner_module import CornerModule, Fault
+from acm_vehicle_model.actuator import corrected_command
 from acm_vehicle_model.chassis import chassis_params, initial_state
 from acm_vehicle_model.corners import CORNERS, Corner, axle_angle
 from acm_vehicle_model.exchange import CornerReport
@@ -28,11 +29,12 @@ from acm_vehicle_model.series import series_digest
 from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from yaw_controller.controllers import ControllerInput, YawController, create
-from yaw_controller.gains import Design
+from yaw_controller.gains import N_FEEDFORWARD, Design
 
 from . import engine
 from .chassis_sim import ChassisSim, GyroNoise
 from .engine import Batch, Vehicle, pad_stack
+from .lockstep import N_CONTROL
 
 
 @dataclass(frozen=True)
@@ -123,8 +125,9 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         bd=pad_stack([c.bd for c in cores], shape=(n, 2)),
         lq=pad_stack([c.lq for c in cores], shape=(n,)),
         beta_row=pad_stack([c.beta_row for c in cores], shape=(n,)),
-        ref=np.array([(c.ref_a, c.design.reference.kr, c.decay, c.max_angle) for c in cores
-                      ]).reshape(-1, 4),
+        ffc=np.array([c.ffc for c in cores]).reshape(-1, N_FEEDFORWARD),
+        ref=np.array([(c.ref_a, c.design.reference.kr, c.decay, c.max_angle, c.max_correction)
+                      for c in cores]).reshape(-1, 5),
         handovers=np.array(handovers(config, names, dt_ns), dtype=np.int64).reshape(-1, 3),
         dt_ns=dt_ns,
         substeps=params.simulation.physics_substeps,
@@ -222,7 +225,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         if k in events:
             name, previous = events[k]
             last = controllers[previous].last if previous is not None else None
-            controllers[name].handover(None if last is None else last.rear_command)
+            controllers[name].handover(None if last is None else last.rear_command,
+                                       None if last is None else last.front_correction)
             active = name
         gyro = chassis.imu().angular_velocity[2]
         inp = ControllerInput(k, gyro, float(front[k]),
@@ -233,11 +237,14 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                 rows.append([(k * params.simulation.dt_ns) * 1e-9, names.index(name),
                              out.rear_command,
                              out.yaw_rate_desired, out.yaw_rate_error,
-                             math.nan if out.beta_estimate is None else out.beta_estimate])
+                             math.nan if out.beta_estimate is None else out.beta_estimate,
+                             out.front_correction])
         if k == steps:
             break
+        correction = 0.0 if active is None or rear is not None else \
+            controllers[active].last.front_correction  # type: ignore[union-attr]
         for c in corners[:2]:
-            c.set_command(float(front[k]), k)
+            c.set_command(corrected_command(float(front[k]), correction), k)
         if rear is not None:
             for c in corners[2:]:
                 c.set_command(float(rear[k]), k)
@@ -248,7 +255,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                 c.set_command(command.rear_command, k)
         chassis.advance(reports)
     return _result(config, chassis.series(), chassis.digest, start, front,
-                   np.array(rows).reshape(-1, 6))
+                   np.array(rows).reshape(-1, 1 + N_CONTROL))
 
 
 def _result(config: RunConfig, series: np.ndarray, digest: str, start: float,

@@ -25,27 +25,27 @@ import numpy as np
 import numpy.typing as npt
 
 from acm_corner_modules.corner_module import corner_step
-from acm_vehicle_model.actuator import saturate_command
+from acm_vehicle_model.actuator import corrected_command, saturate_command
 from acm_vehicle_model.chassis import N_STATES, corner_inputs, rk4_into
 from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.series import record_row
-from yaw_controller.controllers import control_step, take_over
+from yaw_controller.controllers import N_MEMORY, control_step, take_over
 
 from .chassis_sim import gyro_reading
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂.
-N_CONTROL = 5
+# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf.
+N_CONTROL = 6
 
 
 @kernel
 def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
                 yaw_noise: Array, fault_kind: IntArray, fault_value: Array,
                 fault_step: IntArray, law: IntArray, n_estimate: IntArray, p_gain: Array,
-                ad: Array, bd: Array, lq: Array, beta_row: Array, ref: Array,
+                ad: Array, bd: Array, lq: Array, beta_row: Array, ffc: Array, ref: Array,
                 handovers: IntArray, dt_ns: int, substeps: int, series: Array,
                 control: Array) -> None:
     """One vehicle's run (the inputs of ``engine.Vehicle``): ``series`` (steps + 1,
@@ -61,8 +61,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
     z = np.zeros((n_ctrl, ad.shape[1]))
-    mem = np.zeros((n_ctrl, 3))
+    mem = np.zeros((n_ctrl, N_MEMORY))
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
+    last_correction = np.full(n_ctrl, math.nan)  # and its front correction
     active = -1
     h = 0
     for k in range(steps + 1):
@@ -78,27 +79,31 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
         # Controllers: hand over where scheduled, then every one steps (hot standby).
         while h < handovers.shape[0] and handovers[h, 0] == k:
             new, previous = handovers[h, 1], handovers[h, 2]
-            take_over(mem[new], last[previous] if previous >= 0 else math.nan)
+            take_over(mem[new], last[previous] if previous >= 0 else math.nan,
+                      last_correction[previous] if previous >= 0 else math.nan)
             active = new
             h += 1
         rear_angle = axle_angle(loads[2, 0], loads[3, 0])
         gyro = gyro_reading(x[11], yaw_noise[k])
         for c in range(n_ctrl):
             m = n_estimate[c]
-            command, desired, error, beta = control_step(
+            command, correction, desired, error, beta = control_step(
                 law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
-                z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3], gyro, front[k],
-                rear_angle)
+                ffc[c], z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3],
+                ref[c, 4], gyro, front[k], rear_angle)
             last[c] = command
+            last_correction[c] = correction
             if c == active:
                 control[k, 0] = c
                 control[k, 1], control[k, 2], control[k, 3] = command, desired, error
-                control[k, 4] = beta
+                control[k, 4], control[k, 5] = beta, correction
         if k == steps:
             break
         # The commands of step k, in force from step k+1.
+        correction = last_correction[active] if active >= 0 else 0.0
         for i in range(2):
-            commands[i] = saturate_command(front[k], actuators[i, 2])
+            commands[i] = saturate_command(corrected_command(front[k], correction),
+                                           actuators[i, 2])
         if active >= 0:
             for i in range(2, 4):
                 commands[i] = saturate_command(last[active], actuators[i, 2])

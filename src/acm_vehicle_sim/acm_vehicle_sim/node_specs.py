@@ -11,6 +11,7 @@ from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 from driver_scenarios.closed_loop import ClosedLoop
 from driver_scenarios.manoeuvres import spec
+from yaw_controller.controllers import CONTROLLERS
 
 from .inprocess import RunConfig, activations, schedules
 from .launcher import NodeSpec
@@ -45,9 +46,12 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     faults = {corner: fault for corner, fault in config.faults}
     rear: dict[str, object] = {"wait_for_rear_command": with_controller,
                                "rear_command_from_step": rear_command_from_step(config)}
+    corrected = steers_front(options)
+    front: dict[str, object] = {"wait_for_front_correction": corrected,
+                                "front_correction_from_step": rear_command_from_step(config)}
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
                         {**common, "corner": c.label, "plant": config.plant,
-                         **({} if c.is_front else rear),
+                         **(front if c.is_front else rear),
                          "fault": _fault_param(faults.get(c))})
                for c in CORNERS]
     schedule = schedules(config)
@@ -99,10 +103,19 @@ def _fault_param(fault: Fault | None) -> str:
     return f"{fault.kind.value}{value}@{fault.start!r}"
 
 
+def steers_front(options: RunOptions) -> bool:
+    """Whether a controller of the run (active, standby or started later) corrects the
+    front: then every controller node publishes the correction when active, and the front
+    corners wait for it (``contract.FRONT_CORRECTION``)."""
+    names = [*options.config.controllers, *(name for _, name in options.start_at)]
+    return any(CONTROLLERS[name].steers_front for name in names if name in CONTROLLERS)
+
+
 def controller_spec(name: str, options: RunOptions, initial_state: str, *,
                     schedule: Sequence[str] = (), join: bool = False) -> NodeSpec:
     parameters: dict[str, object] = {**common_params(options), "controller": name,
-                                     "initial_state": initial_state, "join": join}
+                                     "initial_state": initial_state, "join": join,
+                                     "front_correction": steers_front(options)}
     if schedule:
         parameters["schedule"] = list(schedule)
     if options.design_file is not None:
@@ -120,6 +133,8 @@ def step_topics(options: RunOptions) -> list[str]:
                   for n in config.controllers]
         if config.controller is not None:
             names.append(contract.REAR_STEER_CMD.name)
+            if steers_front(options):
+                names.append(contract.FRONT_CORRECTION.name)
     return names
 
 

@@ -16,6 +16,7 @@ from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import load
 from acm_vehicle_model.plant import PLANTS
 from driver_scenarios.manoeuvres import get
+from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.controllers import warm_up as warm_controller
 from yaw_controller.design import design
 
@@ -30,10 +31,11 @@ def main() -> None:
     for plant in PLANTS:
         warm_corner(params, plant)
         warm_chassis(params, plant)
-    for kind in ("p", "lqg"):
+    for kind in CONTROLLERS:
         warm_controller(kind, gains, params)
     simulate(RunConfig(params, get("lane_change"), 0.05, controller="p", design=gains,
-                       swaps=(Swap(0.02, "lqg"),), faults=((Corner.RL, Fault.parse("stuck")),)))
+                       swaps=(Swap(0.02, "lqg"), Swap(0.03, "4ws")),
+                       faults=((Corner.RL, Fault.parse("stuck")),)))
     simulate(RunConfig(params, get("lane_change"), 0.05, controller="p", design=gains,
                        plant="multibody", swaps=(Swap(0.02, "lqg"),),
                        faults=((Corner.RL, Fault.parse("stuck")),)))

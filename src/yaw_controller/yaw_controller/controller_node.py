@@ -1,4 +1,5 @@
-"""Yaw-controller node: a managed (lifecycle) node running the P or the LQG core.
+"""Yaw-controller node: a managed (lifecycle) node running one controller core (P, LQG, the
+zero-sideslip feedforward or four-wheel steering).
 
     yaw_controller --ros-args -r __node:=yaw_lqg -p controller:=lqg [-p initial_state:=active]
 
@@ -6,7 +7,9 @@ It answers exchange step k once it has the gyro (sensor_msgs/Imu), the driver's 
 command and both rear corners' steering states of step k; a step still incomplete when a
 later one is complete is passed over (a wall-clock fallback, recorded). Configured but
 inactive it keeps computing — the estimator tracks the rear angle actually applied — and
-publishes only its signals (Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command.
+publishes only its signals (Ψ̇des, ΔΨ̇, β̂); active, it also publishes the rear-steer command,
+and with ``front_correction`` (a graph with a four-wheel-steering controller) the front
+correction Δδf, which the front corners add to the driver's δf.
 
 Handovers, all bumpless (the command starts from the one in force and fades to the law):
 - scheduled (``schedule``, the launcher's ``--swap-at``): the node makes its own lifecycle
@@ -51,6 +54,7 @@ JOIN_SETTLE_TIME = 0.1
 STEP_INPUTS = ("r", "front", "rl", "rr")
 _STEP_KEYS = frozenset(STEP_INPUTS)  # a subset test per message: the hot path
 PREVIOUS = "previous"  # input key: the previous controller's command of the step before
+PREVIOUS_CORRECTION = "previous_correction"  # and its front correction (front_correction)
 
 
 def parse_schedule(items: list[str]) -> dict[int, tuple[str, bool]]:
@@ -87,6 +91,9 @@ class YawControllerNode(LifecycleNode):
         self.schedule = parse_schedule(
             [s for s in self.declare_parameter("schedule", [""]).value if s])
         self.join = bool(self.declare_parameter("join", False).value)
+        # A graph with a four-wheel-steering controller: the active one, whatever its law,
+        # publishes a front correction every step it answers (the front corners wait for it).
+        self.front_correction = bool(self.declare_parameter("front_correction", False).value)
         self.params = runtime.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -105,8 +112,11 @@ class YawControllerNode(LifecycleNode):
         self.last_report = 0.0  # report_waiting
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
+        self.last_correction_seen: SteerCommand | None = None
         self.command_sub: Subscription | None = None
+        self.correction_sub: Subscription | None = None
         self.scheduled_handover: float | None = None  # set while a scheduled activation runs
+        self.scheduled_correction = math.nan
         self.catching_up = False  # a joiner replaying the history (join_lockstep)
         self.replayed = 0
 
@@ -120,6 +130,9 @@ class YawControllerNode(LifecycleNode):
         lockstep = runtime.qos(contract.LOCKSTEP_QOS)
         self.command_pub = self.create_lifecycle_publisher(
             JointState, contract.REAR_STEER_CMD.name, lockstep)
+        self.correction_pub = self.create_lifecycle_publisher(
+            JointState, contract.FRONT_CORRECTION.name, lockstep) if self.front_correction \
+            else None
         self.signal_pub = self.create_publisher(
             Vector3Stamped, contract.controller_signals(self.get_name()).name, lockstep)
         self.active_pub = self.create_publisher(
@@ -128,6 +141,7 @@ class YawControllerNode(LifecycleNode):
         self.imu_io = codecs.ImuIO()
         self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
         self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
+        self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
         self.corner_io = {c: codecs.CornerStateIO(c) for c in ("rl", "rr")}
         self.signal_io = codecs.Vector3IO()
         subs = [
@@ -155,9 +169,16 @@ class YawControllerNode(LifecycleNode):
             self.command_sub = self.create_subscription(
                 JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
                 runtime.qos(contract.LOCKSTEP_QOS), raw=True)
+            if self.front_correction:
+                self.correction_sub = self.create_subscription(
+                    JointState, contract.FRONT_CORRECTION.name, self.on_front_correction,
+                    runtime.qos(contract.LOCKSTEP_QOS), raw=True)
         elif not on and self.command_sub is not None:
             self.destroy_subscription(self.command_sub)
             self.command_sub = None
+            if self.correction_sub is not None:
+                self.destroy_subscription(self.correction_sub)
+                self.correction_sub = None
 
     def make_core(self) -> YawController:
         if self.design_file:
@@ -178,13 +199,15 @@ class YawControllerNode(LifecycleNode):
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None
         result = super().on_activate(state)
-        if self.scheduled_handover is not None:  # take over the command of the step before
-            self.core.handover(self.scheduled_handover)
+        if self.scheduled_handover is not None:  # take over the commands of the step before
+            self.core.handover(self.scheduled_handover, self.scheduled_correction)
             self.scheduled_handover = None
             pending = None
         else:
             previous = self.last_command_seen
-            self.core.handover(None if previous is None else previous.angle)
+            correction = self.last_correction_seen
+            self.core.handover(None if previous is None else previous.angle,
+                               None if correction is None else correction.angle)
             out = self.last_output  # answered at once if the previous controller left it
             pending = out if out is not None and (previous is None or previous.step < out.step) \
                 else None
@@ -237,11 +260,19 @@ class YawControllerNode(LifecycleNode):
         if self.schedule.get(cmd.step + 1) == ("active", True):
             self.store(cmd.step + 1, PREVIOUS, cmd.angle)  # what a scheduled takeover needs
 
+    def on_front_correction(self, data: bytes) -> None:
+        cmd = self.correction_io.decode(data, self.dt_ns)
+        if self.last_correction_seen is None or cmd.step >= self.last_correction_seen.step:
+            self.last_correction_seen = cmd
+        if self.schedule.get(cmd.step + 1) == ("active", True):
+            self.store(cmd.step + 1, PREVIOUS_CORRECTION, cmd.angle)
+
     def complete(self, step: int, values: dict[str, float]) -> bool:
         if not values.keys() >= _STEP_KEYS:
             return False
         takes_over = not self.active and self.schedule.get(step) == ("active", True)
-        return PREVIOUS in values or not takes_over
+        return not takes_over or (PREVIOUS in values and (
+            not self.front_correction or PREVIOUS_CORRECTION in values))
 
     def try_step(self) -> None:
         if self.guard.refused is not None or self.core is None:
@@ -312,8 +343,10 @@ class YawControllerNode(LifecycleNode):
             in_force = seen.angle
         else:
             in_force = axle_angle(v["rl"], v["rr"])
+        correction = self.last_correction_seen
         if self.active:
-            self.core.handover(in_force)
+            self.core.handover(in_force, correction.angle if correction is not None
+                               and correction.step >= step - 1 else None)
         self.get_logger().info(
             f"joined the lockstep at step {step} after replaying {self.replayed} steps of "
             f"history; taking over from {math.degrees(in_force):.4f} deg")
@@ -326,7 +359,9 @@ class YawControllerNode(LifecycleNode):
             if state == "active" and not self.active:
                 seen = self.last_command_seen
                 previous = values.get(PREVIOUS, math.nan if seen is None else seen.angle)
+                correction = values.get(PREVIOUS_CORRECTION, math.nan)
                 self.scheduled_handover = previous if takes_over else math.nan
+                self.scheduled_correction = correction if takes_over else math.nan
                 self.trigger_activate()
                 self.scheduled_handover = None
             elif state == "inactive" and self.active:
@@ -364,6 +399,9 @@ class YawControllerNode(LifecycleNode):
     def publish_command(self, out: ControllerOutput) -> None:
         self.command_pub.publish(
             self.rear_io.encode(SteerCommand(out.step, out.rear_command), self.dt_ns))
+        if self.correction_pub is not None:
+            self.correction_pub.publish(self.correction_io.encode(
+                SteerCommand(out.step, out.front_correction), self.dt_ns))
 
 
 def main(args: list[str] | None = None) -> None:

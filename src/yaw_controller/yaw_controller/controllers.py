@@ -17,7 +17,17 @@ from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference_model import reference_update
 
-from .gains import Design
+from .gains import (
+    FB_FRONT,
+    FF_FRONT_R,
+    FF_FRONT_RDOT,
+    FF_INV_TAU,
+    FF_RATIO,
+    FF_REAR_R,
+    FF_REAR_RDOT,
+    N_FEEDFORWARD,
+    Design,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -43,23 +53,32 @@ class ControllerOutput:
 
 
 # Control laws as the kernel selects them.
-P_LAW, LQG_LAW = 0, 1
-# Controller memory besides the LQG estimate (float64 vector, these indices).
-S_DESIRED, S_OFFSET, S_RAW = range(3)
+P_LAW, LQG_LAW, FF_LAW, FWS_LAW = 0, 1, 2, 3
+# Controller memory besides the LQG estimate (float64 vector, these indices): Ψ̇des, the
+# fading handover offsets and last raw commands of the rear command and the front correction.
+S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW = range(5)
+N_MEMORY = 5
 
 
 @kernel
 def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_row: Array,
-                 z: Array, s: Array, ref_a: float, ref_kr: float, decay: float,
-                 max_angle: float, yaw_rate: float, front_command: float,
-                 rear_angle: float) -> tuple[float, float, float, float]:
-    """One step of either law: (δr, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place.
+                 ffc: Array, z: Array, s: Array, ref_a: float, ref_kr: float, decay: float,
+                 max_angle: float, max_correction: float, yaw_rate: float,
+                 front_command: float, rear_angle: float
+                 ) -> tuple[float, float, float, float, float]:
+    """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place.
 
     P: δr = P·ΔΨ̇. LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇).
-    Both add the fading handover offset and saturate at ±max_angle; β̂ is NaN for P.
+    FF: δr = k_ff·δf. 4WS: both axles from the single-track inverse of (β ≡ 0, Ψ̇des) and the
+    front's yaw-rate feedback (``gains.Feedforward``). Every law adds its fading handover
+    offsets; δr saturates at ±max_angle, Δδf at ±max_correction (0 for P and LQG unless a
+    4WS handover is fading out); β̂ is NaN but for LQG.
     """
     desired = s[S_DESIRED]
     error = yaw_rate - desired
+    desired_next = reference_update(ref_a, ref_kr, desired, front_command)
+    raw_front = 0.0
+    beta = math.nan
     if law == LQG_LAW:
         n = z.shape[0]
         raw = 0.0
@@ -74,23 +93,36 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
                 acc += ad[i, j] * z[j]
             z_next[i] = acc
         z[:] = z_next
+    elif law == FF_LAW:
+        raw = ffc[FF_RATIO] * front_command
+    elif law == FWS_LAW:
+        # the reference the commands act on (from step k+1) and its rate
+        rate = (ref_kr * front_command - desired_next) * ffc[FF_INV_TAU]
+        raw = ffc[FF_REAR_R] * desired_next + ffc[FF_REAR_RDOT] * rate
+        raw_front = (ffc[FF_FRONT_R] * desired_next + ffc[FF_FRONT_RDOT] * rate
+                     - front_command - ffc[FB_FRONT] * error)
     else:
         raw = p_gain * error
-        beta = math.nan
-    s[S_DESIRED] = reference_update(ref_a, ref_kr, desired, front_command)
+    s[S_DESIRED] = desired_next
     s[S_RAW] = raw
+    s[S_FRONT_RAW] = raw_front
     command = raw + s[S_OFFSET]
     s[S_OFFSET] *= decay
     command = max(-max_angle, min(max_angle, command))
-    return command, desired, error, beta
+    correction = raw_front + s[S_FRONT_OFFSET]
+    s[S_FRONT_OFFSET] *= decay
+    correction = max(-max_correction, min(max_correction, correction))
+    return command, correction, desired, error, beta
 
 
 @kernel
-def take_over(s: Array, previous_command: float) -> None:
-    """Becoming active at step k (node and engine alike): the first command continues from
-    ``previous_command`` — the active one's command of step k-1, NaN if there is none — and
-    the offset to our own law fades out (``control_step``)."""
+def take_over(s: Array, previous_command: float, previous_correction: float) -> None:
+    """Becoming active at step k (node and engine alike): the first commands continue from
+    ``previous_command`` and ``previous_correction`` — the active one's commands of step
+    k-1, NaN if there is none — and the offsets to our own law fade out (``control_step``)."""
     s[S_OFFSET] = previous_command - s[S_RAW] if math.isfinite(previous_command) else 0.0
+    s[S_FRONT_OFFSET] = (previous_correction - s[S_FRONT_RAW]
+                         if math.isfinite(previous_correction) else 0.0)
 
 
 class YawController:
@@ -99,6 +131,9 @@ class YawController:
 
     name = "base"
     law = P_LAW
+    # Whether the law commands a front correction of its own (the graph then carries the
+    # correction topic, and the front corners wait for it).
+    steers_front = False
 
     def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1) -> None:
         if not (math.isfinite(handover_time) and handover_time >= 0.0):
@@ -115,7 +150,15 @@ class YawController:
         self.lq = np.array(design.lq_gain if lqg else [], dtype=np.float64)
         self.beta_row = np.array(design.beta_row if lqg else [], dtype=np.float64)
         self.z = np.zeros(self.ad.shape[0])  # LQG estimate ẑ (empty for P)
-        self.s = np.zeros(3)  # Ψ̇des, handover offset, last raw command
+        self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands
+        ff = design.feedforward
+        if ff is None and self.law in (FF_LAW, FWS_LAW):
+            raise ValueError(f"controller {self.name}: the design has no feedforward gains "
+                             "(a design file from before them: rerun `acm-sim design`)")
+        self.ffc = np.array(ff.vector() if ff is not None else [0.0] * N_FEEDFORWARD,
+                            dtype=np.float64)
+        # Every law bounds Δδf: a 4WS correction fading out after a handover to P or LQG.
+        self.max_correction = ff.max_correction if ff is not None else 0.0
         self.last: ControllerOutput | None = None
         self.rejected_inputs = 0
 
@@ -128,19 +171,24 @@ class YawController:
             self.last = ControllerOutput(
                 inp.step, 0.0 if last is None else last.rear_command,
                 float(self.s[S_DESIRED]), 0.0 if last is None else last.yaw_rate_error,
-                None if last is None else last.beta_estimate)
+                None if last is None else last.beta_estimate,
+                0.0 if last is None else last.front_correction)
             return self.last
-        command, desired, error, beta = control_step(
-            self.law, self.design.p_gain, self.ad, self.bd, self.lq, self.beta_row, self.z,
-            self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
-            float(inp.yaw_rate), float(inp.front_command), float(inp.rear_angle))
+        command, correction, desired, error, beta = control_step(
+            self.law, self.design.p_gain, self.ad, self.bd, self.lq, self.beta_row, self.ffc,
+            self.z, self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
+            self.max_correction, float(inp.yaw_rate), float(inp.front_command),
+            float(inp.rear_angle))
         self.last = ControllerOutput(inp.step, command, desired, error,
-                                     None if self.law == P_LAW else beta)
+                                     beta if self.law == LQG_LAW else None, correction)
         return self.last
 
-    def handover(self, previous_command: float | None) -> None:
-        """Becoming active: start from the command in force, fade to our own law."""
-        take_over(self.s, math.nan if previous_command is None else float(previous_command))
+
+    def handover(self, previous_command: float | None,
+                 previous_correction: float | None = None) -> None:
+        """Becoming active: start from the commands in force, fade to our own law."""
+        take_over(self.s, math.nan if previous_command is None else float(previous_command),
+                  math.nan if previous_correction is None else float(previous_correction))
 
 
 class PController(YawController):
@@ -157,7 +205,27 @@ class LqgController(YawController):
     law = LQG_LAW
 
 
-CONTROLLERS: dict[str, type[YawController]] = {"p": PController, "lqg": LqgController}
+class FeedforwardController(YawController):
+    """Zero-sideslip feedforward on the rear: δr = k_ff(v)·δf, k_ff the linear single-track
+    model's steady-state δr/δf for β = 0 (``gains.Feedforward.ratio``); no feedback."""
+
+    name = "ff"
+    law = FF_LAW
+
+
+class FourWheelSteeringController(YawController):
+    """Four-wheel steering: both axles from the single-track model's inverse for β ≡ 0 and
+    Ψ̇ = Ψ̇des (the rear keeps β at zero), the front adding yaw-rate-error feedback
+    (Ackermann's principle: yaw rate to the front wheels); docs/control.md."""
+
+    name = "4ws"
+    law = FWS_LAW
+    steers_front = True
+
+
+CONTROLLERS: dict[str, type[YawController]] = {
+    "p": PController, "lqg": LqgController, "ff": FeedforwardController,
+    "4ws": FourWheelSteeringController}
 
 
 def create(name: str, design: Design, *, max_angle: float,

@@ -28,13 +28,27 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.reference_model import ReferenceParams, reference_for
+from acm_vehicle_model.reference_model import (
+    ReferenceParams,
+    axle_cornering_stiffnesses,
+    reference_for,
+)
 
-from .gains import Design, LqgWeights
+from .gains import Design, Feedforward, LqgWeights
 from .linearize import LinearModel, linearize
 
 Array = NDArray[np.float64]
-__all__ = ["Design", "LqgWeights", "design", "error_system", "lqg_gains", "lqry", "zoh"]
+__all__ = ["Design", "LqgWeights", "design", "error_system", "feedforward", "lqg_gains", "lqry",
+           "zoh"]
+
+# The 4WS law's design values (docs/control.md#four-wheel-steering): the yaw-rate feedback to
+# the front [s]; the cornering stiffnesses its inverse uses, × the nominal (static-load)
+# ones — the tires' secant stiffness over the lane change is lower (load transfer on the
+# degressive tire, saturation on ice), tuned on the in-process lane change, dry and ice;
+# the correction's bound, the issue's 0.5°.
+FRONT_FEEDBACK = 1.0
+STIFFNESS_FACTOR = 0.9
+MAX_CORRECTION = math.radians(0.5)
 
 
 @dataclass(frozen=True)
@@ -96,6 +110,41 @@ def zoh(a: Array, b: Array, dt: float) -> tuple[Array, Array]:
     return e[:n, :n], e[:n, n:]
 
 
+def feedforward(params: VehicleParams, ref: ReferenceParams, *,
+                front_feedback: float = FRONT_FEEDBACK,
+                stiffness_factor: float = STIFFNESS_FACTOR,
+                max_correction: float = MAX_CORRECTION) -> Feedforward:
+    """The single-track model's inverse for β ≡ 0, Ψ̇ = r (Ackermann's decoupling target).
+
+    With vy ≡ 0 the model m(v̇y + v·r) = F_f + F_r, I_z·ṙ = a·F_f − b·F_r gives the axle forces
+    F_f = (b·m·v·r + I_z·ṙ)/L, F_r = (a·m·v·r − I_z·ṙ)/L, and with F = C·α, α_f = δf − a·r/v,
+    α_r = δr + b·r/v the road-wheel angles δf = F_f/C_f + a·r/v, δr = F_r/C_r − b·r/v.
+    The ``ff`` ratio is their steady state (ṙ = 0) at the nominal stiffnesses.
+    """
+    for name, value in (("front_feedback", front_feedback),
+                        ("stiffness_factor", stiffness_factor),
+                        ("max_correction", max_correction)):
+        if not (math.isfinite(value) and value >= 0.0) or (name != "front_feedback"
+                                                           and value == 0.0):
+            raise ValueError(f"{name}: must be {'>= 0' if name == 'front_feedback' else '> 0'},"
+                             f" got {value!r}")
+    body, v = params.body, params.simulation.speed
+    m, iz, a, b, length = (body.mass, body.inertia_zz, body.cg_to_front_axle,
+                           body.cg_to_rear_axle, body.wheelbase)
+    c_f, c_r = axle_cornering_stiffnesses(params)
+
+    def axles(k: float) -> tuple[float, float, float, float]:
+        return (a * m * v / (length * k * c_r) - b / v, -iz / (length * k * c_r),
+                b * m * v / (length * k * c_f) + a / v, iz / (length * k * c_f))
+
+    rear_r, rear_rdot, front_r, front_rdot = axles(stiffness_factor)
+    nominal = axles(1.0)
+    return Feedforward(rear_r=rear_r, rear_rdot=rear_rdot, front_r=front_r,
+                       front_rdot=front_rdot, front_feedback=front_feedback,
+                       ratio=nominal[0] / nominal[2], tau_r=ref.tau_r,
+                       max_correction=max_correction, stiffness_factor=stiffness_factor)
+
+
 def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain: float = 1.3,
            weights: LqgWeights | None = None, lin: LinearModel | None = None) -> Design:
     ref = ref or reference_for(params)
@@ -122,6 +171,7 @@ def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain:
         beta_row=beta_row.tolist(),
         poles=[[float(p.real), float(p.imag)] for p in lin.minimal.poles()],
         dc_gain_yaw=lin.dc_gain_yaw,
+        feedforward=feedforward(params, ref),
     )
 
 

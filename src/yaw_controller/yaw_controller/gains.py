@@ -44,6 +44,36 @@ class LqgWeights:
 RETUNED_LQG_WEIGHTS = LqgWeights(q_yaw=2.0)
 
 
+# Feedforward coefficients as the kernel takes them (``Feedforward.vector``).
+FF_REAR_R, FF_REAR_RDOT, FF_FRONT_R, FF_FRONT_RDOT, FB_FRONT, FF_RATIO, FF_INV_TAU = range(7)
+N_FEEDFORWARD = 7
+
+
+@dataclass(frozen=True)
+class Feedforward:
+    """The four-wheel-steering and zero-sideslip laws' gains (``design.feedforward``).
+
+    The single-track model's inverse for β ≡ 0 and Ψ̇ = Ψ̇des: road-wheel angles
+    δr = rear_r·Ψ̇des + rear_rdot·dΨ̇des/dt and δf + Δδf = front_r·Ψ̇des + front_rdot·dΨ̇des/dt;
+    the front also feeds the yaw-rate error back (Δδf −= front_feedback·ΔΨ̇). The ``ff`` law
+    is the steady-state part on the rear alone: δr = ratio·δf.
+    """
+
+    rear_r: float  # [rad·s/rad]
+    rear_rdot: float  # [rad·s²/rad]
+    front_r: float
+    front_rdot: float
+    front_feedback: float  # [s]
+    ratio: float  # δr/δf for β = 0 at steady state [-]
+    tau_r: float  # the reference's time constant [s]
+    max_correction: float  # |Δδf| bound [rad]
+    stiffness_factor: float  # the axles' cornering stiffnesses as used, × nominal [-]
+
+    def vector(self) -> list[float]:
+        return [self.rear_r, self.rear_rdot, self.front_r, self.front_rdot,
+                self.front_feedback, self.ratio, 1.0 / self.tau_r]
+
+
 @dataclass
 class Design:
     """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
@@ -59,6 +89,7 @@ class Design:
     beta_row: list[float]  # β̂ = beta_row · ẑ
     poles: list[list[float]] = field(default_factory=list)  # minimal model poles (re, im)
     dc_gain_yaw: float = math.nan
+    feedforward: Feedforward | None = None  # the ff and 4ws laws' (None in older files)
 
     def save(self, path: Path) -> None:
         doc = {"format": DESIGN_FORMAT, **asdict(self)}
@@ -74,4 +105,6 @@ class Design:
             raise ValueError(f"design file {path}: not an {DESIGN_FORMAT} file")
         doc["reference"] = ReferenceParams(**doc["reference"])
         doc["weights"] = LqgWeights(**doc["weights"])
+        if doc.get("feedforward") is not None:
+            doc["feedforward"] = Feedforward(**doc["feedforward"])
         return cls(**doc)

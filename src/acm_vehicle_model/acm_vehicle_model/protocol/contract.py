@@ -32,6 +32,7 @@ def wheel_joint(corner: str) -> str:
 
 FRONT_STEER_JOINT = "front_steer"
 REAR_STEER_JOINT = "rear_steer"
+FRONT_CORRECTION_JOINT = "front_correction"
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,12 @@ WHEELS = Topic("/vehicle/wheels", "sensor_msgs/msg/MultiDOFJointState",
                "x along the body's heading in the road plane, z up", "chassis")
 REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointState",
                        "rad (position[0] = δr)", "-", "yaw controller")
+# Only in a graph with a four-wheel-steering controller (active or standby): the active
+# controller's Δδf of each step, which the front corners add to the driver's δf; without
+# it the front corners steer the driver's command alone, exactly as before.
+FRONT_CORRECTION = Topic("/yaw_controller/front_correction", "sensor_msgs/msg/JointState",
+                         "rad (position[0] = Δδf, added to the driver's δf)", "-",
+                         "yaw controller")
 
 
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
@@ -181,4 +188,5 @@ def per_step_topics(plant: str = "simple") -> list[str]:
 def lockstep_topics() -> list[str]:
     """Every topic a lockstep node publishes or reads, on either plant: the run-membership
     checks watch them."""
-    return [*per_step_topics("multibody"), REAR_STEER_CMD.name, READY.name]
+    return [*per_step_topics("multibody"), REAR_STEER_CMD.name, FRONT_CORRECTION.name,
+            READY.name]
