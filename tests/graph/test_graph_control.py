@@ -13,6 +13,7 @@ from acm_vehicle_model.series import COL
 from acm_vehicle_sim.graph_run import run_graph
 from acm_vehicle_sim.inprocess import simulate
 from acm_vehicle_sim.node_specs import node_specs, recorder_spec
+from bag_tools.analysis import bag_metrics
 
 from ..helpers import assert_bag_sane, run_options
 
@@ -136,3 +137,56 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     assert any("actuator fault: stuck" in d[3] for d in errors)
     assert "fault injected: stuck" in (tmp_path / "corner_rl.log").read_text()
     assert assert_bag_sane(tmp_path / "bag") > 20_000  # the recorder closed a readable bag
+
+
+def test_swaps_p_4ws_lqg_through_the_graph(tmp_path: Path) -> None:
+    """Issue 16's swap: P → 4WS at 3 s → LQG at 5 s on ice. The front corners add the active
+    controller's correction (recorded, one message per step); the graph gives the in-process
+    bits, the commands stay bumpless on every wheel, and the bag's metrics are the run's."""
+    from bag_tools.bag_reader import read_messages
+
+    from acm_vehicle_model.protocol import contract
+
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at",
+                          "3:4ws", "--swap-at", "5:lqg", out=tmp_path)
+    graph = run_graph(options)
+    inproc = simulate(options.config)
+    assert graph.digest == inproc.digest and graph.fallbacks == []
+    assert [round(j, 6) <= 0.05 for j in graph.summarize()["swap_jumps_deg"]] == [True, True]
+    corrections = {}
+    assert graph.bag is not None
+    for _, _, msg in read_messages(graph.bag, [contract.FRONT_CORRECTION.name]):
+        corrections[round((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) / 5e6)] = \
+            msg.position[0]
+    assert sorted(corrections) == list(range(2001))  # every step, whoever is active
+    assert np.array_equal([corrections[k] for k in range(2001)], inproc.control[:, 6])
+    front = inproc.front + inproc.control[:, 6]
+    for k in (600, 1000):
+        assert np.degrees(np.max(np.abs(np.diff(front[k - 10:k + 11])))) <= 0.05
+    bag = bag_metrics(graph.bag)
+    for key in ("yaw_rate_error_rms_deg_s", "beta_peak_deg", "rear_steer_peak_deg"):
+        assert bag[key] == inproc.summarize()[key], key
+
+
+def test_4ws_on_the_multibody_plant_through_the_graph(tmp_path: Path) -> None:
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "4ws", "--plant",
+                          "multibody", "--duration", "5", "--no-bag", out=tmp_path)
+    graph = run_graph(options)
+    assert graph.digest == simulate(options.config).digest and graph.fallbacks == []
+
+
+def test_killed_4ws_controller_leaves_the_driver_steering(tmp_path: Path) -> None:
+    """The 4WS process killed at 2 s: the front corners stop waiting for its correction after
+    one command timeout and steer the driver's δf alone (recorded), the run goes on."""
+    options = run_options("lane_change", "--mu", "0.7", "--controller", "4ws", "--kill-at",
+                          "2", "--duration", "4", "--no-bag", out=tmp_path)
+    result = run_graph(options)
+    assert result.summarize()["steps"] == 800
+    kinds = {(e["node"], e["kind"]) for e in result.fallbacks}
+    assert ("corner_fl", "correction_timeout") in kinds and ("corner_fr", "correction_timeout") \
+        in kinds
+    log = (next((tmp_path / "runs").iterdir()) / "corner_fl.log").read_text()
+    assert "steering the driver's command alone" in log
+    t, front = result.column("t"), result.column("fl_steer_angle")
+    late = t > 3.0  # the driver's own command from then on (the actuator follows it)
+    assert np.max(np.abs(front[late] - result.front[late])) < 2e-3
