@@ -16,7 +16,7 @@ from acm_vehicle_model.reference_model import axle_cornering_stiffnesses, refere
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import LaneChange
-from yaw_controller.design import design, feedforward
+from yaw_controller.design import feedforward
 
 PARAMS = vp.load()
 
@@ -112,7 +112,7 @@ def test_swaps_p_4ws_lqg_are_bumpless_on_every_wheel() -> None:
     run = simulate(RunConfig(PARAMS.with_overrides(mu=0.07), lc, lc.duration, controller="p",
                              swaps=(Swap(3.0, "4ws"), Swap(5.0, "lqg")),
                              standby=("4ws", "lqg")))
-    t, rear, correction = run.control[:, 0], run.control[:, 2], run.control[:, 6]
+    rear, correction = run.control[:, 2], run.control[:, 6]
     front = run.front + correction
     for swap in (3.0, 5.0):
         k = int(round(swap * 200))

@@ -143,9 +143,8 @@ def test_swaps_p_4ws_lqg_through_the_graph(tmp_path: Path) -> None:
     """Issue 16's swap: P → 4WS at 3 s → LQG at 5 s on ice. The front corners add the active
     controller's correction (recorded, one message per step); the graph gives the in-process
     bits, the commands stay bumpless on every wheel, and the bag's metrics are the run's."""
-    from bag_tools.bag_reader import read_messages
-
     from acm_vehicle_model.protocol import contract
+    from bag_tools.bag_reader import read_messages
 
     options = run_options("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at",
                           "3:4ws", "--swap-at", "5:lqg", out=tmp_path)
