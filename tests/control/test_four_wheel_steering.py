@@ -115,7 +115,7 @@ def test_swaps_p_4ws_lqg_are_bumpless_on_every_wheel() -> None:
     rear, correction = run.control[:, 2], run.control[:, 6]
     front = run.front + correction
     for swap in (3.0, 5.0):
-        k = int(round(swap * 200))
+        k = round(swap * 200)
         near = slice(k - 10, k + 11)
         for command in (front, rear):
             assert np.degrees(np.max(np.abs(np.diff(command[near])))) <= 0.05, swap

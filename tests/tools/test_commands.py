@@ -7,14 +7,22 @@ import subprocess
 from pathlib import Path
 
 
-def test_evaluate_prints_the_four_runs(tmp_path: Path) -> None:
+RUNS = ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"))
+
+
+def test_evaluate_prints_the_thesis_runs_and_the_new_controllers(tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "evaluate", "--inprocess", "--json", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300, check=True)
     report = json.loads(proc.stdout)
-    assert [(r["mu"], r["controller"]) for r in report["nonlinear"]] == [
-        (0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg")]
+    assert [(r["mu"], r["controller"]) for r in report["nonlinear"]] == list(RUNS)
     assert report["rms_cut_p"] >= 0.5 and report["rms_cut_lqg"] >= 0.5
-    assert len(report["linear"]) == 4
+    assert report["rms_cut"]["simple"]["4ws"] >= 0.8
+    rows = {r["controller"]: r for r in report["nonlinear"][1:]}
+    assert rows["4ws"]["beta_peak_deg"] < 0.5 * rows["none"]["beta_peak_deg"]
+    # the linear model steered by the same cores, the correction included
+    linear = {r["controller"]: r for r in report["linear"]}
+    assert len(report["linear"]) == len(RUNS)
+    assert linear["4ws"]["beta_peak_deg"] < 0.25 * linear["none"]["beta_peak_deg"]
 
 
 def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
@@ -38,7 +46,7 @@ def test_evaluate_on_the_multibody_plant_shows_both_plants_and_the_retuned_lqg(
     report = json.loads(proc.stdout)
     assert [(r["plant"], r["mu"], r["controller"]) for r in report["nonlinear"]] == [
         (plant, mu, ctrl) for plant in ("simple", "multibody")
-        for mu, ctrl in ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"))]
+        for mu, ctrl in RUNS]
     cut = report["rms_cut"]["multibody"]
     # P keeps its cut; the thesis-tuned LQG does not (its loop is unstable there, the
     # robustness verdict says so), the re-tuned one does, on both plants.

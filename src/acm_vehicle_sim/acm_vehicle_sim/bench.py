@@ -44,7 +44,7 @@ import numpy as np
 
 from acm_vehicle_model.params import VehicleParams, load
 from driver_scenarios.manoeuvres import get
-from yaw_controller.controllers import ControllerInput, create
+from yaw_controller.controllers import CONTROLLERS, ControllerInput, create
 from yaw_controller.design import design
 from yaw_controller.gains import Design
 
@@ -78,7 +78,7 @@ def controller_steps(gains: Design, params: VehicleParams, n: int) -> dict[str, 
     rng = np.random.default_rng(0)
     inputs = [ControllerInput(k, float(r), float(f), float(d)) for k, (r, f, d) in
               enumerate(rng.normal(0.0, 0.01, size=(n, 3)).tolist())]
-    for kind in ("p", "lqg"):
+    for kind in CONTROLLERS:
         core = create(kind, gains, max_angle=params.actuator_rear.max_angle)
         core.step(inputs[0])
         times = []

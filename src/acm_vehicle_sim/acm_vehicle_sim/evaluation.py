@@ -1,7 +1,8 @@
 """The thesis's four-run evaluation (section 7.4) and the design report (`acm-sim design`).
 
 Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller, μ 0.07 with
-P, μ 0.07 with LQG — on the nonlinear model (through the graph, or in-process) and on the
+P, LQG (the thesis's four), the zero-sideslip feedforward and four-wheel steering — on the
+nonlinear model (through the graph, or in-process) and on the
 linear model in-process. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
 path deviation from the μ 0.7 reference path, final Y.
 """
@@ -37,7 +38,7 @@ from .output import write_bag_report
 from .run_options import RunOptions
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
-                                              (0.07, "lqg"))
+                                              (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"))
 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
@@ -127,10 +128,10 @@ def _by_plant(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
 
 
 def _cuts(rows: list[dict[str, Any]]) -> dict[str, float]:
-    """RMS ΔΨ̇ cut on ice of P and LQG against no control (rows in ``RUNS`` order)."""
+    """RMS ΔΨ̇ cut on ice of each controller against no control (rows in ``RUNS`` order)."""
     ice = rows[1]["yaw_rate_error_rms_deg_s"]
-    return {"p": 1.0 - rows[2]["yaw_rate_error_rms_deg_s"] / ice,
-            "lqg": 1.0 - rows[3]["yaw_rate_error_rms_deg_s"] / ice}
+    return {controller: 1.0 - row["yaw_rate_error_rms_deg_s"] / ice
+            for (_, controller), row in zip(RUNS, rows, strict=False) if controller is not None}
 
 
 COMPARISON_COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("beta_peak_deg", "peak |β| °"),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acm_vehicle_model.actuator import ActuatorStep
+from acm_vehicle_model.actuator import ActuatorStep, corrected_command
 from yaw_controller.controllers import ControllerInput
 from yaw_controller.design import zoh
 from yaw_controller.linearize import LinearModel
@@ -58,7 +58,9 @@ def simulate_linear(config: RunConfig, lin: LinearModel) -> LinearRun:
         rows.append((t, r, beta, front, rear, px, py))
         front_cmd = config.manoeuvre.front_steer(t)
         if controller is not None:
-            rear_cmd = controller.step(ControllerInput(k, r, front_cmd, rear)).rear_command
+            out = controller.step(ControllerInput(k, r, front_cmd, rear))
+            rear_cmd = out.rear_command
+            front_cmd = corrected_command(front_cmd, out.front_correction)
         x = ad @ x + bd @ np.array([front, rear])
         px += speed * math.cos(psi + beta) * dt
         py += speed * math.sin(psi + beta) * dt
