@@ -6,7 +6,6 @@ import json
 import subprocess
 from pathlib import Path
 
-
 RUNS = ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"))
 
 
