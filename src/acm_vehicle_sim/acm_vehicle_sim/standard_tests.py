@@ -90,8 +90,8 @@ class Runner:
         design = None
         if controller is not None:
             if mu not in self._designs:
-                from yaw_controller.design import design as compute
-                self._designs[mu] = compute(params)
+                from yaw_controller.schedule import scheduled_design
+                self._designs[mu] = scheduled_design(params)
             design = self._designs[mu]
         return self._run(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
                                    controller=controller, design=design, plant=self.plant))

@@ -187,10 +187,10 @@ class YawControllerNode(LifecycleNode):
                 raise ValueError(f"design_file: designed for dt = {gains.dt:g} s, the graph "
                                  f"runs at {self.params.simulation.dt:g} s")
         else:  # design from the vehicle file (imports python-control: slower start)
-            from .design import design
+            from .schedule import scheduled_design
             ref = (ReferenceParams(self.kr, self.tau_r) if self.kr != 0.0
                    else reference_for(self.params, self.tau_r))
-            gains = design(self.params, ref=ref, p_gain=self.p_gain)
+            gains = scheduled_design(self.params, ref=ref, p_gain=self.p_gain)
         core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
                       handover_time=self.handover_time)
         warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step

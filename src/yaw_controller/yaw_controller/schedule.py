@@ -1,0 +1,88 @@
+"""Speed scheduling: every controller's gains designed at 60, 70, …, 130 km/h and interpolated
+linearly in the speed in between; below 60 km/h the 60 km/h design, above 130 km/h the
+130 km/h one. The reference is always the run speed's own Kr(v) (``reference_for``).
+
+At a grid speed the scheduled design *is* the design there (90 km/h: the thesis's), so only
+off-grid speeds differ from a design at the exact speed. The model keeps its speed constant
+over a run, so the interpolation happens once per run — what a car's gain table does at
+every sample, and what makes a sweep over random speeds cost eight designs, not one per row.
+
+Interpolating the LQG's matrices entry by entry presumes that neighbouring designs share a
+state basis: ``minreal`` of the linearisation gives one that varies smoothly with the speed
+(tests/control/test_schedule.py compares the interpolated controller's frequency response
+with a design at the exact speed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import numpy as np
+
+from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import ReferenceParams, reference_for
+
+from .gains import Design, Feedforward, LqgWeights
+
+GRID_KMH: tuple[float, ...] = (60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.0)
+
+
+def scheduled_design(params: VehicleParams, *, ref: ReferenceParams | None = None,
+                     p_gain: float = 1.3, weights: LqgWeights | None = None) -> Design:
+    """The design for the speed of ``params`` from the grid designs (see the module)."""
+    kmh = params.simulation.speed * 3.6
+    reference = ref or reference_for(params)
+    on_grid = [g for g in GRID_KMH if abs(kmh - g) < 1e-9]
+    if on_grid:  # the design at this very speed (km/h ↔ m/s conversions left out)
+        return dataclasses.replace(_grid_design(params, p_gain, weights), reference=reference)
+    clamped = min(max(kmh, GRID_KMH[0]), GRID_KMH[-1])
+    hi = next(i for i, g in enumerate(GRID_KMH) if g >= clamped)
+    lo = max(hi - 1, 0)
+    upper = _grid_design(_at_grid(params, GRID_KMH[hi]), p_gain, weights)
+    if GRID_KMH[hi] == clamped:  # clamped to the grid's end
+        return dataclasses.replace(upper, reference=reference)
+    lower = _grid_design(_at_grid(params, GRID_KMH[lo]), p_gain, weights)
+    w = (clamped - GRID_KMH[lo]) / (GRID_KMH[hi] - GRID_KMH[lo])
+    return interpolate(lower, upper, w, reference)
+
+
+def interpolate(lower: Design, upper: Design, w: float, reference: ReferenceParams) -> Design:
+    """(1 − w)·lower + w·upper, field by field (the reference given)."""
+    if not 0.0 <= w <= 1.0:
+        raise ValueError(f"interpolation weight must be in [0, 1], got {w!r}")
+    if lower.dt != upper.dt or lower.weights != upper.weights:
+        raise ValueError("designs to interpolate need the same dt and LQG weights")
+
+    def mix(a: Any, b: Any) -> Any:
+        return ((1.0 - w) * np.asarray(a, dtype=np.float64)
+                + w * np.asarray(b, dtype=np.float64)).tolist()
+
+    ff = None
+    if lower.feedforward is not None and upper.feedforward is not None:
+        ff = Feedforward(**{f.name: mix(getattr(lower.feedforward, f.name),
+                                        getattr(upper.feedforward, f.name))
+                            for f in dataclasses.fields(Feedforward)})
+    return Design(
+        dt=lower.dt, reference=reference, p_gain=mix(lower.p_gain, upper.p_gain),
+        weights=lower.weights, kalman_gain=mix(lower.kalman_gain, upper.kalman_gain),
+        lq_gain=mix(lower.lq_gain, upper.lq_gain),
+        estimator_a=mix(lower.estimator_a, upper.estimator_a),
+        estimator_b=mix(lower.estimator_b, upper.estimator_b),
+        beta_row=mix(lower.beta_row, upper.beta_row), poles=[],
+        dc_gain_yaw=mix(lower.dc_gain_yaw, upper.dc_gain_yaw), feedforward=ff)
+
+
+def _at_grid(params: VehicleParams, kmh: float) -> VehicleParams:
+    return params.with_overrides(speed=kmh / 3.6)
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_design(params: VehicleParams, p_gain: float, weights: LqgWeights | None) -> Design:
+    from .design import design  # python-control: only when a design is computed
+
+    if not math.isfinite(p_gain):
+        raise ValueError(f"p_gain: must be finite, got {p_gain!r}")
+    return design(params, p_gain=p_gain, weights=weights)
