@@ -189,3 +189,10 @@ def test_killed_4ws_controller_leaves_the_driver_steering(tmp_path: Path) -> Non
     t, front = result.column("t"), result.column("fl_steer_angle")
     late = t > 3.0  # the driver's own command from then on (the actuator follows it)
     assert np.max(np.abs(front[late] - result.front[late])) < 2e-3
+
+
+def test_hinf_through_the_graph(tmp_path: Path) -> None:
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "hinf", "--duration",
+                          "4", "--no-bag", out=tmp_path)
+    graph = run_graph(options)
+    assert graph.digest == simulate(options.config).digest and graph.fallbacks == []

@@ -6,7 +6,8 @@ import json
 import subprocess
 from pathlib import Path
 
-RUNS = ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"))
+RUNS = ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"),
+        (0.07, "hinf"))
 
 
 def test_evaluate_prints_the_thesis_runs_and_the_new_controllers(tmp_path: Path) -> None:

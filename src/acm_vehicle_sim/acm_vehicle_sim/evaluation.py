@@ -1,7 +1,7 @@
 """The thesis's four-run evaluation (section 7.4) and the design report (`acm-sim design`).
 
 Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller, μ 0.07 with
-P, LQG (the thesis's four), the zero-sideslip feedforward and four-wheel steering — on the
+P, LQG (the thesis's four), the zero-sideslip feedforward, four-wheel steering and H∞ — on the
 nonlinear model (through the graph, or in-process) and on the
 linear model in-process. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
 path deviation from the μ 0.7 reference path, final Y.
@@ -38,7 +38,8 @@ from .output import write_bag_report
 from .run_options import RunOptions
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
-                                              (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"))
+                                              (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"),
+                                              (0.07, "hinf"))
 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,

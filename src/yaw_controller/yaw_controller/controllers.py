@@ -53,7 +53,7 @@ class ControllerOutput:
 
 
 # Control laws as the kernel selects them.
-P_LAW, LQG_LAW, FF_LAW, FWS_LAW = 0, 1, 2, 3
+P_LAW, LQG_LAW, FF_LAW, FWS_LAW, HINF_LAW = 0, 1, 2, 3, 4
 # Controller memory besides the LQG estimate (float64 vector, these indices): Ψ̇des, the
 # fading handover offsets and last raw commands of the rear command and the front correction.
 S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW = range(5)
@@ -68,8 +68,9 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
                  ) -> tuple[float, float, float, float, float]:
     """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place.
 
-    P: δr = P·ΔΨ̇. LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇).
-    FF: δr = k_ff·δf. 4WS: both axles from the single-track inverse of (β ≡ 0, Ψ̇des) and the
+    P: δr = P·ΔΨ̇ (``p_gain`` = P). LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then
+    ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇). H∞: the same update with Bd = (0, b), L = c, and
+    δr = −(c x + d ΔΨ̇) (``p_gain`` = −d). FF: δr = k_ff·δf. 4WS: both axles from the single-track inverse of (β ≡ 0, Ψ̇des) and the
     front's yaw-rate feedback (``gains.Feedforward``). Every law adds its fading handover
     offsets; δr saturates at ±max_angle, Δδf at ±max_correction (0 for P and LQG unless a
     4WS handover is fading out); β̂ is NaN but for LQG.
@@ -79,9 +80,9 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
     desired_next = reference_update(ref_a, ref_kr, desired, front_command)
     raw_front = 0.0
     beta = math.nan
-    if law == LQG_LAW:
+    if law == LQG_LAW or law == HINF_LAW:
         n = z.shape[0]
-        raw = 0.0
+        raw = 0.0 if law == LQG_LAW else p_gain * error
         beta = 0.0
         for i in range(n):
             raw -= lq[i] * z[i]
@@ -93,6 +94,8 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
                 acc += ad[i, j] * z[j]
             z_next[i] = acc
         z[:] = z_next
+        if law == HINF_LAW:
+            beta = math.nan
     elif law == FF_LAW:
         raw = ffc[FF_RATIO] * front_command
     elif law == FWS_LAW:
@@ -149,6 +152,18 @@ class YawController:
         self.bd = np.array(design.estimator_b if lqg else np.zeros((0, 2)), dtype=np.float64)
         self.lq = np.array(design.lq_gain if lqg else [], dtype=np.float64)
         self.beta_row = np.array(design.beta_row if lqg else [], dtype=np.float64)
+        # The kernel's static gain on ΔΨ̇: P's, or the H∞ controller's −d.
+        self.static_gain = design.p_gain
+        if self.law == HINF_LAW:
+            h = design.hinf
+            if h is None:
+                raise ValueError("controller hinf: the design has no H∞ controller (a design "
+                                 "file from before it: rerun `acm-sim design`)")
+            self.ad = np.array(h.a, dtype=np.float64).reshape(len(h.b), len(h.b))
+            self.bd = np.column_stack([np.zeros(len(h.b)), np.array(h.b, dtype=np.float64)])
+            self.lq = np.array(h.c, dtype=np.float64)
+            self.beta_row = np.zeros(len(h.b))
+            self.static_gain = -h.d
         self.z = np.zeros(self.ad.shape[0])  # LQG estimate ẑ (empty for P)
         self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands
         ff = design.feedforward
@@ -175,7 +190,7 @@ class YawController:
                 0.0 if last is None else last.front_correction)
             return self.last
         command, correction, desired, error, beta = control_step(
-            self.law, self.design.p_gain, self.ad, self.bd, self.lq, self.beta_row, self.ffc,
+            self.law, self.static_gain, self.ad, self.bd, self.lq, self.beta_row, self.ffc,
             self.z, self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
             self.max_correction, float(inp.yaw_rate), float(inp.front_command),
             float(inp.rear_angle))
@@ -223,9 +238,16 @@ class FourWheelSteeringController(YawController):
     steers_front = True
 
 
+class HinfController(YawController):
+    """Mixed-sensitivity H∞ on the rear: δr = −K(z)·ΔΨ̇ (``design.hinf``, docs/control.md)."""
+
+    name = "hinf"
+    law = HINF_LAW
+
+
 CONTROLLERS: dict[str, type[YawController]] = {
     "p": PController, "lqg": LqgController, "ff": FeedforwardController,
-    "4ws": FourWheelSteeringController}
+    "4ws": FourWheelSteeringController, "hinf": HinfController}
 
 
 def create(name: str, design: Design, *, max_angle: float,

@@ -20,6 +20,7 @@ modules), so an inactive controller keeps tracking and a handover is bumpless.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import control
@@ -34,12 +35,12 @@ from acm_vehicle_model.reference_model import (
     reference_for,
 )
 
-from .gains import Design, Feedforward, LqgWeights
+from .gains import Design, Feedforward, HinfGains, HinfWeights, LqgWeights
 from .linearize import LinearModel, linearize
 
 Array = NDArray[np.float64]
-__all__ = ["Design", "LqgWeights", "design", "error_system", "feedforward", "lqg_gains", "lqry",
-           "zoh"]
+__all__ = ["Design", "LqgWeights", "design", "error_system", "feedforward", "hinf", "lqg_gains",
+           "lqry", "zoh"]
 
 # The 4WS law's design values (docs/control.md#four-wheel-steering): the yaw-rate feedback to
 # the front [s]; the cornering stiffnesses its inverse uses, × the nominal (static-load)
@@ -145,6 +146,23 @@ def feedforward(params: VehicleParams, ref: ReferenceParams, *,
                        max_correction=max_correction, stiffness_factor=stiffness_factor)
 
 
+def hinf(es: ErrorSystem, dt: float, weights: HinfWeights | None = None) -> HinfGains:
+    """Mixed-sensitivity H∞ synthesis (python-control ``mixsyn``, slycot) on G_r: δr → ΔΨ̇
+    of the error system, weights ``HinfWeights``; the controller K (δr = −K·ΔΨ̇: augw's
+    measurement is −ΔΨ̇) discretised by Tustin at ``dt``."""
+    w = weights or HinfWeights()
+    g = control.ss(control.minreal(es.tf(1, "r"), verbose=False))
+    w1 = control.tf([1.0 / w.peak, w.bandwidth], [1.0, w.bandwidth * w.low_frequency_error])
+    w2 = control.ss([], [], [], [[w.effort]])
+    with warnings.catch_warnings():  # python-control's own augw still calls connect()
+        warnings.filterwarnings("ignore", message="connect", category=FutureWarning)
+        k, _, info = control.mixsyn(g, w1, w2, None)
+    kd = control.sample_system(k, dt, "tustin")
+    return HinfGains(a=np.asarray(kd.A).tolist(), b=np.asarray(kd.B)[:, 0].tolist(),
+                     c=np.asarray(kd.C)[0].tolist(), d=float(np.asarray(kd.D)[0, 0]),
+                     gamma=float(info[0]), weights=w)
+
+
 def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain: float = 1.3,
            weights: LqgWeights | None = None, lin: LinearModel | None = None) -> Design:
     ref = ref or reference_for(params)
@@ -172,6 +190,7 @@ def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain:
         poles=[[float(p.real), float(p.imag)] for p in lin.minimal.poles()],
         dc_gain_yaw=lin.dc_gain_yaw,
         feedforward=feedforward(params, ref),
+        hinf=hinf(es, params.simulation.dt),
     )
 
 

@@ -74,6 +74,38 @@ class Feedforward:
                 self.front_feedback, self.ratio, 1.0 / self.tau_r]
 
 
+@dataclass(frozen=True)
+class HinfWeights:
+    """Mixed-sensitivity weights (``design.hinf``): W1(s) = (s/M + ωb)/(s + ωb·A) on the
+    sensitivity S, a constant W2 on the rear command. ωb sets the bandwidth (the crossover
+    ≈ ωb/2π); 20 rad/s keeps the loop stable on the multibody plant, where the tires'
+    relaxation lag, left out of the design model, costs phase above ≈ 7 Hz (40 rad/s
+    limit-cycles there, measured)."""
+
+    bandwidth: float = 20.0  # ωb [rad/s]
+    peak: float = 2.0  # M: the |S| allowed at high frequency
+    low_frequency_error: float = 1e-3  # A: |S| at DC
+    effort: float = 0.05  # W2 on δr [1/rad]
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"hinf.{name}: must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class HinfGains:
+    """The H∞ controller, discretised (Tustin) at dt: x[k+1] = a x[k] + b ΔΨ̇[k],
+    δr[k] = −(c x[k] + d ΔΨ̇[k])."""
+
+    a: list[list[float]]
+    b: list[float]
+    c: list[float]
+    d: float
+    gamma: float  # the achieved ‖[W1·S; W2·K·S]‖∞
+    weights: HinfWeights
+
+
 @dataclass
 class Design:
     """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
@@ -90,6 +122,7 @@ class Design:
     poles: list[list[float]] = field(default_factory=list)  # minimal model poles (re, im)
     dc_gain_yaw: float = math.nan
     feedforward: Feedforward | None = None  # the ff and 4ws laws' (None in older files)
+    hinf: HinfGains | None = None  # the hinf law's (None in older files)
 
     def save(self, path: Path) -> None:
         doc = {"format": DESIGN_FORMAT, **asdict(self)}
@@ -107,4 +140,7 @@ class Design:
         doc["weights"] = LqgWeights(**doc["weights"])
         if doc.get("feedforward") is not None:
             doc["feedforward"] = Feedforward(**doc["feedforward"])
+        if doc.get("hinf") is not None:
+            hinf = doc["hinf"]
+            doc["hinf"] = HinfGains(**{**hinf, "weights": HinfWeights(**hinf["weights"])})
         return cls(**doc)

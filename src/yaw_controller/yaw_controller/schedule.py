@@ -25,7 +25,7 @@ import numpy as np
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 
-from .gains import Design, Feedforward, LqgWeights
+from .gains import Design, Feedforward, HinfGains, LqgWeights
 
 GRID_KMH: tuple[float, ...] = (60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.0)
 
@@ -65,6 +65,12 @@ def interpolate(lower: Design, upper: Design, w: float, reference: ReferencePara
         ff = Feedforward(**{f.name: mix(getattr(lower.feedforward, f.name),
                                         getattr(upper.feedforward, f.name))
                             for f in dataclasses.fields(Feedforward)})
+    hinf = None
+    if lower.hinf is not None and upper.hinf is not None:
+        hinf = HinfGains(a=mix(lower.hinf.a, upper.hinf.a), b=mix(lower.hinf.b, upper.hinf.b),
+                         c=mix(lower.hinf.c, upper.hinf.c), d=mix(lower.hinf.d, upper.hinf.d),
+                         gamma=mix(lower.hinf.gamma, upper.hinf.gamma),
+                         weights=lower.hinf.weights)
     return Design(
         dt=lower.dt, reference=reference, p_gain=mix(lower.p_gain, upper.p_gain),
         weights=lower.weights, kalman_gain=mix(lower.kalman_gain, upper.kalman_gain),
@@ -72,7 +78,7 @@ def interpolate(lower: Design, upper: Design, w: float, reference: ReferencePara
         estimator_a=mix(lower.estimator_a, upper.estimator_a),
         estimator_b=mix(lower.estimator_b, upper.estimator_b),
         beta_row=mix(lower.beta_row, upper.beta_row), poles=[],
-        dc_gain_yaw=mix(lower.dc_gain_yaw, upper.dc_gain_yaw), feedforward=ff)
+        dc_gain_yaw=mix(lower.dc_gain_yaw, upper.dc_gain_yaw), feedforward=ff, hinf=hinf)
 
 
 def _at_grid(params: VehicleParams, kmh: float) -> VehicleParams:
