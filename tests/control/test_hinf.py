@@ -45,7 +45,7 @@ def test_the_synthesis_meets_its_weights_and_closes_a_stable_loop() -> None:
 
 
 def test_weights_are_validated() -> None:
-    with pytest.raises(ValueError, match="hinf.bandwidth"):
+    with pytest.raises(ValueError, match=r"hinf\.bandwidth"):
         HinfWeights(bandwidth=0.0)
 
 
