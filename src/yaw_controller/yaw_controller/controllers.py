@@ -71,9 +71,10 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
     P: δr = P·ΔΨ̇ (``p_gain`` = P). LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then
     ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇). H∞: the same update with Bd = (0, b), L = c, and
     δr = −(c x + d ΔΨ̇) (``p_gain`` = −d). FF: δr = k_ff·δf. 4WS: both axles from the
-    single-track inverse of (β ≡ 0, Ψ̇des) and the front's yaw-rate feedback (``gains.Feedforward``). Every law adds its fading handover
-    offsets; δr saturates at ±max_angle, Δδf at ±max_correction (0 for P and LQG unless a
-    4WS handover is fading out); β̂ is NaN but for LQG.
+    single-track inverse of (β ≡ 0, Ψ̇des) and the front's yaw-rate feedback
+    (``gains.Feedforward``). Every law adds its fading handover offsets; δr saturates at
+    ±max_angle, Δδf at ±max_correction (0 for the rear-only laws unless a 4WS handover is
+    fading out); β̂ is NaN but for LQG.
     """
     desired = s[S_DESIRED]
     error = yaw_rate - desired
