@@ -115,7 +115,7 @@ def lane_change(case: Case, run: Runner) -> Verdict:
     summary = result.summarize()
     values = {k: float(summary[k]) for k in ("yaw_rate_peak_deg_s", "yaw_rate_error_rms_deg_s",
                                               "beta_peak_deg", "rear_steer_peak_deg",
-                                              "lateral_offset_m")}
+                                              "front_steer_peak_deg", "lateral_offset_m")}
     return _verdict("lane_change", case, None, values)
 
 
@@ -444,6 +444,53 @@ def write_report(out: Path, verdicts: Sequence[Verdict], *, graph: bool, quick: 
             lines += [f"![{name} {v.plant} {v.mu:g} {v.controller}]({Path(f).name})"
                       for f in v.figures]
         lines.append("")
+    lines += leaderboard(verdicts)
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path
+
+
+# The leaderboard's columns: (test, value key, heading, format); a test's verdict is added
+# where it sets thresholds.
+BOARD: tuple[tuple[str, str, str, str], ...] = (
+    ("lane_change", "yaw_rate_error_rms_deg_s", "lane change RMS ΔΨ̇ °/s", ".4f"),
+    ("lane_change", "beta_peak_deg", "peak abs β °", ".3f"),
+    ("lane_change", "rear_steer_peak_deg", "peak abs δr °", ".3f"),
+    ("lane_change", "front_steer_peak_deg", "peak abs δf+Δδf °", ".3f"),
+    ("sine_with_dwell", "first_failure_hw_deg", "sine with dwell: first failure °", ".0f"),
+    ("iso3888_1", "max_speed_kmh", "ISO 3888-1 km/h", ".1f"),
+    ("iso3888_2", "max_speed_kmh", "ISO 3888-2 km/h", ".1f"),
+    ("side_wind", "yaw_rate_peak_deg_s", "side wind peak Ψ̇ °/s", ".3f"),
+    ("side_wind_driven", "lateral_drift_m", "driven gust drift m", ".2f"),
+)
+
+
+def leaderboard(verdicts: Sequence[Verdict]) -> list[str]:
+    """Markdown: one table per (plant, μ), a row per controller, the BOARD columns of the
+    tests that were run (a verdict after the value where the test sets thresholds)."""
+    index = {(v.plant, v.mu, v.controller, v.test): v for v in verdicts}
+    columns = [c for c in BOARD if any(v.test == c[0] for v in verdicts)]
+    if not columns:
+        return []
+    lines = ["## Leaderboard", ""]
+    for plant, mu in dict.fromkeys((v.plant, v.mu) for v in verdicts):
+        controllers = list(dict.fromkeys(v.controller for v in verdicts
+                                         if (v.plant, v.mu) == (plant, mu)))
+        lines += [f"{plant} plant, μ {mu:g}:", "",
+                  "| controller | " + " | ".join(c[2] for c in columns) + " |",
+                  "|---" * (1 + len(columns)) + "|"]
+        for controller in controllers:
+            cells = []
+            for test, key, _, fmt in columns:
+                v = index.get((plant, mu, controller, test))
+                if v is None or key not in v.values or not math.isfinite(v.values[key]):
+                    cells.append("–" if v is None or v.passed is None
+                                 else ("pass" if v.passed else "**fail**"))
+                    continue
+                cell = format(v.values[key], fmt)
+                if v.passed is not None:
+                    cell += " pass" if v.passed else " **fail**"
+                cells.append(cell)
+            lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
