@@ -197,3 +197,20 @@ def test_course_and_driver_files_are_read_like_the_vehicle_file(
     message = str(info.value)
     assert message.startswith(f"{f}: ") and named in message and what in message
     assert "\n" not in message
+
+
+def test_find_max_speed_scans_past_a_hit_at_walking_pace(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A car that clips a cone at 10 km/h, runs clean from 12 to 51.2 km/h and hits above:
+    the scan brackets 50..60 after the first clean speed and the bisection ends at 51.2."""
+    from acm_vehicle_sim import course_runs
+
+    def fake(config: object, v: float, run: object = None) -> course_runs.CourseMetrics:
+        hit = int(v < 12.0 or v > 51.2)
+        return course_runs.CourseMetrics(v, hit, (4,) if hit else (), 0, 1.0, np.zeros((1, 3)))
+
+    monkeypatch.setattr(course_runs, "run_at", fake)
+    found = course_runs.find_max_speed(None, 10.0, 150.0)  # type: ignore[arg-type]
+    assert found.speed_kmh is not None and 50.7 <= found.speed_kmh <= 51.2
+    assert [r.speed_kmh for r in found.runs][:7] == [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 55.0]
+    monkeypatch.setattr(course_runs, "run_at", lambda c, v, r=None: fake(c, 0.0))
+    assert course_runs.find_max_speed(None, 10.0, 150.0).speed_kmh is None  # type: ignore[arg-type]

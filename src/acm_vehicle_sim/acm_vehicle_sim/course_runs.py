@@ -22,6 +22,7 @@ from .inprocess import RunConfig, simulate
 
 SPEED_RANGE_KMH = (10.0, 200.0)  # the bisection's widest entry-speed range [km/h]
 TOLERANCE_KMH = 0.5
+SCAN_KMH = 10.0  # the upward scan's step before the bisection
 RUN_OUT = 10.0  # [m] driven past the course's end
 
 
@@ -95,8 +96,11 @@ class MaxSpeed:
 
 def find_max_speed(config: RunConfig, lo: float = 30.0, hi: float = 150.0,
                    run: Callable[[RunConfig], RunResult] = simulate) -> MaxSpeed:
-    """Bisection over the entry speed [lo, hi] km/h to ``TOLERANCE_KMH`` for the largest speed
-    with no cone hit and no gate missed (assumes one clean/hit boundary in the range)."""
+    """The largest entry speed in [lo, hi] km/h with no cone hit and no gate missed: a scan
+    upward in SCAN_KMH steps from ``lo`` brackets the first hit above the lowest clean speed
+    (a car may clip a cone at walking pace and run clean faster: the driver's preview is
+    speed-dependent), then bisection inside the bracket to ``TOLERANCE_KMH`` (assuming one
+    clean/hit boundary there)."""
     check_range(lo, hi)
     runs: list[CourseMetrics] = []
 
@@ -104,11 +108,16 @@ def find_max_speed(config: RunConfig, lo: float = 30.0, hi: float = 150.0,
         runs.append(run_at(config, v, run))
         return runs[-1].cones_hit == 0 and runs[-1].gates_missed == 0
 
-    if not clean(lo):
-        return MaxSpeed(None, lo, hi, tuple(runs))
-    if clean(hi):
-        return MaxSpeed(hi, lo, hi, tuple(runs))
-    a, b = lo, hi
+    speeds = [*(lo + SCAN_KMH * i for i in range(math.ceil((hi - lo) / SCAN_KMH))), hi]
+    best: float | None = None
+    for v in speeds:
+        if clean(v):
+            best = v
+        elif best is not None:
+            a, b = best, v
+            break
+    else:
+        return MaxSpeed(best, lo, hi, tuple(runs))  # none clean, or clean up to hi
     while b - a > TOLERANCE_KMH:
         mid = 0.5 * (a + b)
         if clean(mid):

@@ -238,8 +238,10 @@ def _course(name: str) -> Callable[[Case, Runner], Verdict]:
         figure = case.out / f"{name}_{case.plant}_mu{values_key(case)}.png"
         _plot_course(figure, config, found, f"{name}, {case.label}")
         return _verdict(name, case, None, values, figures=[str(figure)], notes=[
-            f"entry speeds {COURSE_RANGE_KMH[0]:g}-{COURSE_RANGE_KMH[1]:g} km/h, bisection to "
-            f"{course_runs.TOLERANCE_KMH:g} km/h; clean = no cone hit, no gate missed"])
+            f"entry speeds {COURSE_RANGE_KMH[0]:g}-{COURSE_RANGE_KMH[1]:g} km/h: a "
+            f"{course_runs.SCAN_KMH:g} km/h scan up to the first hit above a clean speed, then "
+            f"bisection to {course_runs.TOLERANCE_KMH:g} km/h; clean = no cone hit, no gate "
+            "missed; – : not one clean speed"])
     return judge
 
 
@@ -350,9 +352,9 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
     StandardTest("iso4138", "ISO 4138 steady-state circular, constant speed 80 km/h",
                  lambda q: 1, iso4138),  # (none on low μ: the estimate stays an upper bound)
     StandardTest("iso3888_1", "ISO 3888-1 double lane change, closed loop: highest clean "
-                              "entry speed", lambda q: 11, _course("iso3888_1")),
+                              "entry speed", lambda q: 16, _course("iso3888_1")),
     StandardTest("iso3888_2", "ISO 3888-2 obstacle avoidance, closed loop: highest clean "
-                              "entry speed", lambda q: 11, _course("iso3888_2")),
+                              "entry speed", lambda q: 16, _course("iso3888_2")),
 )}
 
 
