@@ -85,6 +85,20 @@ def run_metrics(series: Array, r_des: Array) -> dict[str, float]:
     }
 
 
+def summary_metrics(series: Array, r_des: Array, mu: float) -> dict[str, object]:
+    """``run_metrics`` and the steady-state gain and friction use: the figures of
+    ``acm-sim run --json`` that every sweep row carries too (``linear_demand_peak``, which
+    recomputes every step's slip in Python, only ``run`` and ``simulate`` give)."""
+    col = series.T
+    return {
+        **run_metrics(series, r_des),
+        "steady_state_yaw_gain": steady_state_yaw_gain(
+            col[COL["t"]], col[COL["r"]],
+            axle_angle(col[COL["fl_steer_angle"]], col[COL["fr_steer_angle"]])),
+        "friction_use_peak": friction_use_peak(series, mu),
+    }
+
+
 def friction_use_peak(series: Array, mu: float) -> dict[str, float]:
     """Peak Σ|F_y| / (μ ΣF_N) per axle: the share of the available friction in use."""
     out: dict[str, float] = {}

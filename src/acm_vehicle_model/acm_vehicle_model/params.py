@@ -279,6 +279,22 @@ class VehicleParams:
         _check_consistency(params)
         return params
 
+    def with_values(self, values: Mapping[str, float]) -> VehicleParams:
+        """Return a copy with ``SECTION.FIELD`` values replaced (``--set``), each checked
+        against the schema like a file value, then the cross-field checks."""
+        params = self
+        for path, value in values.items():
+            section, key = _field(path)
+            current = getattr(params, section)
+            if current is None:
+                raise ParameterError(f"{path}: the vehicle file has no {section} section")
+            spec = SCHEMA[section][key]
+            number = _check(path, value)
+            params = dataclasses.replace(params, **{section: dataclasses.replace(
+                current, **{key: int(number) if spec.integer else number})})
+        _check_consistency(params)
+        return params
+
 
 _SECTION_TYPES: dict[str, type[Any]] = {
     "body": Body,
@@ -294,6 +310,34 @@ _SECTION_TYPES: dict[str, type[Any]] = {
     "steering": Steering,
     "aerodynamics": Aerodynamics,
 }
+
+
+def _field(path: str) -> tuple[str, str]:
+    """(section, key) of a ``SECTION.FIELD`` path of the schema (ParameterError naming it)."""
+    section, dot, key = path.partition(".")
+    if section not in SCHEMA:
+        raise ParameterError(f"{path}: unknown section {section!r}; allowed: "
+                             f"{', '.join(SCHEMA)}")
+    if not dot or key not in SCHEMA[section]:
+        raise ParameterError(f"{path}: unknown field of {section}; allowed: "
+                             f"{', '.join(SCHEMA[section])}")
+    return section, key
+
+
+def parse_override(text: str) -> tuple[str, float]:
+    """``SECTION.FIELD=VALUE`` (``--set``) as (path, value), the value checked against the
+    field's range (ParameterError naming the field)."""
+    path, eq, raw = text.partition("=")
+    path = path.strip()
+    if not eq:
+        raise ParameterError(f"{text}: expected SECTION.FIELD=VALUE (e.g. body.mass=1650)")
+    _field(path)
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ParameterError(f"{path}: {raw.strip()!r} is not a number "
+                             f"(allowed {_spec(path).describe()})") from None
+    return path, _check(path, value)
 
 
 def _spec(path: str) -> Spec:

@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from . import metrics
-from .corners import axle_angle
 from .params import VehicleParams
 from .reference_model import ReferenceParams, desired_yaw_rate, reference_for
 from .series import COL
@@ -104,7 +103,7 @@ class RunResult:
             col("rr_steer_angle"), col("X"), col("Y"), ref)
 
     def summarize(self) -> dict[str, Any]:
-        t, r, col = self.column("t"), self.column("r"), self.column
+        t = self.column("t")
         demand = metrics.linear_demand_peak(self.series, self.params, self.mu)
         return {
             "scenario": self.scenario,
@@ -114,10 +113,7 @@ class RunResult:
             "speed_kmh": self.speed * 3.6,
             "rate_hz": self.rate_hz,
             "controller": self.controller or "none",
-            **metrics.run_metrics(self.series, self.yaw_rate_desired()),
-            "steady_state_yaw_gain": metrics.steady_state_yaw_gain(
-                t, r, axle_angle(col("fl_steer_angle"), col("fr_steer_angle"))),
-            "friction_use_peak": metrics.friction_use_peak(self.series, self.mu),
+            **metrics.summary_metrics(self.series, self.yaw_rate_desired(), self.mu),
             "linear_demand_peak": demand,
             "axles_at_friction_limit": [k for k, v in demand.items() if v > 1.0],
             **self.event_summary(),

@@ -10,6 +10,9 @@
     acm-sim bench [--plant simple|multibody] [--smoke] [--json]
     acm-sim report-card [--plant P,...] [--controller C,...] [--mu MU,...] [--test T,...]
                         [--graph] [--quick] [--json] [--out DIR]
+    acm-sim sweep [--mu L] [--speed-kmh L] [--controller L] [--manoeuvre L] [--plant L]
+                  [--vary KEY=V1,V2 ...] [--spec FILE] [--test T,...] [--out DIR]
+                  [--resume DIR] [--scheduler tcp://HOST:PORT] [--json]
     acm-sim demo
     acm-sim calibrate
 """
@@ -28,7 +31,7 @@ from typing import Any
 
 from acm_corner_modules.corner_module import CornerModule, Fault
 from acm_vehicle_model.corners import Corner
-from acm_vehicle_model.params import ParameterError, VehicleParams, load
+from acm_vehicle_model.params import ParameterError, VehicleParams, load, parse_override
 from acm_vehicle_model.plant import PLANTS, DivergenceError
 from acm_vehicle_model.protocol import contract
 from driver_scenarios import manoeuvres
@@ -105,6 +108,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate", type=_positive("--rate"), help="exchange rate [Hz] (default 200)")
     p.add_argument("--duration", type=_positive("--duration"), help="sim time [s]")
     p.add_argument("--vehicle", type=Path, help="vehicle parameter file (default: packaged V70)")
+    p.add_argument("--set", type=_override, action="append", default=[],
+                   metavar="SECTION.FIELD=VALUE",
+                   help="perturb one vehicle-file value (e.g. body.mass=1650; repeatable); "
+                        "the controllers are designed on the unperturbed vehicle")
     p.add_argument("--gyro-noise", type=_number("--gyro-noise", 0.0, GYRO_NOISE_MAX,
                                                 lo_open=False),
                    default=0.0, help="gyro noise std [rad/s]")
@@ -203,6 +210,39 @@ def build_parser() -> argparse.ArgumentParser:
     card.add_argument("--quick", action="store_true", help="a reduced amplitude set (tests)")
     card.add_argument("--json", action="store_true")
     card.add_argument("--out", type=Path, default=DEFAULT_OUT / "report_card")
+    sw = sub.add_parser("sweep", help="many in-process runs: a grid or a seeded sample over "
+                                      "μ, speed, controller, manoeuvre, plant, perturbations "
+                                      "(docs/sweeps.md)")
+    sw.add_argument("--mu", type=_text_list, help="comma list (default 0.7)")
+    sw.add_argument("--speed-kmh", type=_text_list, help="comma list [km/h] (default 90)")
+    sw.add_argument("--controller", type=_text_list, help="comma list of none, p, lqg "
+                                                          "(default none)")
+    sw.add_argument("--manoeuvre", type=_spec_list,
+                    help="comma list of scenario specs, e.g. lane_change,step_steer:"
+                         "amplitude=0.01,start=2 (default lane_change)")
+    sw.add_argument("--amplitude", type=_text_list,
+                    help="comma list [rad]: each manoeuvre's amplitude field set to each")
+    sw.add_argument("--plant", type=_text_list, help="comma list of simple, multibody")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="a perturbation list: KEY a vehicle-file field (body.mass, "
+                         "body.inertia_zz, tire.cornering_stiffness_factor, "
+                         "actuator_rear.time_constant, ...) or cg_shift [m forward] "
+                         "(repeatable)")
+    sw.add_argument("--spec", type=Path, metavar="FILE",
+                    help="a seeded random sample instead of the grid (YAML: docs/sweeps.md)")
+    sw.add_argument("--test", type=_choices("--test", None), default=[],
+                    help="standard tests (report-card names) per μ × controller × plant × "
+                         "perturbation, at their own speed")
+    sw.add_argument("--quick", action="store_true", help="standard tests: reduced amplitudes")
+    sw.add_argument("--vehicle", type=Path, help="nominal vehicle file (default: packaged)")
+    sw.add_argument("--chunk", type=_integer("--chunk", 1, 100_000),
+                    help=f"scenarios per task (default {256})")
+    sw.add_argument("--out", type=Path, help="output directory (default out/sweep)")
+    sw.add_argument("--resume", type=Path, metavar="DIR",
+                    help="continue the interrupted sweep in DIR (no other sweep options)")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="run the tasks on this Dask scheduler's workers")
+    sw.add_argument("--json", action="store_true")
     des = sub.add_parser("design", help="write the design figures and the design file")
     des.add_argument("--out", type=Path, default=DEFAULT_OUT / "design")
     _add_plant_option(des)
@@ -232,6 +272,43 @@ def _numbers(flag: str, lo: float, hi: float) -> Any:
             raise argparse.ArgumentTypeError(f"{flag}: no value in {text!r}")
         return list(dict.fromkeys(values))
     return parse
+
+
+# Set by their own options (the design's dt and the reference follow them).
+_NOT_SETTABLE = {"simulation": "--speed-kmh or --rate",
+                 "environment.friction_coefficient": "--mu"}
+
+
+def _override(text: str) -> tuple[str, float]:
+    """``--set SECTION.FIELD=VALUE``: a field of the vehicle schema, its value in range."""
+    try:
+        path, value = parse_override(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(f"--set {exc}") from None
+    for prefix, option in _NOT_SETTABLE.items():
+        if path == prefix or path.startswith(prefix + "."):
+            raise argparse.ArgumentTypeError(f"--set {path}: use {option}")
+    return path, value
+
+
+def _text_list(text: str) -> list[str]:
+    """A comma list, each item checked by the command (so the message names the axis)."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"empty list {text!r}")
+    return items
+
+
+def _spec_list(text: str) -> list[str]:
+    """Comma-separated scenario specs, a spec's own KEY=VALUE items kept with it
+    ("lane_change,step_steer:amplitude=0.01,start=2" is two specs)."""
+    out: list[str] = []
+    for item in _text_list(text):
+        if "=" in item and ":" not in item and out and ":" in out[-1]:
+            out[-1] += "," + item
+        else:
+            out.append(item)
+    return out
 
 
 def _fault(text: str) -> tuple[Corner, Fault]:
@@ -271,17 +348,23 @@ def configure(args: argparse.Namespace) -> RunConfig:
             raise ParameterError(f"--course: scenario {args.scenario!r} is not closed-loop; "
                                  "use iso3888_1 or iso3888_2")
         manoeuvre = dataclasses.replace(manoeuvre, course_file=str(args.course))
-    params: VehicleParams = load(args.vehicle).with_overrides(
+    nominal: VehicleParams = load(args.vehicle).with_overrides(
         mu=args.mu,
         speed=None if args.speed_kmh is None else args.speed_kmh / 3.6,
         exchange_rate=args.rate,
     )
+    params = nominal.with_values(dict(args.set)) if args.set else nominal
     if isinstance(manoeuvre, ClosedLoop):  # the course and the driver file, checked now
         manoeuvre.driver(params)
     duration = args.duration or manoeuvre.duration
     check_run_length("--duration", duration, params)
     check_plant(args.plant, params)
     gains = Design.load(args.design) if args.design is not None else None
+    if gains is None and args.set and (args.controller != "none" or args.swap_at
+                                       or args.standby):
+        # Robustness: the controllers know the vehicle file, not the perturbation.
+        from yaw_controller.design import design as compute_design
+        gains = compute_design(nominal)
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:
@@ -312,6 +395,7 @@ def run_options(args: argparse.Namespace) -> RunOptions:
                       ("--start-at", [t for t, _ in args.start_at]))
     return RunOptions(config, out=args.out, vehicle_file=args.vehicle, design_file=args.design,
                       kill_at=tuple(args.kill_at), start_at=tuple(args.start_at),
+                      overrides=tuple(args.set),
                       domain_id=args.domain_id, timeout=args.timeout, record=not args.no_bag,
                       bag=args.bag, bag_storage=args.bag_storage, noop=args.noop, rtf=args.rtf)
 
@@ -365,6 +449,10 @@ def _command(args: argparse.Namespace) -> int:
         from .hot_swap import swap_controller
 
         return swap_controller(args.name, args.domain_id)
+    if args.command == "sweep":
+        from .sweep_run import sweep_command
+
+        return sweep_command(args)
     if args.command in ("demo", "evaluate", "soak", "bench", "design", "report-card"):
         writable_dir(args.out)
     if args.command == "report-card":

@@ -91,12 +91,25 @@ class Batch:
         return len(self.arrays["x0"])
 
 
+def outputs(n: int, steps: int) -> tuple[Array, Array]:
+    """Output arrays for ``n`` vehicles of ``steps`` recorded steps (steps + 1 of a run)."""
+    return np.full((n, steps, N_COLUMNS), np.nan), np.full((n, steps, N_CONTROL), np.nan)
+
+
 def run(batch: Batch) -> tuple[Array, Array]:
     """(series (N, steps+1, N_COLUMNS), control (N, steps+1, N_CONTROL)) of every vehicle."""
+    series, control = outputs(*batch.arrays["front"].shape)
+    return run_into(batch, series, control)
+
+
+def run_into(batch: Batch, series: Array, control: Array) -> tuple[Array, Array]:
+    """``run`` into arrays from ``outputs`` (reused: every series row is written, the
+    control rows are reset to NaN here)."""
     a = batch.arrays
-    n, steps = a["front"].shape
-    series = np.full((n, steps, N_COLUMNS), np.nan)
-    control = np.full((n, steps, N_CONTROL), np.nan)
+    if series.shape[:2] != a["front"].shape or control.shape[:2] != a["front"].shape:
+        raise ValueError(f"engine: outputs of shape {series.shape[:2]} for a batch of "
+                         f"{a['front'].shape}")
+    control.fill(np.nan)
     _run_all(a["chassis"], a["corners"], a["actuators"], a["x0"], a["front"], a["yaw_noise"],
              a["fault_kind"], a["fault_value"], a["fault_step"], a["law"], a["n_estimate"],
              a["p_gain"], a["ad"], a["bd"], a["lq"], a["beta_row"], a["ref"], a["handovers"],

@@ -34,6 +34,8 @@ def common_params(options: RunOptions) -> dict[str, object]:
     }
     if options.vehicle_file is not None:
         common["vehicle_file"] = str(options.vehicle_file.resolve())
+    if options.overrides:  # repr: every node parses the very floats the CLI did
+        common["overrides"] = ",".join(f"{k}={v!r}" for k, v in options.overrides)
     return common
 
 

@@ -48,6 +48,7 @@ class Verdict:
     thresholds: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)
+    runs: list[dict[str, Any]] = field(default_factory=list)  # a multi-run test's each run
 
 
 @dataclass(frozen=True)
@@ -143,7 +144,7 @@ def sine_with_dwell(case: Case, run: Runner) -> Verdict:
     return _verdict("sine_with_dwell", case, bool(series["passed"]), values,
                     thresholds={"ratio_1s_max": "≤ 0.35", "ratio_175s_max": "≤ 0.20",
                                 "displacement_min_m": "≥ 1.83 (amplitudes ≥ 5·A)"},
-                    notes=notes, figures=[str(figure)])
+                    notes=notes, figures=[str(figure)], runs=runs)
 
 
 def _step_level(case: Case) -> float:
@@ -277,23 +278,26 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
 class Progress:
     """A one-line progress bar with ETA on stderr (rewritten in place on a terminal)."""
 
-    def __init__(self, total: int, stream: Any = None) -> None:
-        self.total, self.done = max(1, total), 0
+    def __init__(self, total: int, stream: Any = None, *, name: str = "report-card",
+                 done: int = 0) -> None:
+        self.total, self.done = max(1, total), done
+        self.first = done  # already done before this process (a resumed sweep): no ETA share
         self.start = time.monotonic()
         self.stream = stream or sys.stderr
+        self.name = name
 
-    def step(self, label: str) -> None:
-        self.done += 1
+    def step(self, label: str, n: int = 1) -> None:
+        before = self.done
+        self.done += n
         self.total = max(self.total, self.done)  # the count was an estimate
         elapsed = time.monotonic() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
+        eta = elapsed / (self.done - self.first) * (self.total - self.done)
         filled = round(20 * self.done / self.total)
         tty = self.stream.isatty()
-        if not tty and self.done < self.total and filled == round(20 * (self.done - 1)
-                                                                     / self.total):
+        if not tty and self.done < self.total and filled == round(20 * before / self.total):
             return  # a log file gets a line per 5 %, a terminal every run
         end = "\r" if tty and self.done < self.total else "\n"
-        self.stream.write(f"report-card: [{'#' * filled}{'.' * (20 - filled)}] "
+        self.stream.write(f"{self.name}: [{'#' * filled}{'.' * (20 - filled)}] "
                           f"{self.done}/{self.total} runs, ETA {eta:.0f} s ({label})" + end)
         self.stream.flush()
 

@@ -23,6 +23,8 @@ class RunOptions:
     config: RunConfig
     out: Path = DEFAULT_OUT  # root of the run's own directory (logs, result, bag)
     vehicle_file: Path | None = None  # the file config.params came from, for every node
+    # ``--set`` values applied over the file (config.params has them), for every node.
+    overrides: tuple[tuple[str, float], ...] = ()
     # The controllers' design file; None: config.design (or one designed for config.params)
     # is saved in the run's directory.
     design_file: Path | None = None

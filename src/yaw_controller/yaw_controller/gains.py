@@ -61,8 +61,11 @@ class Design:
     dc_gain_yaw: float = math.nan
 
     def save(self, path: Path) -> None:
-        doc = {"format": DESIGN_FORMAT, **asdict(self)}
-        path.write_text(json.dumps(doc, indent=1))
+        path.write_text(self.dumps())
+
+    def dumps(self) -> str:
+        """The design file's text (floats as repr: ``load`` gives the same bits)."""
+        return json.dumps({"format": DESIGN_FORMAT, **asdict(self)}, indent=1)
 
     @classmethod
     def load(cls, path: Path) -> Design:

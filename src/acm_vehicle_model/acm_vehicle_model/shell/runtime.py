@@ -21,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from ..params import ParameterError, VehicleParams, load
+from ..params import ParameterError, VehicleParams, load, parse_override
 from ..plant import DIVERGED, DivergenceError
 from ..protocol import codecs, contract
 
@@ -50,7 +50,8 @@ def declare_vehicle_params(node: Node) -> VehicleParams:
     """Declare the common parameters (file + overrides) and load the vehicle parameters.
 
     ``vehicle_file`` empty = the packaged V70-like car; ``mu``, ``speed`` [m/s] and
-    ``exchange_rate`` [Hz] override the file when > 0.
+    ``exchange_rate`` [Hz] override the file when > 0; ``overrides`` ("body.mass=1650,...",
+    from `--set`) then replace single fields.
     """
     vehicle_file = node.declare_parameter("vehicle_file", "").value
     mu = float_parameter(node, "mu", 0.0)
@@ -60,12 +61,16 @@ def declare_vehicle_params(node: Node) -> VehicleParams:
         if not math.isfinite(value) or value < 0.0:
             raise ParameterError(f"{name}: must be > 0 (or 0 = from the vehicle file), "
                                  f"got {value!r}")
+    overrides = str(node.declare_parameter("overrides", "").value)
     params = load(Path(vehicle_file) if vehicle_file else None)
-    return params.with_overrides(
+    params = params.with_overrides(
         mu=mu if mu > 0.0 else None,
         speed=speed if speed > 0.0 else None,
         exchange_rate=rate if rate > 0.0 else None,
     )
+    if not overrides:
+        return params
+    return params.with_values(dict(parse_override(o) for o in overrides.split(",")))
 
 
 def positive_parameter(node: Node, name: str, default: float) -> float:
