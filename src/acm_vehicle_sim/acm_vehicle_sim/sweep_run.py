@@ -573,8 +573,8 @@ def plan_of(args: Any) -> Plan:
         ["vary"] if args.vary else [])
     if args.spec is not None:
         if given:
-            raise ParameterError(f"--spec: give the {given[0].replace('_', '-')} axis in the "
-                                 "spec file, not on the command line")
+            raise ParameterError(f"--spec: give --{given[0].replace('_', '-')} in the spec "
+                                 "file, not on the command line")
         scenarios = sweep.sample(_spec_file(args.spec))
     else:
         perturbations = dict(_vary(v) for v in args.vary)
