@@ -43,7 +43,7 @@ from .sweep import Scenario
 
 PLAN_FORMAT = "acm-sweep-plan-1"
 DEFAULT_CHUNK = 256  # scenarios per task: ~130 MB of series for the 10 s lane change
-SCHEDULER_TIMEOUT_S = 8.0  # a scheduler that does not answer: refused within 10 s
+SCHEDULER_TIMEOUT_S = 5.0  # a scheduler that does not answer: refused within 10 s in all
 
 
 @dataclass(frozen=True)
@@ -317,7 +317,7 @@ def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
                    for n, p in pending]
         from distributed import as_completed
 
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=client.loop):
             yield future.result()
             future.release()
     finally:
