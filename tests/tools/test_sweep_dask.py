@@ -89,7 +89,7 @@ def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
         time.sleep(0.01)
     done_at_kill = len([p for p in chunks.iterdir() if not p.name.endswith(".part")])
     cluster.workers[0].kill()
-    out, err = sweep.communicate(timeout=120)
+    _, err = sweep.communicate(timeout=120)
     assert sweep.returncode == 0, err
     assert cluster.workers[0].wait(timeout=5) == -signal.SIGKILL
     assert done_at_kill < tasks  # killed mid-sweep
