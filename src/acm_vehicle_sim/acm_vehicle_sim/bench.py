@@ -11,6 +11,12 @@
   model (BMW 320i, RK4 at 1 kHz) on the same manoeuvre, as the peer baseline;
 - batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
   and wall time per scenario;
+- sweeps: ``acm-sim sweep`` of N = 1000 and 10 000 lane changes (μ × speed × controller,
+  the run metrics, digests and replay commands written to sweep.csv): aggregate real-time
+  factor of the runs and of the whole command (+ sweep.csv, heat maps, summary), cost per
+  scenario against N; then the 10 000 through a local Dask cluster (a scheduler and two
+  one-thread workers on 127.0.0.1): its throughput over the embedded one (``--sweeps``:
+  this part alone);
 - controller: one step of P and LQG (Kalman update included) through the Python API the
   node calls, median and 99th percentile;
 - under load: with four busy-loop processes on the machine's cores, consecutive default
@@ -55,6 +61,7 @@ from .launcher import TUNING_ENV
 from .run_options import RunOptions
 
 ICE = 0.07
+SWEEP_SIZES = (1000, 10_000)
 RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
 BATCH_SIZES = (1, 10, 100, 1000)
 
@@ -127,6 +134,95 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
                      "aggregate_real_time_factor": n * result.sim_time_s / wall,
                      "ms_per_scenario": 1e3 * wall / n})
     return rows
+
+
+def sweep_once(out: Path, n: int, scheduler: str | None = None) -> dict[str, Any]:
+    """One `acm-sim sweep` of ``sweep.grid(n)`` lane changes into a scratch directory."""
+    import shutil
+    import tempfile
+
+    from . import sweep_run
+
+    plan = sweep_run.Plan(sweep.grid(n), [], None, sweep_run.DEFAULT_CHUNK)
+    out.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f"sweep-{n}-", dir=out))
+    try:
+        sweep_run.start(scratch, plan)
+        o = sweep_run.execute(scratch, plan, scheduler=scheduler, quiet=True)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return {"scenarios": n, "scheduler": scheduler, "wall_time_s": o.wall_time_s,
+            "runs_time_s": o.tasks_time_s, "sim_time_s": o.sim_time_s,
+            "aggregate_real_time_factor": o.sim_time_s / o.tasks_time_s,
+            "aggregate_real_time_factor_with_outputs": o.sim_time_s / o.wall_time_s,
+            "ms_per_scenario": 1e3 * o.tasks_time_s / n}
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int = 2) -> Iterator[str]:
+    """A Dask scheduler and ``workers`` one-thread workers (one core each: numba's threads
+    too) on 127.0.0.1, for as long as the block runs; yields the scheduler's address."""
+    import socket
+
+    from distributed import Client
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+    procs = [subprocess.Popen(["dask", "scheduler", "--host", "127.0.0.1", "--port",
+                               str(port), "--no-dashboard"], **quiet)]  # type: ignore[call-overload]
+    procs += [subprocess.Popen(["dask", "worker", address, "--host", "127.0.0.1",
+                                "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                               **quiet)  # type: ignore[call-overload]
+              for _ in range(workers)]
+    try:
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(workers, timeout=60)
+        yield address
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2) -> dict[str, Any]:
+    """The sweep figures: embedded at each size, then the largest through a local cluster."""
+    sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
+    embedded = [sweep_once(out, n) for n in sizes]
+    with local_cluster(workers) as address:
+        start = time.perf_counter()
+        sweep_once(out, 30, scheduler=address)  # the same warm-up on each worker
+        warm = time.perf_counter() - start
+        distributed = sweep_once(out, sizes[-1], scheduler=address)
+    first, last = embedded[0], embedded[-1]
+    return {"embedded": embedded,
+            "dask": {**distributed, "workers": workers, "warm_up_s": warm},
+            "cost_per_scenario_ratio": last["ms_per_scenario"] / first["ms_per_scenario"],
+            "dask_over_embedded": last["runs_time_s"] / distributed["runs_time_s"]}
+
+
+def print_sweeps(s: dict[str, Any]) -> None:
+    print("\nsweeps (acm-sim sweep: lane changes, μ × speed × controller, run metrics, "
+          "digests, replays):")
+    print(f"  {'N':>6} {'runs s':>8} {'RTF runs':>9} {'ms/scenario':>12} {'all s':>7} "
+          f"{'RTF all':>8}")
+    for r in [*s["embedded"], s["dask"]]:
+        where = "  (Dask, 2 local workers)" if r["scheduler"] else ""
+        print(f"  {r['scenarios']:6d} {r['runs_time_s']:8.2f} "
+              f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
+              f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f}"
+              + where)
+    print(f"  cost per scenario, largest N / smallest N: {s['cost_per_scenario_ratio']:.2f}; "
+          f"Dask / embedded throughput: {s['dask_over_embedded']:.2f} (after a "
+          f"{s['dask']['warm_up_s']:.1f} s warm-up sweep of 30 on the new workers)")
 
 
 def ice_lane_change(duration: float, rate: float | None = None,
@@ -220,11 +316,19 @@ def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: in
                           for g in rows)}}
 
 
-def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple") -> int:
+def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
+          sweeps_only: bool = False) -> int:
     duration = 1.0 if smoke else 10.0
     params = load(None)
     gains = design(params)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
+    if sweeps_only:
+        report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES)
+        if as_json:
+            print(json.dumps(report))
+        else:
+            print_sweeps(report["sweeps"])
+        return 0
     if plant == "multibody":
         report["multibody"] = multibody(params, gains, duration, reps=1 if smoke else 5,
                                         pairs=1 if smoke else 3, out=out)
@@ -239,6 +343,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple") -> in
     report["inprocess"]["speedup_vs_commonroad_mb"] = (
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
+    report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
     ceiling = graph(200.0, duration, noop=True, out=out)
@@ -302,6 +407,7 @@ def print_report(r: dict[str, Any]) -> None:
     for b in r["batch"]:
         print(f"  {b['scenarios']:5d} {b['wall_time_s']:8.3f} "
               f"{b['aggregate_real_time_factor']:14.0f} {b['ms_per_scenario']:12.3f}")
+    print_sweeps(r["sweeps"])
     print("\ncontroller step (YawController.step):")
     for kind, s in r["controller_step"].items():
         print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs")

@@ -196,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--smoke", action="store_true",
                        help="every part once at a tiny size (checks the command, not speed)")
     bench.add_argument("--out", type=Path, default=DEFAULT_OUT / "bench")
+    bench.add_argument("--sweeps", action="store_true",
+                       help="only the sweep figures (embedded and a local Dask cluster)")
     _add_plant_option(bench)
     card = sub.add_parser("report-card", help="every standard test for every controller: "
                                               "verdicts, values, figures, report.md")
@@ -473,7 +475,8 @@ def _command(args: argparse.Namespace) -> int:
     if args.command == "bench":
         from .bench import bench
 
-        return bench(args.out, smoke=args.smoke, as_json=args.json, plant=args.plant)
+        return bench(args.out, smoke=args.smoke, as_json=args.json, plant=args.plant,
+                     sweeps_only=args.sweeps)
     if args.command == "design":
         from .evaluation import write_design
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import itertools
 import math
 import shlex
+import threading
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -398,10 +399,10 @@ class Chunk:
     sim_time_s: float = 0.0  # summed over its scenarios
 
 
-class Buffers:
-    """The engine's output arrays, reused chunk after chunk: a fresh (N, steps, columns)
-    array costs its page faults on first touch (the first N = 1000 pass of a process was
-    5× slower than a repeat)."""
+class Buffers(threading.local):
+    """The engine's output arrays, reused chunk after chunk (one set per thread): a fresh
+    (N, steps, columns) array costs its page faults on first touch (the first N = 1000 pass
+    of a process was 5× slower than a repeat)."""
 
     def __init__(self) -> None:
         self._held: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -415,6 +416,12 @@ class Buffers:
 
 
 _BUFFERS = Buffers()
+# One engine call at a time (it spreads over every core itself; numba's workqueue layer
+# does not take concurrent parallel calls), but the Python around it (packing, figures,
+# digests) of another chunk may run meanwhile: two chunks in flight keep both cores busy.
+ENGINE_LOCK = threading.Lock()
+# Ψ̇des per (manoeuvre, dt, reference): a Python loop over the steps, ~9 ms.
+_R_DES: dict[tuple[str, int, ReferenceParams], np.ndarray] = {}
 
 
 def run_rows(nominal: VehicleParams, indexed: Sequence[tuple[int, Scenario]], *,
@@ -449,15 +456,18 @@ def run_rows(nominal: VehicleParams, indexed: Sequence[tuple[int, Scenario]], *,
         batch = Batch.stack([vehicle(c, make_controllers(c), front=front) for c in group])
         series, control = _BUFFERS.get(len(group), len(front))
         t2 = time.perf_counter()
-        engine.run_into(batch, series, control)
+        with ENGINE_LOCK:
+            engine.run_into(batch, series, control)
         t3 = time.perf_counter()
         t = series[0, :, COL["t"]]
-        r_des: dict[ReferenceParams, np.ndarray] = {}
+        dt_ns = group[0].params.simulation.dt_ns
         for j, (k, c) in enumerate(zip(ks, group, strict=True)):
-            ref = reference_for(c.params)
-            if ref not in r_des:
-                r_des[ref] = yaw_rate_desired(t, front, ref)
-            figures = metrics.summary_metrics(series[j], r_des[ref], indexed[k][1].mu)
+            key = (indexed[k][1].manoeuvre, dt_ns, reference_for(c.params))
+            if key not in _R_DES:
+                if len(_R_DES) > 10_000:  # a sample over continuous speeds: bounded
+                    _R_DES.clear()
+                _R_DES[key] = yaw_rate_desired(t, front, key[2])
+            figures = metrics.summary_metrics(series[j], _R_DES[key], indexed[k][1].mu)
             rows[k] = _row(nominal, indexed[k], figures, series_digest(series[j]),
                            (vehicle_file, design_dir))
         timing.pack_s += t2 - t1

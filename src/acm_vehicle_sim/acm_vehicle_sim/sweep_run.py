@@ -254,9 +254,10 @@ def _atomic_write(path: Path, text: str) -> None:
 class Outcome:
     out: Path
     rows: int
-    wall_time_s: float
-    sim_time_s: float
+    wall_time_s: float  # everything: tasks, then sweep.csv, heat maps, summary
+    sim_time_s: float  # of the rows (the standard tests' runs not counted)
     files: list[Path]
+    tasks_time_s: float = 0.0  # the runs and their chunk files only
 
 
 def start(out: Path, plan: Plan) -> None:
@@ -277,20 +278,20 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
     begin = time.perf_counter()
     chunks = out / "chunks"
     chunks.mkdir(parents=True, exist_ok=True)
-    tasks = plan.tasks()
-    pending = [(n, p) for n, p in tasks if not (chunks / n).exists()]
+    every = plan.tasks()
+    pending = [(n, p) for n, p in every if not (chunks / n).exists()]
 
     def size(name: str, payload: Any) -> int:
         return len(payload[1]) if name.startswith("rows-") else TESTS[payload.test].runs(
             payload.quick)
 
-    done = sum(size(n, p) for n, p in tasks) - sum(size(n, p) for n, p in pending)
+    done = sum(size(n, p) for n, p in every) - sum(size(n, p) for n, p in pending)
     progress = Progress(plan.runs(), open(os.devnull, "w") if quiet else None, name="sweep",
                         done=done)
     vehicle = None if plan.vehicle_file is None else str(plan.vehicle_file)
     where = str(out.resolve())
     results = (_dask(scheduler, pending, vehicle, where) if scheduler is not None
-               else (run_task(n, p, vehicle, where) for n, p in pending))
+               else _embedded(pending, vehicle, where))
     sizes = dict((n, size(n, p)) for n, p in pending)
     (out / "designs").mkdir(exist_ok=True)
     for task in results:
@@ -299,10 +300,34 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
                 _atomic_write(out / "designs" / file, text)
         _atomic_write(chunks / task.name, task.text)
         progress.step(task.name, sizes[task.name])
+    tasks = time.perf_counter() - begin
     files = finish(out, plan)
     wall = time.perf_counter() - begin
-    sim = sum(manoeuvres.get(s.manoeuvre).duration for s in plan.scenarios)
-    return Outcome(out, len(plan.scenarios), wall, sim, files)
+    durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in plan.scenarios}}
+    sim = sum(durations[s.manoeuvre] for s in plan.scenarios)
+    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks)
+
+
+def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
+              ) -> Iterator[Done]:
+    """Every pending task here, two in flight (``sweep.ENGINE_LOCK``: one in the engine on
+    every core while the other packs or takes its figures), results in task order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(max_workers=IN_FLIGHT)
+    try:
+        futures = [pool.submit(run_task, n, p, vehicle, out) for n, p in pending[:IN_FLIGHT]]
+        for i in range(len(pending)):
+            task = futures[i].result()
+            if i + IN_FLIGHT < len(pending):
+                n, p = pending[i + IN_FLIGHT]
+                futures.append(pool.submit(run_task, n, p, vehicle, out))
+            yield task
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+IN_FLIGHT = 2
 
 
 def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
