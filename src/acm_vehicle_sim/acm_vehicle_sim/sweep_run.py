@@ -450,6 +450,7 @@ def heatmaps(out: Path, table: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
 
     keys = ["manoeuvre", "controller", "mu", "speed_kmh", *(k for k, _ in HEATMAP_METRICS)]
     data = read_table(table, keys)
@@ -474,20 +475,25 @@ def heatmaps(out: Path, table: Path) -> list[Path]:
                 np.add.at(count, (si[pick], mi[pick]), 1.0)
                 with np.errstate(invalid="ignore"):
                     grids.append(total / count)
-            top = max((float(np.nanmax(g)) for g in grids if np.isfinite(g).any()), default=1.0)
-            fig, axes = plt.subplots(1, len(controllers), figsize=(3.4 * len(controllers), 3.2),
-                                     squeeze=False, sharey=True)
+            finite = np.concatenate([g[np.isfinite(g)] for g in grids])
+            top = float(finite.max()) if finite.size else 1.0
+            low = float(finite[finite > 0].min()) if (finite > 0).any() else top
+            # A spin (ice, high speed) is ~100× a tracked lane change: log colours show both.
+            norm: Any = (LogNorm(vmin=max(low, top * 1e-4), vmax=top) if top > 50.0 * low
+                         else Normalize(vmin=0.0, vmax=top))
+            fig, axes = plt.subplots(1, len(controllers),
+                                     figsize=(3.4 * len(controllers) + 1.0, 3.4),
+                                     squeeze=False, sharey=True, layout="constrained")
             for ax, c, g in zip(axes[0], controllers, grids, strict=True):
-                image = ax.imshow(g, origin="lower", aspect="auto", vmin=0.0, vmax=top,
-                                  cmap="viridis")
+                image = ax.imshow(g, origin="lower", aspect="auto", norm=norm, cmap="viridis")
                 ax.set_xticks(range(len(mc)), [f"{v:.2g}" for v in mc], fontsize=7,
                               rotation=45)
                 ax.set_yticks(range(len(sc)), [f"{v:.0f}" for v in sc], fontsize=7)
                 ax.set(title=f"controller {c}", xlabel="μ")
                 for (y, x), v in np.ndenumerate(g):
                     if math.isfinite(v) and len(mc) * len(sc) <= 64:
-                        ax.text(x, y, f"{v:.3g}", ha="center", va="center", fontsize=6,
-                                color="w" if v < 0.6 * top else "k")
+                        ax.text(x, y, f"{v:.2g}", ha="center", va="center", fontsize=6,
+                                color="w" if norm(v) < 0.6 else "k")
             axes[0][0].set_ylabel("speed (km/h)")
             fig.colorbar(image, ax=axes[0].tolist(), label=label)
             fig.suptitle(f"{label}, {m}", fontsize=9)
