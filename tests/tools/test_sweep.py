@@ -5,6 +5,7 @@ after Ctrl-C equal to an uninterrupted run, every row replayable (digest and fig
 from __future__ import annotations
 
 import csv
+import os
 import json
 import shlex
 from pathlib import Path
@@ -205,3 +206,17 @@ def test_chunks_bound_the_batch_and_keep_the_rows(tmp_path: Path) -> None:
     outcome = sweep_run.execute(tmp_path, plan, quiet=True)
     assert outcome.rows == 6
     assert [int(r["index"]) for r in rows(tmp_path / "sweep.csv")] == list(range(6))
+
+
+def test_local_worker_processes_give_the_same_rows(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    one, two = tmp_path / "one", tmp_path / "two"
+    for out, workers in ((one, "0"), (two, "2")):
+        code, _, err = run_cli(["sweep", *GRID, "--chunk", "3", "--workers", workers,
+                                "--out", str(out)], capsys)
+        assert code == 0, err
+    assert sweep_run.local_workers(1, None) == 0  # a short sweep: not worth the start
+    assert sweep_run.local_workers(1000, None) == ((os.cpu_count() or 1) if
+                                                   (os.cpu_count() or 1) > 1 else 0)
+    assert ((one / "sweep.csv").read_text().replace(str(one.resolve()), "DIR")
+            == (two / "sweep.csv").read_text().replace(str(two.resolve()), "DIR"))

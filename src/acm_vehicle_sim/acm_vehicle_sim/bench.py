@@ -136,8 +136,10 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
     return rows
 
 
-def sweep_once(out: Path, n: int, scheduler: str | None = None) -> dict[str, Any]:
-    """One `acm-sim sweep` of ``sweep.grid(n)`` lane changes into a scratch directory."""
+def sweep_once(out: Path, n: int, scheduler: str | None = None,
+               workers: int | None = None) -> dict[str, Any]:
+    """One `acm-sim sweep` of ``sweep.grid(n)`` lane changes into a scratch directory
+    (``workers``: local processes, 0 this one, None the command's default)."""
     import shutil
     import tempfile
 
@@ -148,10 +150,13 @@ def sweep_once(out: Path, n: int, scheduler: str | None = None) -> dict[str, Any
     scratch = Path(tempfile.mkdtemp(prefix=f"sweep-{n}-", dir=out))
     try:
         sweep_run.start(scratch, plan)
-        o = sweep_run.execute(scratch, plan, scheduler=scheduler, quiet=True)
+        o = sweep_run.execute(scratch, plan, scheduler=scheduler, workers=workers,
+                              quiet=True)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    return {"scenarios": n, "scheduler": scheduler, "wall_time_s": o.wall_time_s,
+    local = 0 if scheduler else sweep_run.local_workers(len(plan.tasks()), workers)
+    return {"scenarios": n, "scheduler": scheduler, "local_workers": local,
+            "wall_time_s": o.wall_time_s,
             "runs_time_s": o.tasks_time_s, "sim_time_s": o.sim_time_s,
             "aggregate_real_time_factor": o.sim_time_s / o.tasks_time_s,
             "aggregate_real_time_factor_with_outputs": o.sim_time_s / o.wall_time_s,
@@ -196,14 +201,15 @@ def local_cluster(workers: int = 2) -> Iterator[str]:
 def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2) -> dict[str, Any]:
     """The sweep figures: embedded at each size, then the largest through a local cluster."""
     sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
-    embedded = [sweep_once(out, n) for n in sizes]
+    embedded = [sweep_once(out, n, workers=os.cpu_count()) for n in sizes]
+    threads = sweep_once(out, sizes[-1], workers=0)  # this process alone, two chunks in flight
     with local_cluster(workers) as address:
         start = time.perf_counter()
         sweep_once(out, 30, scheduler=address)  # the same warm-up on each worker
         warm = time.perf_counter() - start
         distributed = sweep_once(out, sizes[-1], scheduler=address)
     first, last = embedded[0], embedded[-1]
-    return {"embedded": embedded,
+    return {"embedded": embedded, "embedded_one_process": threads,
             "dask": {**distributed, "workers": workers, "warm_up_s": warm},
             "cost_per_scenario_ratio": last["ms_per_scenario"] / first["ms_per_scenario"],
             "dask_over_embedded": last["runs_time_s"] / distributed["runs_time_s"]}
@@ -214,8 +220,10 @@ def print_sweeps(s: dict[str, Any]) -> None:
           "digests, replays):")
     print(f"  {'N':>6} {'runs s':>8} {'RTF runs':>9} {'ms/scenario':>12} {'all s':>7} "
           f"{'RTF all':>8}")
-    for r in [*s["embedded"], s["dask"]]:
-        where = "  (Dask, 2 local workers)" if r["scheduler"] else ""
+    for r in [*s["embedded"], s["embedded_one_process"], s["dask"]]:
+        where = ("  (Dask, 2 local workers)" if r["scheduler"] else
+                 f"  ({r['local_workers']} local processes)" if r["local_workers"] else
+                 "  (one process, 2 chunks in flight)")
         print(f"  {r['scenarios']:6d} {r['runs_time_s']:8.2f} "
               f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
               f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f}"

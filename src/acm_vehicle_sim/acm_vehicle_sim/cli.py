@@ -242,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=Path, help="output directory (default out/sweep)")
     sw.add_argument("--resume", type=Path, metavar="DIR",
                     help="continue the interrupted sweep in DIR (no other sweep options)")
+    sw.add_argument("--workers", type=_integer("--workers", 0, 1024),
+                    help="local worker processes of one core each (0: this process alone; "
+                         "default: one per core for 8+ chunks on 2 cores)")
     sw.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                     help="run the tasks on this Dask scheduler's workers")
     sw.add_argument("--json", action="store_true")

@@ -270,7 +270,7 @@ def start(out: Path, plan: Plan) -> None:
 
 
 def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
-            quiet: bool = False) -> Outcome:
+            workers: int | None = None, quiet: bool = False) -> Outcome:
     """Run every task of ``plan`` not yet in ``out/chunks``, then write the results. Ctrl-C
     keeps every finished chunk (KeyboardInterrupt reaches the caller)."""
     from .report_card import TESTS, Progress
@@ -290,7 +290,9 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
                         done=done)
     vehicle = None if plan.vehicle_file is None else str(plan.vehicle_file)
     where = str(out.resolve())
+    local = local_workers(len(pending), workers)
     results = (_dask(scheduler, pending, vehicle, where) if scheduler is not None
+               else _processes(pending, vehicle, where, local) if local > 0
                else _embedded(pending, vehicle, where))
     sizes = dict((n, size(n, p)) for n, p in pending)
     (out / "designs").mkdir(exist_ok=True)
@@ -328,6 +330,48 @@ def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
 
 
 IN_FLIGHT = 2
+
+
+def _worker_init(vehicle: str | None) -> None:
+    """A local worker process: one core (numba's threads too), kernels warmed once."""
+    import numba
+
+    numba.set_num_threads(1)
+    warm(vehicle)
+
+
+def _processes(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str,
+               workers: int) -> Iterator[Done]:
+    """Every pending task on ``workers`` local processes of one core each, results in task
+    order: the Python around the engine (packing, figures, digests) then runs on every core
+    too, which two threads in one process cannot do (the GIL)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["acm_vehicle_sim.sweep_run"])  # imported once, forked
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_worker_init, initargs=(vehicle,))
+    try:
+        window = 2 * workers  # tasks submitted ahead: bounded memory, no idle worker
+        futures = [pool.submit(run_task, n, p, vehicle, out) for n, p in pending[:window]]
+        for i in range(len(pending)):
+            task = futures[i].result()
+            if i + window < len(pending):
+                n, p = pending[i + window]
+                futures.append(pool.submit(run_task, n, p, vehicle, out))
+            yield task
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def local_workers(tasks: int, workers: int | None) -> int:
+    """Processes for ``tasks`` embedded: ``workers`` if given (0: this process), else one
+    per core once the sweep is long enough to repay their start (~2 s each, in parallel)."""
+    if workers is not None:
+        return workers
+    cores = os.cpu_count() or 1
+    return cores if cores > 1 and tasks >= 4 * cores else 0
 
 
 def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
@@ -665,7 +709,7 @@ def sweep_command(args: Any) -> int:
             connect(args.scheduler).close()  # refused before anything is written
         start(out, plan)
     try:
-        outcome = execute(out, plan, scheduler=args.scheduler)
+        outcome = execute(out, plan, scheduler=args.scheduler, workers=args.workers)
     except KeyboardInterrupt:
         print(f"acm-sim sweep: {interrupted_message(out, plan)}", file=sys.stderr)
         return EXIT_INTERRUPTED
