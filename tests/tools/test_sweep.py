@@ -5,8 +5,8 @@ after Ctrl-C equal to an uninterrupted run, every row replayable (digest and fig
 from __future__ import annotations
 
 import csv
-import os
 import json
+import os
 import shlex
 from pathlib import Path
 from typing import Any
