@@ -26,14 +26,16 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
         assert math.isfinite(figure) and figure > 0.0
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
     sweeps = report["sweeps"]
-    assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 40]
+    assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 20, 40]
     assert sweeps["dask"]["scenarios"] == 40 and sweeps["dask"]["workers"] == 2
     for figure in (*(r["aggregate_real_time_factor"] for r in sweeps["embedded"]),
                    sweeps["dask"]["aggregate_real_time_factor"], sweeps["dask_over_embedded"],
+                   sweeps["embedded_one_process"]["aggregate_real_time_factor"],
                    sweeps["cost_per_scenario_ratio"]):
         assert math.isfinite(figure) and figure > 0.0
     # the tuning (scheduler, Fast DDS timing) changes no number
     assert all(g["bit_identical_to_inprocess"] for g in [*report["graph"], report["untuned"]])
+    assert math.isfinite(sweeps["linear_fit"]["ms_per_scenario"])  # (its sign: not at N=40)
     load = report["under_load"]
     assert load["runs"] == 1 and load["tuned"]["bit_identical"] == 1
     assert load["untuned"]["bit_identical"] == 1

@@ -11,12 +11,13 @@
   model (BMW 320i, RK4 at 1 kHz) on the same manoeuvre, as the peer baseline;
 - batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
   and wall time per scenario;
-- sweeps: ``acm-sim sweep`` of N = 1000 and 10 000 lane changes (μ × speed × controller,
-  the run metrics, digests and replay commands written to sweep.csv): aggregate real-time
-  factor of the runs and of the whole command (+ sweep.csv, heat maps, summary), cost per
-  scenario against N; then the 10 000 through a local Dask cluster (a scheduler and two
-  one-thread workers on 127.0.0.1): its throughput over the embedded one (``--sweeps``:
-  this part alone);
+- sweeps: ``acm-sim sweep`` of N = 1000, 3000 and 10 000 lane changes (μ × speed ×
+  controller, the run metrics, digests and replay commands written to sweep.csv): aggregate
+  real-time factor of the runs and of the whole command (+ sweep.csv, heat maps, summary), a
+  linear fit of the wall time in N; the 10 000 in one process; then the 10 000 embedded and
+  through a local Dask cluster (a scheduler and two one-thread workers on 127.0.0.1),
+  alternating: the cluster's throughput over the embedded one (``--sweeps``: this part
+  alone);
 - controller: one step of P and LQG (Kalman update included) through the Python API the
   node calls, median and 99th percentile;
 - under load: with four busy-loop processes on the machine's cores, consecutive default
@@ -61,7 +62,7 @@ from .launcher import TUNING_ENV
 from .run_options import RunOptions
 
 ICE = 0.07
-SWEEP_SIZES = (1000, 10_000)
+SWEEP_SIZES = (1000, 3000, 10_000)
 RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
 BATCH_SIZES = (1, 10, 100, 1000)
 
@@ -198,21 +199,41 @@ def local_cluster(workers: int = 2) -> Iterator[str]:
                 p.wait()
 
 
-def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2) -> dict[str, Any]:
-    """The sweep figures: embedded at each size, then the largest through a local cluster."""
+def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 2
+           ) -> dict[str, Any]:
+    """The sweep figures: embedded at each size (local processes, one per core: the
+    default for long sweeps) with a least-squares fit wall = fixed + per-scenario · N; the
+    largest in one process; then embedded and a local Dask cluster of ``workers``,
+    alternating ``pairs`` times (the machine's other load drifts; medians compared)."""
+    cores = os.cpu_count() or 1
     sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
-    embedded = [sweep_once(out, n, workers=os.cpu_count()) for n in sizes]
+    embedded = [sweep_once(out, n, workers=cores) for n in sizes]
+    n = np.array([r["scenarios"] for r in embedded], dtype=float)
+    wall = np.array([r["runs_time_s"] for r in embedded])
+    per, fixed = np.polyfit(n, wall, 1)
+    residual = float(np.max(np.abs(wall - (fixed + per * n)) / wall))
     threads = sweep_once(out, sizes[-1], workers=0)  # this process alone, two chunks in flight
+    local, remote = [], []
     with local_cluster(workers) as address:
         start = time.perf_counter()
         sweep_once(out, 30, scheduler=address)  # the same warm-up on each worker
         warm = time.perf_counter() - start
-        distributed = sweep_once(out, sizes[-1], scheduler=address)
-    first, last = embedded[0], embedded[-1]
+        for i in range(pairs):
+            for use_dask in ((False, True) if i % 2 == 0 else (True, False)):
+                if use_dask:
+                    remote.append(sweep_once(out, sizes[-1], scheduler=address))
+                else:
+                    local.append(sweep_once(out, sizes[-1], workers=cores))
+    local_s = statistics.median(r["runs_time_s"] for r in local)
+    remote_s = statistics.median(r["runs_time_s"] for r in remote)
     return {"embedded": embedded, "embedded_one_process": threads,
-            "dask": {**distributed, "workers": workers, "warm_up_s": warm},
-            "cost_per_scenario_ratio": last["ms_per_scenario"] / first["ms_per_scenario"],
-            "dask_over_embedded": last["runs_time_s"] / distributed["runs_time_s"]}
+            "linear_fit": {"fixed_s": float(fixed), "ms_per_scenario": 1e3 * float(per),
+                           "max_relative_residual": residual},
+            "cost_per_scenario_ratio": (embedded[-1]["ms_per_scenario"]
+                                        / embedded[0]["ms_per_scenario"]),
+            "pairs": {"embedded": local, "dask": remote},
+            "dask": {**remote[-1], "workers": workers, "warm_up_s": warm},
+            "dask_over_embedded": local_s / remote_s}
 
 
 def print_sweeps(s: dict[str, Any]) -> None:
@@ -220,7 +241,8 @@ def print_sweeps(s: dict[str, Any]) -> None:
           "digests, replays):")
     print(f"  {'N':>6} {'runs s':>8} {'RTF runs':>9} {'ms/scenario':>12} {'all s':>7} "
           f"{'RTF all':>8}")
-    for r in [*s["embedded"], s["embedded_one_process"], s["dask"]]:
+    for r in [*s["embedded"], s["embedded_one_process"], *s["pairs"]["embedded"],
+              *s["pairs"]["dask"]]:
         where = ("  (Dask, 2 local workers)" if r["scheduler"] else
                  f"  ({r['local_workers']} local processes)" if r["local_workers"] else
                  "  (one process, 2 chunks in flight)")
@@ -228,8 +250,10 @@ def print_sweeps(s: dict[str, Any]) -> None:
               f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
               f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f}"
               + where)
-    print(f"  cost per scenario, largest N / smallest N: {s['cost_per_scenario_ratio']:.2f}; "
-          f"Dask / embedded throughput: {s['dask_over_embedded']:.2f} (after a "
+    fit = s["linear_fit"]
+    print(f"  wall = {fit['fixed_s']:.2f} s + {fit['ms_per_scenario']:.3f} ms x N (largest "
+          f"residual {100 * fit['max_relative_residual']:.1f} %); Dask / embedded throughput "
+          f"(medians, alternating): {s['dask_over_embedded']:.2f} (after a "
           f"{s['dask']['warm_up_s']:.1f} s warm-up sweep of 30 on the new workers)")
 
 
@@ -331,7 +355,8 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     gains = design(params)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
     if sweeps_only:
-        report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES)
+        report["sweeps"] = sweeps(out, (10, 20, 40) if smoke else SWEEP_SIZES,
+                                  pairs=1 if smoke else 2)
         if as_json:
             print(json.dumps(report))
         else:
@@ -351,7 +376,8 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     report["inprocess"]["speedup_vs_commonroad_mb"] = (
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
-    report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES)
+    report["sweeps"] = sweeps(out, (10, 20, 40) if smoke else SWEEP_SIZES,
+                              pairs=1 if smoke else 2)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
     ceiling = graph(200.0, duration, noop=True, out=out)
