@@ -26,7 +26,7 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
         assert math.isfinite(figure) and figure > 0.0
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
     sweeps = report["sweeps"]
-    assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 20, 40]
+    assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 40]
     assert sweeps["dask"]["scenarios"] == 40 and sweeps["dask"]["workers"] == 2
     for figure in (*(r["aggregate_real_time_factor"] for r in sweeps["embedded"]),
                    sweeps["dask"]["aggregate_real_time_factor"], sweeps["dask_over_embedded"],

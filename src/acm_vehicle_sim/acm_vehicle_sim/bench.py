@@ -161,7 +161,10 @@ def sweep_once(out: Path, n: int, scheduler: str | None = None,
             "runs_time_s": o.tasks_time_s, "sim_time_s": o.sim_time_s,
             "aggregate_real_time_factor": o.sim_time_s / o.tasks_time_s,
             "aggregate_real_time_factor_with_outputs": o.sim_time_s / o.wall_time_s,
-            "ms_per_scenario": 1e3 * o.tasks_time_s / n}
+            "ms_per_scenario": 1e3 * o.tasks_time_s / n,
+            "cpu_ms_per_scenario": 1e3 * o.cpu_time_s / n,
+            # what the machine's cores give if the CPU time were the whole cost (no other load)
+            "cpu_bound_real_time_factor": o.sim_time_s / (o.cpu_time_s / (os.cpu_count() or 1))}
 
 
 @contextlib.contextmanager
@@ -226,6 +229,8 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
                     local.append(sweep_once(out, sizes[-1], workers=cores))
     local_s = statistics.median(r["runs_time_s"] for r in local)
     remote_s = statistics.median(r["runs_time_s"] for r in remote)
+    local_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in local)
+    remote_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in remote)
     return {"embedded": embedded, "embedded_one_process": threads,
             "linear_fit": {"fixed_s": float(fixed), "ms_per_scenario": 1e3 * float(per),
                            "max_relative_residual": residual},
@@ -233,14 +238,15 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
                                         / embedded[0]["ms_per_scenario"]),
             "pairs": {"embedded": local, "dask": remote},
             "dask": {**remote[-1], "workers": workers, "warm_up_s": warm},
-            "dask_over_embedded": local_s / remote_s}
+            "dask_over_embedded": local_s / remote_s,
+            "dask_over_embedded_cpu": local_cpu / remote_cpu}
 
 
 def print_sweeps(s: dict[str, Any]) -> None:
     print("\nsweeps (acm-sim sweep: lane changes, μ × speed × controller, run metrics, "
           "digests, replays):")
     print(f"  {'N':>6} {'runs s':>8} {'RTF runs':>9} {'ms/scenario':>12} {'all s':>7} "
-          f"{'RTF all':>8}")
+          f"{'RTF all':>8} {'CPU ms/sc':>10} {'RTF CPU':>8}")
     for r in [*s["embedded"], s["embedded_one_process"], *s["pairs"]["embedded"],
               *s["pairs"]["dask"]]:
         where = ("  (Dask, 2 local workers)" if r["scheduler"] else
@@ -248,12 +254,13 @@ def print_sweeps(s: dict[str, Any]) -> None:
                  "  (one process, 2 chunks in flight)")
         print(f"  {r['scenarios']:6d} {r['runs_time_s']:8.2f} "
               f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
-              f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f}"
-              + where)
+              f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f} "
+              f"{r['cpu_ms_per_scenario']:10.3f} {r['cpu_bound_real_time_factor']:8.0f}" + where)
     fit = s["linear_fit"]
     print(f"  wall = {fit['fixed_s']:.2f} s + {fit['ms_per_scenario']:.3f} ms x N (largest "
           f"residual {100 * fit['max_relative_residual']:.1f} %); Dask / embedded throughput "
-          f"(medians, alternating): {s['dask_over_embedded']:.2f} (after a "
+          f"(medians, alternating): {s['dask_over_embedded']:.2f} wall, "
+          f"{s['dask_over_embedded_cpu']:.2f} CPU (after a "
           f"{s['dask']['warm_up_s']:.1f} s warm-up sweep of 30 on the new workers)")
 
 
@@ -355,7 +362,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     gains = design(params)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
     if sweeps_only:
-        report["sweeps"] = sweeps(out, (10, 20, 40) if smoke else SWEEP_SIZES,
+        report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
                                   pairs=1 if smoke else 2)
         if as_json:
             print(json.dumps(report))
@@ -376,7 +383,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     report["inprocess"]["speedup_vs_commonroad_mb"] = (
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
-    report["sweeps"] = sweeps(out, (10, 20, 40) if smoke else SWEEP_SIZES,
+    report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
                               pairs=1 if smoke else 2)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]

@@ -154,11 +154,13 @@ class Done:
     name: str
     text: str
     designs: dict[str, str]
+    cpu_s: float = 0.0  # CPU time of the process that ran it, over the task (all threads)
 
 
 def run_task(name: str, payload: Any, vehicle_file: str | None, out: str) -> Done:
     """One task: a chunk's CSV rows (``payload``: header, indexed scenarios) or a test
     case's JSON (its figures written under ``out``/figures)."""
+    cpu = time.process_time()
     file = None if vehicle_file is None else Path(vehicle_file)
     params = nominal(file)
     design_dir = Path(out) / "designs"
@@ -177,7 +179,7 @@ def run_task(name: str, payload: Any, vehicle_file: str | None, out: str) -> Don
         used = set(doc.pop("speeds"))
     _DESIGNS.update({(vehicle_file, speed): d for speed, d in designs.items()})
     return Done(name, text, {sweep.design_file(design_dir, v).name: designs[v].dumps()
-                             for v in used})
+                             for v in used}, time.process_time() - cpu)
 
 
 def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
@@ -258,6 +260,9 @@ class Outcome:
     sim_time_s: float  # of the rows (the standard tests' runs not counted)
     files: list[Path]
     tasks_time_s: float = 0.0  # the runs and their chunk files only
+    # CPU time of the runs: this process, plus the worker processes' (local or Dask) over
+    # their tasks; a figure the machine's other load does not inflate as it does the wall.
+    cpu_time_s: float = 0.0
 
 
 def start(out: Path, plan: Plan) -> None:
@@ -275,7 +280,7 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
     keeps every finished chunk (KeyboardInterrupt reaches the caller)."""
     from .report_card import TESTS, Progress
 
-    begin = time.perf_counter()
+    begin, cpu = time.perf_counter(), time.process_time()
     chunks = out / "chunks"
     chunks.mkdir(parents=True, exist_ok=True)
     every = plan.tasks()
@@ -296,18 +301,22 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
                else _embedded(pending, vehicle, where))
     sizes = dict((n, size(n, p)) for n, p in pending)
     (out / "designs").mkdir(exist_ok=True)
+    elsewhere = scheduler is not None or local > 0
+    worker_cpu = 0.0
     for task in results:
+        worker_cpu += task.cpu_s if elsewhere else 0.0
         for file, text in task.designs.items():  # first (the designs are the same bits)
             if not (out / "designs" / file).exists():
                 _atomic_write(out / "designs" / file, text)
         _atomic_write(chunks / task.name, task.text)
         progress.step(task.name, sizes[task.name])
     tasks = time.perf_counter() - begin
+    cpu_total = time.process_time() - cpu + worker_cpu
     files = finish(out, plan)
     wall = time.perf_counter() - begin
     durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in plan.scenarios}}
     sim = sum(durations[s.manoeuvre] for s in plan.scenarios)
-    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks)
+    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks, cpu_total)
 
 
 def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
