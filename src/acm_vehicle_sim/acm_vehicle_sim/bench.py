@@ -11,6 +11,13 @@
   model (BMW 320i, RK4 at 1 kHz) on the same manoeuvre, as the peer baseline;
 - batch: N = 1, 10, 100, 1000 sweeps over μ × speed × controller: aggregate real-time factor
   and wall time per scenario;
+- sweeps: ``acm-sim sweep`` of N = 1000, 3000 and 10 000 lane changes (μ × speed ×
+  controller, the run metrics, digests and replay commands written to sweep.csv): aggregate
+  real-time factor of the runs and of the whole command (+ sweep.csv, heat maps, summary), a
+  linear fit of the wall time in N; the 10 000 in one process; then the 10 000 embedded and
+  through a local Dask cluster (a scheduler and two one-thread workers on 127.0.0.1),
+  alternating: the cluster's throughput over the embedded one (``--sweeps``: this part
+  alone);
 - controller: one step of P and LQG (Kalman update included) through the Python API the
   node calls, median and 99th percentile;
 - under load: with four busy-loop processes on the machine's cores, consecutive default
@@ -55,6 +62,7 @@ from .launcher import TUNING_ENV
 from .run_options import RunOptions
 
 ICE = 0.07
+SWEEP_SIZES = (1000, 3000, 10_000)
 RATES_HZ = (100.0, 200.0, 500.0, 1000.0)
 BATCH_SIZES = (1, 10, 100, 1000)
 
@@ -127,6 +135,133 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
                      "aggregate_real_time_factor": n * result.sim_time_s / wall,
                      "ms_per_scenario": 1e3 * wall / n})
     return rows
+
+
+def sweep_once(out: Path, n: int, scheduler: str | None = None,
+               workers: int | None = None) -> dict[str, Any]:
+    """One `acm-sim sweep` of ``sweep.grid(n)`` lane changes into a scratch directory
+    (``workers``: local processes, 0 this one, None the command's default)."""
+    import shutil
+    import tempfile
+
+    from . import sweep_run
+
+    plan = sweep_run.Plan(sweep.grid(n), [], None, sweep_run.DEFAULT_CHUNK)
+    out.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f"sweep-{n}-", dir=out))
+    try:
+        sweep_run.start(scratch, plan)
+        o = sweep_run.execute(scratch, plan, scheduler=scheduler, workers=workers,
+                              quiet=True)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    local = 0 if scheduler else sweep_run.local_workers(len(plan.tasks()), workers)
+    return {"scenarios": n, "scheduler": scheduler, "local_workers": local,
+            "wall_time_s": o.wall_time_s,
+            "runs_time_s": o.tasks_time_s, "sim_time_s": o.sim_time_s,
+            "aggregate_real_time_factor": o.sim_time_s / o.tasks_time_s,
+            "aggregate_real_time_factor_with_outputs": o.sim_time_s / o.wall_time_s,
+            "ms_per_scenario": 1e3 * o.tasks_time_s / n,
+            "cpu_ms_per_scenario": 1e3 * o.cpu_time_s / n,
+            # what the machine's cores give if the CPU time were the whole cost (no other load)
+            "cpu_bound_real_time_factor": o.sim_time_s / (o.cpu_time_s / (os.cpu_count() or 1))}
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int = 2) -> Iterator[str]:
+    """A Dask scheduler and ``workers`` one-thread workers (one core each: numba's threads
+    too) on 127.0.0.1, for as long as the block runs; yields the scheduler's address."""
+    import socket
+
+    from distributed import Client
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+    procs = [subprocess.Popen(["dask", "scheduler", "--host", "127.0.0.1", "--port",
+                               str(port), "--no-dashboard"], **quiet)]  # type: ignore[call-overload]
+    procs += [subprocess.Popen(["dask", "worker", address, "--host", "127.0.0.1",
+                                "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                               **quiet)  # type: ignore[call-overload]
+              for _ in range(workers)]
+    try:
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(workers, timeout=60)
+        yield address
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 2
+           ) -> dict[str, Any]:
+    """The sweep figures: embedded at each size (local processes, one per core: the
+    default for long sweeps) with a least-squares fit wall = fixed + per-scenario · N; the
+    largest in one process; then embedded and a local Dask cluster of ``workers``,
+    alternating ``pairs`` times (the machine's other load drifts; medians compared)."""
+    cores = os.cpu_count() or 1
+    sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
+    embedded = [sweep_once(out, n, workers=cores) for n in sizes]
+    n = np.array([r["scenarios"] for r in embedded], dtype=float)
+    wall = np.array([r["runs_time_s"] for r in embedded])
+    per, fixed = np.polyfit(n, wall, 1)
+    residual = float(np.max(np.abs(wall - (fixed + per * n)) / wall))
+    threads = sweep_once(out, sizes[-1], workers=0)  # this process alone, two chunks in flight
+    local, remote = [], []
+    with local_cluster(workers) as address:
+        start = time.perf_counter()
+        sweep_once(out, 30, scheduler=address)  # the same warm-up on each worker
+        warm = time.perf_counter() - start
+        for i in range(pairs):
+            for use_dask in ((False, True) if i % 2 == 0 else (True, False)):
+                if use_dask:
+                    remote.append(sweep_once(out, sizes[-1], scheduler=address))
+                else:
+                    local.append(sweep_once(out, sizes[-1], workers=cores))
+    local_s = statistics.median(r["runs_time_s"] for r in local)
+    remote_s = statistics.median(r["runs_time_s"] for r in remote)
+    local_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in local)
+    remote_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in remote)
+    return {"embedded": embedded, "embedded_one_process": threads,
+            "linear_fit": {"fixed_s": float(fixed), "ms_per_scenario": 1e3 * float(per),
+                           "max_relative_residual": residual},
+            "cost_per_scenario_ratio": (embedded[-1]["ms_per_scenario"]
+                                        / embedded[0]["ms_per_scenario"]),
+            "pairs": {"embedded": local, "dask": remote},
+            "dask": {**remote[-1], "workers": workers, "warm_up_s": warm},
+            "dask_over_embedded": local_s / remote_s,
+            "dask_over_embedded_cpu": local_cpu / remote_cpu}
+
+
+def print_sweeps(s: dict[str, Any]) -> None:
+    print("\nsweeps (acm-sim sweep: lane changes, μ × speed × controller, run metrics, "
+          "digests, replays):")
+    print(f"  {'N':>6} {'runs s':>8} {'RTF runs':>9} {'ms/scenario':>12} {'all s':>7} "
+          f"{'RTF all':>8} {'CPU ms/sc':>10} {'RTF CPU':>8}")
+    for r in [*s["embedded"], s["embedded_one_process"], *s["pairs"]["embedded"],
+              *s["pairs"]["dask"]]:
+        where = ("  (Dask, 2 local workers)" if r["scheduler"] else
+                 f"  ({r['local_workers']} local processes)" if r["local_workers"] else
+                 "  (one process, 2 chunks in flight)")
+        print(f"  {r['scenarios']:6d} {r['runs_time_s']:8.2f} "
+              f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
+              f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f} "
+              f"{r['cpu_ms_per_scenario']:10.3f} {r['cpu_bound_real_time_factor']:8.0f}" + where)
+    fit = s["linear_fit"]
+    print(f"  wall = {fit['fixed_s']:.2f} s + {fit['ms_per_scenario']:.3f} ms x N (largest "
+          f"residual {100 * fit['max_relative_residual']:.1f} %); Dask / embedded throughput "
+          f"(medians, alternating): {s['dask_over_embedded']:.2f} wall, "
+          f"{s['dask_over_embedded_cpu']:.2f} CPU (after a "
+          f"{s['dask']['warm_up_s']:.1f} s warm-up sweep of 30 on the new workers)")
 
 
 def ice_lane_change(duration: float, rate: float | None = None,
@@ -220,11 +355,20 @@ def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: in
                           for g in rows)}}
 
 
-def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple") -> int:
+def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
+          sweeps_only: bool = False) -> int:
     duration = 1.0 if smoke else 10.0
     params = load(None)
     gains = design(params)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
+    if sweeps_only:
+        report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
+                                  pairs=1 if smoke else 2)
+        if as_json:
+            print(json.dumps(report))
+        else:
+            print_sweeps(report["sweeps"])
+        return 0
     if plant == "multibody":
         report["multibody"] = multibody(params, gains, duration, reps=1 if smoke else 5,
                                         pairs=1 if smoke else 3, out=out)
@@ -239,6 +383,8 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple") -> in
     report["inprocess"]["speedup_vs_commonroad_mb"] = (
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
+    report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
+                              pairs=1 if smoke else 2)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
     ceiling = graph(200.0, duration, noop=True, out=out)
@@ -302,6 +448,7 @@ def print_report(r: dict[str, Any]) -> None:
     for b in r["batch"]:
         print(f"  {b['scenarios']:5d} {b['wall_time_s']:8.3f} "
               f"{b['aggregate_real_time_factor']:14.0f} {b['ms_per_scenario']:12.3f}")
+    print_sweeps(r["sweeps"])
     print("\ncontroller step (YawController.step):")
     for kind, s in r["controller_step"].items():
         print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs")
