@@ -52,7 +52,7 @@ def test_weights_are_validated() -> None:
 def test_the_scheduled_hinf_is_close_to_the_exact_design() -> None:
     q = PARAMS.with_overrides(speed=85.0 / 3.6)
     f = np.logspace(-1, 1.3, 30)
-    s_h, e_h = scheduled_design(q).hinf, design(q).hinf
+    s_h, e_h = scheduled_design(q, with_hinf=True).hinf, design(q, with_hinf=True).hinf
     assert s_h is not None and e_h is not None
     g_s, g_e = response(s_h, f, q.simulation.dt), response(e_h, f, q.simulation.dt)
     assert np.max(np.abs(g_s - g_e) / np.abs(g_e)) < 0.03

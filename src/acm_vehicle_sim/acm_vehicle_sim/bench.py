@@ -359,7 +359,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
           sweeps_only: bool = False) -> int:
     duration = 1.0 if smoke else 10.0
     params = load(None)
-    gains = design(params)
+    gains = design(params, with_hinf=True)
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
     if sweeps_only:
         report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,

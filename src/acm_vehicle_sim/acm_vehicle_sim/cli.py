@@ -368,8 +368,10 @@ def configure(args: argparse.Namespace) -> RunConfig:
     if gains is None and args.set and (args.controller != "none" or args.swap_at
                                        or args.standby):
         # Robustness: the controllers know the vehicle file, not the perturbation.
+        from yaw_controller.design import needs_hinf
         from yaw_controller.schedule import scheduled_design
-        gains = scheduled_design(nominal)
+        names = [args.controller, *(n for _, n in args.swap_at), *args.standby]
+        gains = scheduled_design(nominal, with_hinf=needs_hinf(names))
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:

@@ -55,7 +55,7 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
     the thesis's design model, whatever the plant), the LQG re-tuned for it on ice on both
     plants, the plants' comparison table and the robustness verdict."""
     params = load()
-    gains = design(params)
+    gains = design(params, with_hinf=True)
     plants = ["simple"] if plant == "simple" else ["simple", "multibody"]
     nonlinear: list[dict[str, Any]] = []
     linear: list[dict[str, Any]] = []
@@ -190,7 +190,7 @@ def write_design(params: VehicleParams, out: Path, *, plant: str = "simple") -> 
     check (``frequency``)."""
     out.mkdir(parents=True, exist_ok=True)
     lin = linearize(params)
-    gains = design(params, lin=lin)
+    gains = design(params, lin=lin, with_hinf=True)
     gains.save(out / "design.json")
     paths = design_figures(lin, out)
     comparison = linear_vs_nonlinear(params, lin, out)

@@ -85,8 +85,9 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
         return {}
     design = config.design
     if design is None:
+        from yaw_controller.design import needs_hinf
         from yaw_controller.schedule import scheduled_design
-        design = scheduled_design(config.params)
+        design = scheduled_design(config.params, with_hinf=needs_hinf(config.controllers))
     limit = config.params.actuator_rear.max_angle
     return {name: create(name, design, max_angle=limit, handover_time=config.handover_time)
             for name in config.controllers}

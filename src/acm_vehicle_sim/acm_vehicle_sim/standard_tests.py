@@ -89,9 +89,10 @@ class Runner:
         params = self.at(mu)
         design = None
         if controller is not None:
-            if mu not in self._designs:
+            if mu not in self._designs or (controller == "hinf"
+                                           and self._designs[mu].hinf is None):
                 from yaw_controller.schedule import scheduled_design
-                self._designs[mu] = scheduled_design(params)
+                self._designs[mu] = scheduled_design(params, with_hinf=controller == "hinf")
             design = self._designs[mu]
         return self._run(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
                                    controller=controller, design=design, plant=self.plant))

@@ -40,6 +40,7 @@ from driver_scenarios import manoeuvres
 from driver_scenarios.closed_loop import is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre
 from yaw_controller.controllers import CONTROLLERS as CONTROLLER_LAWS
+from yaw_controller.design import needs_hinf
 from yaw_controller.gains import Design
 from yaw_controller.schedule import scheduled_design
 
@@ -320,8 +321,11 @@ def config_of(nominal: VehicleParams, s: Scenario, designs: dict[float, Design])
         params = params.with_values(dict(sets))
     gains = None
     if s.controller is not None:
-        if s.speed not in designs:
-            designs[s.speed] = scheduled_design(at_speed)
+        # One design per speed; with the H∞ controller in it once a hinf row needs it (the
+        # other gains are the same bits either way).
+        hinf = needs_hinf([s.controller])
+        if s.speed not in designs or (hinf and designs[s.speed].hinf is None):
+            designs[s.speed] = scheduled_design(at_speed, with_hinf=hinf)
         gains = designs[s.speed]
     m = manoeuvres.get(s.manoeuvre)
     return RunConfig(params, m, m.duration, controller=s.controller, design=gains,
@@ -520,9 +524,11 @@ def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scena
     duration = duration or manoeuvre.duration
     designs = {} if designs is None else designs
     t0 = time.perf_counter()
+    hinf = needs_hinf(s.controller or "" for s in scenarios)
     for s in scenarios:
         if s.controller is not None and s.speed not in designs:
-            designs[s.speed] = scheduled_design(params.with_overrides(speed=s.speed))
+            designs[s.speed] = scheduled_design(params.with_overrides(speed=s.speed),
+                                                with_hinf=hinf)
     t1 = time.perf_counter()
     configs = [RunConfig(params.with_overrides(mu=s.mu, speed=s.speed), manoeuvre, duration,
                          controller=s.controller, design=designs.get(s.speed))

@@ -34,6 +34,7 @@ from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
 from driver_scenarios import manoeuvres
+from yaw_controller.design import needs_hinf
 from yaw_controller.gains import Design
 from yaw_controller.schedule import scheduled_design
 
@@ -199,8 +200,10 @@ def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
     def run(config: RunConfig) -> RunResult:
         speed = config.params.simulation.speed
         if config.controller is not None:
-            if speed not in designs:
-                designs[speed] = scheduled_design(params.with_overrides(speed=speed))
+            hinf = needs_hinf(config.controllers)
+            if speed not in designs or (hinf and designs[speed].hinf is None):
+                designs[speed] = scheduled_design(params.with_overrides(speed=speed),
+                                                  with_hinf=hinf)
             config = dataclasses.replace(config, design=designs[speed])
             speeds.add(speed)
         result = simulate(config)
@@ -305,9 +308,11 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
     worker_cpu = 0.0
     for task in results:
         worker_cpu += task.cpu_s if elsewhere else 0.0
-        for file, text in task.designs.items():  # first (the designs are the same bits)
-            if not (out / "designs" / file).exists():
-                _atomic_write(out / "designs" / file, text)
+        for file, text in task.designs.items():  # the same bits but for the H∞ part: keep
+            path = out / "designs" / file        # the first, or the first with it
+            if not path.exists() or (json.loads(text).get("hinf") is not None
+                                     and json.loads(path.read_text()).get("hinf") is None):
+                _atomic_write(path, text)
         _atomic_write(chunks / task.name, task.text)
         progress.step(task.name, sizes[task.name])
     tasks = time.perf_counter() - begin

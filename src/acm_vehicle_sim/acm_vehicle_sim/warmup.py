@@ -27,7 +27,7 @@ from .inprocess import RunConfig, Swap, simulate
 def main() -> None:
     start = time.perf_counter()
     params = load(None)
-    gains = design(params)
+    gains = design(params, with_hinf=True)
     for plant in PLANTS:
         warm_corner(params, plant)
         warm_chassis(params, plant)

@@ -190,7 +190,8 @@ class YawControllerNode(LifecycleNode):
             from .schedule import scheduled_design
             ref = (ReferenceParams(self.kr, self.tau_r) if self.kr != 0.0
                    else reference_for(self.params, self.tau_r))
-            gains = scheduled_design(self.params, ref=ref, p_gain=self.p_gain)
+            gains = scheduled_design(self.params, ref=ref, p_gain=self.p_gain,
+                                     with_hinf=self.kind == "hinf")
         core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
                       handover_time=self.handover_time)
         warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step

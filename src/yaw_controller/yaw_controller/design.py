@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import control
@@ -163,8 +164,15 @@ def hinf(es: ErrorSystem, dt: float, weights: HinfWeights | None = None) -> Hinf
                      gamma=float(info[0]), weights=w)
 
 
+def needs_hinf(controllers: Iterable[str]) -> bool:
+    return "hinf" in controllers
+
+
 def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain: float = 1.3,
-           weights: LqgWeights | None = None, lin: LinearModel | None = None) -> Design:
+           weights: LqgWeights | None = None, lin: LinearModel | None = None,
+           with_hinf: bool = False) -> Design:
+    """Every controller's gains at the speed of ``params``; the H∞ synthesis (≈ 0.5 s, 30× the
+    rest) only ``with_hinf`` (``needs_hinf``: a run with the hinf controller)."""
     ref = ref or reference_for(params)
     weights = weights or LqgWeights()
     if not (math.isfinite(p_gain) and p_gain >= 0.0):
@@ -190,7 +198,7 @@ def design(params: VehicleParams, *, ref: ReferenceParams | None = None, p_gain:
         poles=[[float(p.real), float(p.imag)] for p in lin.minimal.poles()],
         dc_gain_yaw=lin.dc_gain_yaw,
         feedforward=feedforward(params, ref),
-        hinf=hinf(es, params.simulation.dt),
+        hinf=hinf(es, params.simulation.dt) if with_hinf else None,
     )
 
 

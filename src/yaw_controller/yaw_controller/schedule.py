@@ -31,20 +31,23 @@ GRID_KMH: tuple[float, ...] = (60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.
 
 
 def scheduled_design(params: VehicleParams, *, ref: ReferenceParams | None = None,
-                     p_gain: float = 1.3, weights: LqgWeights | None = None) -> Design:
-    """The design for the speed of ``params`` from the grid designs (see the module)."""
+                     p_gain: float = 1.3, weights: LqgWeights | None = None,
+                     with_hinf: bool = False) -> Design:
+    """The design for the speed of ``params`` from the grid designs (see the module); the
+    H∞ controller in it only ``with_hinf`` (``design.design``)."""
     kmh = params.simulation.speed * 3.6
     reference = ref or reference_for(params)
     on_grid = [g for g in GRID_KMH if abs(kmh - g) < 1e-9]
     if on_grid:  # the design at this very speed (km/h ↔ m/s conversions left out)
-        return dataclasses.replace(_grid_design(params, p_gain, weights), reference=reference)
+        return dataclasses.replace(_grid_design(params, p_gain, weights, with_hinf),
+                                   reference=reference)
     clamped = min(max(kmh, GRID_KMH[0]), GRID_KMH[-1])
     hi = next(i for i, g in enumerate(GRID_KMH) if g >= clamped)
     lo = max(hi - 1, 0)
-    upper = _grid_design(_at_grid(params, GRID_KMH[hi]), p_gain, weights)
+    upper = _grid_design(_at_grid(params, GRID_KMH[hi]), p_gain, weights, with_hinf)
     if GRID_KMH[hi] == clamped:  # clamped to the grid's end
         return dataclasses.replace(upper, reference=reference)
-    lower = _grid_design(_at_grid(params, GRID_KMH[lo]), p_gain, weights)
+    lower = _grid_design(_at_grid(params, GRID_KMH[lo]), p_gain, weights, with_hinf)
     w = (clamped - GRID_KMH[lo]) / (GRID_KMH[hi] - GRID_KMH[lo])
     return interpolate(lower, upper, w, reference)
 
@@ -86,9 +89,10 @@ def _at_grid(params: VehicleParams, kmh: float) -> VehicleParams:
 
 
 @functools.lru_cache(maxsize=64)
-def _grid_design(params: VehicleParams, p_gain: float, weights: LqgWeights | None) -> Design:
+def _grid_design(params: VehicleParams, p_gain: float, weights: LqgWeights | None,
+                 with_hinf: bool) -> Design:
     from .design import design  # python-control: only when a design is computed
 
     if not math.isfinite(p_gain):
         raise ValueError(f"p_gain: must be finite, got {p_gain!r}")
-    return design(params, p_gain=p_gain, weights=weights)
+    return design(params, p_gain=p_gain, weights=weights, with_hinf=with_hinf)
