@@ -112,6 +112,7 @@ CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
 	run_options.py node_specs.py course_runs.py) \
 	$(addprefix src/yaw_controller/yaw_controller/,linearize.py gains.py \
 	design.py controllers.py) \
+	src/yaw_controller/yaw_controller/user.py \
 	$(addprefix bag_tools/bag_tools/,storage.py qos.py write_queue.py recorder.py typestore.py \
 	scan.py salvage.py bag_reader.py topics.py analysis.py report.py cli.py completeness.py)
 

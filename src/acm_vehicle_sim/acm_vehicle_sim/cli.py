@@ -1,7 +1,7 @@
 """``acm-sim``: run the ACM vehicle through the node graph or in-process.
 
     acm-sim run SCENARIO [--mu MU] [--speed-kmh V] [--rate HZ] [--duration S] [--json]
-                         [--plant simple|multibody] [--controller none|p|lqg]
+                         [--plant simple|multibody] [--controller none|p|lqg|MODULE:CLASS]
                          [--swap-at T:NAME ...] [--kill-at T[:NAME]] [--start-at T:NAME]
     acm-sim simulate SCENARIO [same options; --swap-at only]
     acm-sim swap-controller NAME --domain-id N
@@ -33,6 +33,7 @@ from acm_vehicle_model.plant import PLANTS, DivergenceError
 from acm_vehicle_model.protocol import contract
 from driver_scenarios import manoeuvres
 from driver_scenarios.closed_loop import ClosedLoop
+from yaw_controller import user
 from yaw_controller.controllers import CONTROLLERS
 from yaw_controller.gains import Design
 
@@ -40,7 +41,7 @@ from .demo import demo
 from .graph_run import run_graph, writable_dir
 from .inprocess import RunConfig, Swap, simulate
 from .launcher import DOMAIN_ID_RANGE, LaunchError
-from .output import degraded_message, print_noop, print_summary
+from .output import degraded_message, fallback_counts, print_noop, print_summary
 from .run_options import DEFAULT_OUT, RunOptions, check_run_length
 from .soak import soak
 
@@ -110,14 +111,21 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    default=0.0, help="gyro noise std [rad/s]")
     p.add_argument("--seed", type=_integer("--seed", 0, 2**63 - 1), default=0,
                    help="seed of the gyro noise")
-    p.add_argument("--controller", choices=("none", *CONTROLLERS), default="none",
-                   help="yaw controller active from the start")
+    p.add_argument("--controller", type=_controller("--controller", none=True), default="none",
+                   metavar="none|" + "|".join(CONTROLLERS) + "|MODULE:CLASS",
+                   help="yaw controller active from the start; MODULE:CLASS: your own "
+                        "(README 'Write your own controller')")
     p.add_argument("--swap-at", type=_event("--swap-at", need_name=True), action="append",
                    default=[], metavar="T:NAME",
                    help="hot-standby swap to controller NAME at sim time T (repeatable)")
-    p.add_argument("--standby", choices=CONTROLLERS, action="append", default=[],
+    p.add_argument("--standby", type=_controller("--standby"), action="append", default=[],
+                   metavar="NAME",
                    help="run controller NAME as a hot standby (inactive; `acm-sim "
                         "swap-controller NAME` activates it) (repeatable)")
+    p.add_argument("--step-budget", type=_number("--step-budget", 0.0, user.MAX_BUDGET),
+                   default=user.DEFAULT_BUDGET, metavar="S",
+                   help="user controllers: CPU time a step may take [s] (default "
+                        f"{user.DEFAULT_BUDGET:g}); a step over it is cut off and held")
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--fault", type=_fault, action="append", default=[],
                    metavar="T:CORNER:KIND[:VALUE]",
@@ -167,7 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--json", action="store_true")
     sub.add_parser("calibrate", help="solve the tire load factor for the thesis's Kr")
     swap = sub.add_parser("swap-controller", help="activate controller NAME in a running graph")
-    swap.add_argument("name", choices=CONTROLLERS)
+    swap.add_argument("name", type=_controller("swap-controller"),
+                      help="|".join(CONTROLLERS) + "|MODULE:CLASS")
     swap.add_argument("--domain-id", type=_integer("--domain-id", DOMAIN_ID_RANGE.start,
                                                    DOMAIN_ID_RANGE.stop - 1),
                       required=True, help="the run's ROS_DOMAIN_ID")
@@ -253,13 +262,46 @@ def _event(flag: str, *, need_name: bool) -> Any:
         if not math.isfinite(t) or not 0.0 <= t <= EVENT_TIME_MAX:
             raise argparse.ArgumentTypeError(f"{flag}: time must be in [0, {EVENT_TIME_MAX:g}] "
                                              f"s, got {head}")
-        if name and name not in CONTROLLERS:
-            raise argparse.ArgumentTypeError(
-                f"{flag}: unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+        if name:
+            _controller(flag)(name)
         if need_name and not name:
             raise argparse.ArgumentTypeError(f"{flag}: expected T:NAME, got {text!r}")
         return t, name or None
     return parse
+
+
+def _controller(flag: str, *, none: bool = False) -> Any:
+    """A controller name: a built-in one, or a user controller's ``package.module:Class``
+    (its syntax checked here; importing it is ``check_user_controllers``'s)."""
+    def parse(text: str) -> str:
+        if text in CONTROLLERS or (none and text == "none"):
+            return text
+        if user.is_user_spec(text):
+            try:
+                return user.check_spec(text)
+            except ValueError as exc:
+                raise argparse.ArgumentTypeError(f"{flag}: {exc}") from None
+        raise argparse.ArgumentTypeError(
+            f"{flag}: unknown controller {text!r}; choose one of "
+            f"{', '.join((*(['none'] if none else []), *CONTROLLERS))} or MODULE:CLASS")
+    return parse
+
+
+def check_user_controllers(config: RunConfig) -> RunConfig:
+    """Each user controller of ``config`` imported and constructed once, here, so that one
+    that cannot be is refused before anything starts (UserControllerError: one line, exit
+    2); the design they are given is then the run's (computed once)."""
+    if not any(user.is_user_spec(n) for n in config.controllers):
+        return config
+    from yaw_controller.design import design as compute_design
+
+    gains = config.design or compute_design(config.params)
+    for name in config.controllers:
+        if user.is_user_spec(name):
+            user.host(name, gains, config.params,
+                      max_angle=config.params.actuator_rear.max_angle,
+                      budget=config.step_budget, path=config.controller_path)
+    return dataclasses.replace(config, design=gains)
 
 
 def configure(args: argparse.Namespace) -> RunConfig:
@@ -290,11 +332,14 @@ def configure(args: argparse.Namespace) -> RunConfig:
             raise ParameterError(f"--fault {corner.label}: {exc}") from None
     _check_within_run(duration, ("--swap-at", [t for t, _ in args.swap_at]),
                       ("--fault", [f.start for _, f in faults]))
-    return RunConfig(params, manoeuvre, duration,
-                     gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
-                     controller=None if args.controller == "none" else args.controller,
-                     swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
-                     faults=faults, standby=tuple(args.standby), plant=args.plant)
+    # A user controller's module is looked up first in the current directory (as `python
+    # -m` would), in-process and in the controller node alike.
+    return check_user_controllers(RunConfig(
+        params, manoeuvre, duration, gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
+        controller=None if args.controller == "none" else args.controller,
+        swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
+        faults=faults, standby=tuple(args.standby), plant=args.plant,
+        step_budget=args.step_budget, controller_path=(str(Path.cwd()),)))
 
 
 def check_plant(plant: str, params: VehicleParams) -> None:
@@ -407,6 +452,8 @@ def _command(args: argparse.Namespace) -> int:
     if isinstance(manoeuvres.get(args.scenario), ClosedLoop):
         summary["course"] = course_summary(args, result)
     print_summary(summary, args.json)
+    for line in fallback_counts(result):
+        print(f"acm-sim: {line}", file=sys.stderr)
     message = degraded_message(result)
     if message is not None:
         print(f"acm-sim: {message}", file=sys.stderr)

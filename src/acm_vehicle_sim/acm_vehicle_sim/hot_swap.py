@@ -31,9 +31,12 @@ def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
             raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {domain} (no chassis "
                               f"node found)")
         # Each controller of the run, asked through its lifecycle service: services are
-        # discovered with their endpoints, node names may come later.
+        # discovered with their endpoints, node names may come later (a user controller's
+        # node is asked for if it is the one named, or if it is seen).
         states = {}
-        for node in sorted(controller_node_name(c) for c in CONTROLLERS):
+        candidates = {controller_node_name(c) for c in CONTROLLERS} | {new}
+        candidates |= {n for n in nodes if n.startswith("yaw_")}
+        for node in sorted(candidates):
             with contextlib.suppress(LaunchError):
                 states[node] = supervisor.state(node, timeout=3.0 if node not in nodes else 10.0)
         if new not in states:

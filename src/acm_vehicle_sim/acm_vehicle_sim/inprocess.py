@@ -14,6 +14,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import series_digest
 from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
+from yaw_controller import user
 from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import Design
 
@@ -50,13 +52,17 @@ class RunConfig:
     duration: float
     gyro_noise_std: float = 0.0
     noise_seed: int = 0
-    controller: str | None = None  # active from the start: "p", "lqg" or None
+    controller: str | None = None  # active from the start: "p", "lqg", "module:Class" or None
     swaps: Sequence[Swap] = field(default_factory=tuple)
     design: Design | None = None
     handover_time: float = 0.1
     faults: Sequence[tuple[Corner, Fault]] = field(default_factory=tuple)
     standby: Sequence[str] = field(default_factory=tuple)  # inactive unless swapped in
     plant: str = "simple"  # acm_vehicle_model.plant.PLANTS
+    # User controllers ("package.module:Class", yaw_controller.user): CPU time per step [s],
+    # and the directories searched first for their modules.
+    step_budget: float = user.DEFAULT_BUDGET
+    controller_path: tuple[str, ...] = ()
 
     @property
     def steps(self) -> int:
@@ -86,7 +92,11 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
         from yaw_controller.design import design as compute_design
         design = compute_design(config.params)
     limit = config.params.actuator_rear.max_angle
-    return {name: create(name, design, max_angle=limit, handover_time=config.handover_time)
+    return {name: user.host(name, design, config.params, max_angle=limit,
+                            handover_time=config.handover_time, budget=config.step_budget,
+                            path=config.controller_path)
+            if user.is_user_spec(name) else
+            create(name, design, max_angle=limit, handover_time=config.handover_time)
             for name in config.controllers}
 
 
@@ -102,6 +112,10 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
     noise = GyroNoise(config.gyro_noise_std, config.noise_seed)
     names = list(controllers)
     cores = list(controllers.values())
+    hosted = [name for name in names if user.is_user_spec(name)]
+    if hosted:  # Python code of the user's: it cannot run in the compiled engine
+        raise ValueError(f"the compiled engine runs P and LQG only, not {hosted[0]!r} "
+                         "(simulate_cores does)")
     n = max((c.ad.shape[0] for c in cores), default=0)
 
     return Vehicle(
@@ -171,8 +185,10 @@ def handovers(config: RunConfig, names: list[str], dt_ns: int) -> list[tuple[int
 def simulate(config: RunConfig) -> RunResult:
     """The run ``config`` in-process: compiled (``engine``) on the simple plant, the nodes'
     cores in the lockstep order (``simulate_cores``) on the multibody plant and for a
-    closed-loop manoeuvre (its driver steers from the state)."""
-    if config.plant != "simple" or is_closed_loop(config.manoeuvre):
+    closed-loop manoeuvre (its driver steers from the state) and with a user controller
+    (``yaw_controller.user``: Python code, not compiled)."""
+    if config.plant != "simple" or is_closed_loop(config.manoeuvre) \
+            or any(user.is_user_spec(name) for name in config.controllers):
         return simulate_cores(config)
     controllers = make_controllers(config)
     start = time.perf_counter()
@@ -248,11 +264,22 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                 c.set_command(command.rear_command, k)
         chassis.advance(reports)
     return _result(config, chassis.series(), chassis.digest, start, front,
-                   np.array(rows).reshape(-1, 6))
+                   np.array(rows).reshape(-1, 6), fallbacks=user_fallbacks(controllers))
+
+
+def user_fallbacks(controllers: dict[str, YawController]) -> list[dict[str, Any]]:
+    """The failed steps of the user controllers, as the graph's nodes record them (each a
+    wall-clock fallback of that controller's node), ordered by step."""
+    events = [{"step": f.step, "node": user.node_name(name), "kind": f.kind,
+               "detail": f.detail, "scripted": False}
+              for name, core in controllers.items() if isinstance(core, user.UserController)
+              for f in core.take_events()]
+    return sorted(events, key=lambda e: (e["step"], e["node"]))
 
 
 def _result(config: RunConfig, series: np.ndarray, digest: str, start: float,
-            front: np.ndarray, control: np.ndarray) -> RunResult:
+            front: np.ndarray, control: np.ndarray,
+            fallbacks: list[dict[str, Any]] | None = None) -> RunResult:
     """The in-process run's result (``start``: its perf_counter at the beginning)."""
     params = config.params
     return RunResult(
@@ -269,4 +296,5 @@ def _result(config: RunConfig, series: np.ndarray, digest: str, start: float,
         plant=config.plant,
         front=front,
         control=control,
+        fallbacks=fallbacks or [],
     )

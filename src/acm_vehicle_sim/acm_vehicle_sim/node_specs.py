@@ -3,6 +3,7 @@ controllers, the chassis and the bag recorder."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 from driver_scenarios.closed_loop import ClosedLoop
 from driver_scenarios.manoeuvres import spec
+from yaw_controller import user
 
 from .inprocess import RunConfig, activations, schedules
 from .launcher import NodeSpec
@@ -18,7 +20,8 @@ from .run_options import RunOptions
 
 
 def controller_node_name(name: str) -> str:
-    return f"yaw_{name}"
+    """``yaw_p``, ``yaw_lqg``; a user controller's ``yaw_<module>_<Class>``."""
+    return user.node_name(name)
 
 
 def common_params(options: RunOptions) -> dict[str, object]:
@@ -105,6 +108,10 @@ def controller_spec(name: str, options: RunOptions, initial_state: str, *,
                                      "initial_state": initial_state, "join": join}
     if schedule:
         parameters["schedule"] = list(schedule)
+    if user.is_user_spec(name):
+        config = options.config
+        parameters["step_budget"] = config.step_budget
+        parameters["controller_path"] = os.pathsep.join(config.controller_path)
     if options.design_file is not None:
         parameters["design_file"] = str(options.design_file.resolve())
     return NodeSpec(controller_node_name(name), "yaw_controller", "yaw_controller", parameters)

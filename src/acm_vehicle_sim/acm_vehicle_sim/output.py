@@ -57,6 +57,17 @@ def print_noop(steps: int, wall_time_s: float, as_json: bool) -> None:
           if as_json else f"noop graph: {steps} steps in {wall_time_s:.3f} s, {rate:.0f} steps/s")
 
 
+def fallback_counts(result: RunResult) -> list[str]:
+    """One line per node and kind of fallback that happened more than once (a user
+    controller failing step after step): its count and its first occurrence."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for e in result.fallbacks:
+        groups.setdefault((str(e["node"]), str(e["kind"])), []).append(e)
+    return [f"{node}: {len(events)} x {kind} (first at step {events[0]['step']}: "
+            f"{events[0].get('detail', '')})"
+            for (node, kind), events in groups.items() if len(events) > 1]
+
+
 def degraded_message(result: RunResult) -> str | None:
     """Why the run is not reproducible (unscripted wall-clock fallbacks), or None."""
     unscripted = [e for e in result.fallbacks if not e.get("scripted")]

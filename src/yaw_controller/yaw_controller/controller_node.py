@@ -1,4 +1,5 @@
-"""Yaw-controller node: a managed (lifecycle) node running the P or the LQG core.
+"""Yaw-controller node: a managed (lifecycle) node running the P or the LQG core, or a user's
+controller (``-p controller:=package.module:Class``, hosted by ``user.UserController``).
 
     yaw_controller --ros-args -r __node:=yaw_lqg -p controller:=lqg [-p initial_state:=active]
 
@@ -23,6 +24,7 @@ Handovers, all bumpless (the command starts from the one in force and fades to t
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 
@@ -41,6 +43,7 @@ from acm_vehicle_model.protocol import codecs, contract
 from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 from acm_vehicle_model.shell import guard, runtime
 
+from . import user
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
 from .gains import Design
 
@@ -84,6 +87,10 @@ class YawControllerNode(LifecycleNode):
         self.kr = runtime.float_parameter(self, "kr", 0.0)  # 0: Kr(v) of the vehicle
         self.tau_r = runtime.float_parameter(self, "tau_r", 0.1)
         self.handover_time = runtime.float_parameter(self, "handover_time", 0.1)
+        # A user controller's CPU time per step [s] and where its module is looked up first
+        # (directories separated by os.pathsep; acm-sim passes its working directory).
+        self.step_budget = runtime.float_parameter(self, "step_budget", user.DEFAULT_BUDGET)
+        self.controller_path = str(self.declare_parameter("controller_path", "").value)
         self.schedule = parse_schedule(
             [s for s in self.declare_parameter("schedule", [""]).value if s])
         self.join = bool(self.declare_parameter("join", False).value)
@@ -170,8 +177,12 @@ class YawControllerNode(LifecycleNode):
             ref = (ReferenceParams(self.kr, self.tau_r) if self.kr != 0.0
                    else reference_for(self.params, self.tau_r))
             gains = design(self.params, ref=ref, p_gain=self.p_gain)
-        core = create(self.kind, gains, max_angle=self.params.actuator_rear.max_angle,
-                      handover_time=self.handover_time)
+        limit = self.params.actuator_rear.max_angle
+        if user.is_user_spec(self.kind):  # imported and constructed now (configure fails else)
+            return user.host(self.kind, gains, self.params, max_angle=limit,
+                             handover_time=self.handover_time, budget=self.step_budget,
+                             path=[d for d in self.controller_path.split(os.pathsep) if d])
+        core = create(self.kind, gains, max_angle=limit, handover_time=self.handover_time)
         warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step
         return core
 
@@ -354,12 +365,26 @@ class YawControllerNode(LifecycleNode):
                self.core.step(self.core_input(step, v)))
         if self.core.rejected_inputs != rejected:  # the core holds its state and command
             self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
+        if isinstance(self.core, user.UserController):
+            self.record_user_failures(self.core)
         self.last_output = out
         if self.active:
             self.publish_command(out)
         beta = 0.0 if out.beta_estimate is None else out.beta_estimate
         self.signal_pub.publish(self.signal_io.encode(step * self.dt_ns, out.yaw_rate_desired,
                                                       out.yaw_rate_error, beta))
+
+    def record_user_failures(self, core: user.UserController) -> None:
+        """Each failed step of a user controller is a wall-clock fallback (the run exits 5);
+        the log says the first of each kind, the count per kind comes as the node ends."""
+        for failure in core.take_events():
+            self.fallbacks.record(failure.step, failure.kind, failure.detail,
+                                  log=core.first[failure.kind] is failure)
+
+    def destroy_node(self) -> None:
+        if isinstance(self.core, user.UserController) and self.core.summary():
+            self.get_logger().warning(self.core.summary())
+        super().destroy_node()
 
     def publish_command(self, out: ControllerOutput) -> None:
         self.command_pub.publish(

@@ -139,9 +139,12 @@ class FallbackLog:
         self.path = Path(directory) / f"{node.get_name()}.events.jsonl" if directory else None
         self.count = 0
 
-    def record(self, step: int, kind: str, detail: str) -> None:
+    def record(self, step: int, kind: str, detail: str, *, log: bool = True) -> None:
+        """``log`` False: recorded, not logged (a node that sums a repeated kind up)."""
         self.count += 1
-        self.node.get_logger().warning(f"wall-clock fallback at step {step}: {kind}: {detail}")
+        if log:
+            self.node.get_logger().warning(
+                f"wall-clock fallback at step {step}: {kind}: {detail}")
         if self.path is None:
             return
         line = json.dumps({"step": step, "node": self.node.get_name(), "kind": kind,

@@ -1,0 +1,400 @@
+"""A slot for the user's own controller: ``--controller package.module:Class``.
+
+The user writes a class with a constructor taking a ``UserContext`` and one method,
+``step(inp: UserInput)``, returning the rear angle [rad] (a float) or ``(rear, front
+correction)`` (a ``UserCommand`` or any pair of floats). ``UserController`` hosts it behind
+the ``YawController`` interface, so the controller node and the in-process simulation
+(``simulate_cores``) drive it like P and LQG. The host does what the built-in laws do
+around their law — input validation, Ψ̇des from δf alone and ΔΨ̇, saturation at the rear
+actuator's limit, the bumpless handover — and isolates the user's code:
+
+- a step that raises, returns a non-finite number or something that is not a command, or
+  overruns its budget is a *failed step*: the host repeats the last command (rear and
+  front correction); after ``HOLD_TIME`` of consecutive failed steps the command fades to
+  neutral with the handover time constant (a controller that keeps failing is treated
+  like a dead one, whose rear corners go to neutral); the next good step continues from
+  the command in force and fades to the user's (bumpless, like a swap);
+- every failed step is an event (``take_events``) that the node records as a wall-clock
+  fallback (the run exits 5, "degraded") and the in-process run puts in its result;
+- the budget (default ``DEFAULT_BUDGET`` = 1 ms) counts the CPU time of the step in the
+  calling thread, so time the OS gives other processes does not count; a step that
+  blocks (sleep, I/O, a lock) is cut off after ``wall_limit(budget)`` of wall time. Both
+  are enforced while the step runs (``signal.setitimer(ITIMER_REAL)``; the handler
+  raises ``StepOverrun`` inside the user's code), in the main thread only — Python runs
+  signal handlers there; from another thread a step is judged once it returns.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import re
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from types import FrameType
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from acm_vehicle_model.params import VehicleParams
+
+from .controllers import ControllerInput, ControllerOutput, YawController
+from .gains import Design
+
+DEFAULT_BUDGET = 1e-3  # s of CPU time per step
+MAX_BUDGET = 0.05  # s: a larger one would let a blocked step approach command_timeout (1 s)
+HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command is held
+# s between further StepOverrun raises, should the user's code swallow the first.
+RERAISE_PERIOD = 0.01
+KINDS = ("raised", "non_finite", "bad_output", "overrun")
+
+_SPEC = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$")
+
+
+class UserControllerError(ValueError):
+    """A user controller that cannot be named, imported or constructed (one line)."""
+
+
+class StepOverrun(BaseException):
+    """Raised inside a user step that overran its budget. A BaseException, so that the
+    user's ``except Exception`` does not swallow it."""
+
+
+@dataclass(frozen=True)
+class UserContext:
+    """What the user's class is constructed with."""
+
+    name: str  # the spec, "package.module:Class"
+    params: VehicleParams  # the run's vehicle (geometry, tires, μ, speed, dt)
+    design: Design  # the built-in laws' design at the run's speed: p_gain, reference, LQG
+    dt: float  # exchange period [s]
+    speed: float  # forward speed [m/s]
+    max_angle: float  # rear actuator's limit [rad]: the host saturates the command there
+    budget: float  # CPU time per step [s]
+
+
+@dataclass(frozen=True, slots=True)
+class UserInput:
+    """What the built-in laws see at exchange step k (all finite: the host checks)."""
+
+    step: int  # exchange step k
+    t: float  # sim time t_k [s]
+    yaw_rate: float  # gyro Ψ̇ [rad/s]
+    front_command: float  # driver's δf(t_k) [rad]
+    rear_angle: float  # applied δr, mean of the rear corners' reported angles [rad]
+    yaw_rate_desired: float  # Ψ̇des = Kr/(1 + τr s)·δf, from δf alone [rad/s]
+    yaw_rate_error: float  # ΔΨ̇ = Ψ̇ − Ψ̇des [rad/s]
+
+
+class UserCommand(NamedTuple):
+    """The commands of one step (a plain float means the rear angle alone)."""
+
+    rear: float  # δr [rad], applied by the rear corners from step k+1
+    front_correction: float = 0.0  # Δδf [rad] added to the driver's δf from step k+1
+
+
+@dataclass(frozen=True)
+class Failure:
+    step: int
+    kind: str  # one of KINDS
+    detail: str
+
+
+def is_user_spec(name: str | None) -> bool:
+    return name is not None and ":" in name
+
+
+def check_spec(name: str) -> str:
+    if not _SPEC.match(name):
+        raise UserControllerError(f"controller {name!r}: expected 'package.module:Class' "
+                                  "(Python identifiers)")
+    return name
+
+
+def node_name(name: str) -> str:
+    """The controller node's name: ``yaw_<name>``, a user spec's '.' and ':' as '_'."""
+    return "yaw_" + re.sub(r"\W", "_", name)
+
+
+def wall_limit(budget: float) -> float:
+    """Wall time after which a step is cut off whatever it does (a blocked step)."""
+    return max(0.1, 10.0 * budget)
+
+
+def check_budget(budget: float) -> float:
+    if not (math.isfinite(budget) and 0.0 < budget <= MAX_BUDGET):
+        raise ValueError(f"step_budget: must be in (0, {MAX_BUDGET:g}] s, got {budget!r}")
+    return budget
+
+
+def _one_line(text: str, limit: int = 200) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def load_class(name: str, path: Sequence[str] = ()) -> type:
+    """The class ``name`` names, its module imported with the directories ``path`` first on
+    ``sys.path`` (UserControllerError naming it, whatever the import raised)."""
+    module_name, _, attr = check_spec(name).partition(":")
+    for directory in reversed(path):
+        if directory and directory not in sys.path:
+            sys.path.insert(0, directory)
+    try:
+        module = importlib.import_module(module_name)
+    except BaseException as exc:  # the user's module may raise anything as it loads
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        raise UserControllerError(f"controller {name!r}: cannot import {module_name!r}: "
+                                  f"{type(exc).__name__}: {_one_line(str(exc))}") from None
+    cls = getattr(module, attr, None)
+    if not isinstance(cls, type):
+        raise UserControllerError(f"controller {name!r}: module {module_name!r} "
+                                  f"({getattr(module, '__file__', '?')}) has no class {attr!r}")
+    if not callable(getattr(cls, "step", None)):
+        raise UserControllerError(f"controller {name!r}: class {attr!r} has no method step")
+    return cls
+
+
+def construct(cls: type, context: UserContext) -> Any:
+    try:
+        return cls(context)
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        raise UserControllerError(f"controller {context.name!r}: {cls.__name__}(context) "
+                                  f"raised {type(exc).__name__}: {_one_line(str(exc))}"
+                                  ) from None
+
+
+def command_of(value: object) -> tuple[float, float] | str:
+    """(rear, front correction) from what a user step returned, or why it is no command."""
+    if isinstance(value, bool):
+        return f"returned a bool ({value!r}), not an angle"
+    if isinstance(value, int | float):
+        return float(value), 0.0
+    if isinstance(value, tuple | list) and len(value) == 2 \
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return float(value[0]), float(value[1])
+    if isinstance(value, np.generic) and value.dtype.kind in "fiu":  # np.float32, np.int64
+        return float(value), 0.0
+    return f"returned {_one_line(repr(value), 80)} ({type(value).__name__}), not a command"
+
+
+# signal.getsignal without its conversion to an enum (3 µs a call, a tenth of a step).
+_getsignal: Callable[[int], Any] = getattr(
+    importlib.import_module("_signal"), "getsignal", signal.getsignal)
+_current: Watchdog | None = None  # the watchdog of the step in progress (main thread)
+_previous: Any = None  # the SIGALRM handler ours replaced: it gets every alarm not ours
+
+
+def _on_alarm(signum: int, frame: FrameType | None) -> None:
+    w = _current
+    if w is not None and w.armed:
+        w.alarm()
+    elif callable(_previous):  # e.g. pytest-timeout's, whose timer we suspended and restored
+        _previous(signum, frame)
+
+
+class Watchdog:
+    """Runs one call under the budget: cut off (StepOverrun raised inside it) once it has
+    used ``budget`` of its thread's CPU time or ``wall_limit(budget)`` of wall time. One
+    SIGALRM handler serves every watchdog and hands other alarms to the handler it replaced;
+    a timer armed before (pytest-timeout's) is suspended during the call and resumed, less
+    the call's time, after it."""
+
+    def __init__(self, budget: float) -> None:
+        self.budget_ns = int(check_budget(budget) * 1e9)
+        self.wall_ns = int(wall_limit(budget) * 1e9)
+        self.cpu0 = 0
+        self.wall0 = 0
+        self.running = False  # inside the call: an alarm raises there
+        self.armed = False  # our timer may fire: an alarm is ours
+        self.cut = False
+
+    def alarm(self) -> None:
+        if not self.running:
+            return  # fired as the call returned: it is judged on its own
+        cpu = time.thread_time_ns() - self.cpu0
+        wall = time.perf_counter_ns() - self.wall0
+        if cpu >= self.budget_ns or wall >= self.wall_ns or self.cut:
+            self.cut = True
+            signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
+            raise StepOverrun
+        # Preempted or blocked so far: look again when the rest of the CPU budget could be
+        # used up, but at most ten times per wall limit (each look costs CPU of its own).
+        left = min(max(self.budget_ns - cpu, self.wall_ns // 10), self.wall_ns - wall)
+        signal.setitimer(signal.ITIMER_REAL, max(left, 10_000) * 1e-9)
+
+    def call(self, fn: Callable[[Any], object], arg: object) -> tuple[object, int, int]:
+        """``fn(arg)`` and its CPU and wall time [ns]; raises what it raises (StepOverrun
+        when cut off)."""
+        global _current, _previous
+        timed = threading.current_thread() is threading.main_thread()
+        self.cut = False
+        outer = (0.0, 0.0)
+        if timed:
+            if _getsignal(signal.SIGALRM) is not _on_alarm:
+                _previous = signal.signal(signal.SIGALRM, _on_alarm)
+            _current = self
+        self.wall0 = time.perf_counter_ns()
+        self.cpu0 = time.thread_time_ns()
+        try:
+            self.running = True
+            if timed:
+                self.armed = True
+                outer = signal.setitimer(signal.ITIMER_REAL, self.budget_ns * 1e-9)
+            result = fn(arg)
+            self.running = False
+        finally:
+            self.running = False
+            cpu = time.thread_time_ns() - self.cpu0
+            wall = time.perf_counter_ns() - self.wall0
+            if timed:
+                signal.setitimer(signal.ITIMER_REAL, 0.0)
+                self.armed = False
+                if outer[0] > 0.0:
+                    signal.setitimer(signal.ITIMER_REAL, max(outer[0] - wall * 1e-9, 1e-6),
+                                     outer[1])
+        return result, cpu, wall
+
+
+class UserController(YawController):
+    """The host of a user's class (see the module docstring)."""
+
+    def __init__(self, name: str, design: Design, params: VehicleParams, *,
+                 max_angle: float, handover_time: float = 0.1, budget: float = DEFAULT_BUDGET,
+                 path: Sequence[str] = ()) -> None:
+        super().__init__(design, max_angle=max_angle, handover_time=handover_time)
+        self.name = name
+        self.watchdog = Watchdog(budget)
+        self.dt = design.dt
+        self.hold_steps = round(HOLD_TIME / design.dt)
+        cls = load_class(name, path)
+        self.context = UserContext(name, params, design, design.dt, params.simulation.speed,
+                                   max_angle, budget)
+        self.user = construct(cls, self.context)
+        self.desired = 0.0  # Ψ̇des of the step to answer (from δf up to the step before)
+        self.command = (0.0, 0.0)  # (δr, Δδf) in force: the host's last output
+        self.offset = (0.0, 0.0)  # fading handover offset
+        self.anchor: tuple[float, float] | None = None  # continue from this at the next answer
+        self.failed_in_a_row = 0
+        self.failures: list[Failure] = []  # not yet taken by take_events
+        self.counts = dict.fromkeys(KINDS, 0)
+        self.first: dict[str, Failure] = {}
+
+    # --- the YawController interface ------------------------------------------------------
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        if not all(math.isfinite(v) for v in (inp.yaw_rate, inp.front_command, inp.rear_angle)):
+            self.rejected_inputs += 1  # as the built-in laws: skip, keep the state, repeat
+            return self._output(inp.step, self.command,
+                                0.0 if self.last is None else self.last.yaw_rate_error)
+        desired = self.desired
+        error = inp.yaw_rate - desired
+        # reference_update's arithmetic in Python, in its order (the same bits, a test; a
+        # call into the compiled kernel from Python costs more than the whole step).
+        self.desired = (self.ref_a * desired
+                        + (1.0 - self.ref_a) * self.design.reference.kr * float(inp.front_command))
+        user_input = UserInput(inp.step, inp.step * self.dt, float(inp.yaw_rate),
+                               float(inp.front_command), float(inp.rear_angle), desired, error)
+        answer = self._ask(user_input)
+        if answer is None:
+            self.failed_in_a_row += 1
+            if self.failed_in_a_row > self.hold_steps:  # held long enough: fade to neutral
+                self.command = (self.command[0] * self.decay, self.command[1] * self.decay)
+            self.anchor = self.command  # the next good step continues from here
+        else:
+            self.failed_in_a_row = 0
+            raw = (self._clip(answer[0]), self._clip(answer[1]))
+            if self.anchor is not None:
+                self.offset = (self.anchor[0] - raw[0], self.anchor[1] - raw[1])
+                self.anchor = None
+            self.command = (self._clip(raw[0] + self.offset[0]),
+                            self._clip(raw[1] + self.offset[1]))
+            self.offset = (self.offset[0] * self.decay, self.offset[1] * self.decay)
+        return self._output(inp.step, self.command, error, desired)
+
+    def handover(self, previous_command: float | None,
+                 previous_front_correction: float = 0.0) -> None:
+        """Becoming active: continue from the command in force (the rear-only laws' front
+        correction is 0), fade to the user's law."""
+        if previous_command is None or not math.isfinite(previous_command):
+            self.anchor = None
+            self.offset = (0.0, 0.0)
+            return
+        front = previous_front_correction if math.isfinite(previous_front_correction) else 0.0
+        self.anchor = (float(previous_command), float(front))
+
+    # --- isolation ------------------------------------------------------------------------
+    def _ask(self, inp: UserInput) -> tuple[float, float] | None:
+        """The user's commands for ``inp``, or None after recording why not."""
+        try:
+            value, cpu, wall = self.watchdog.call(self.user.step, inp)
+        except StepOverrun:
+            self._fail(inp.step, "overrun", self._overrun_detail())
+            return None
+        except BaseException as exc:
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+            self._fail(inp.step, "raised", f"{type(exc).__name__}: {_one_line(str(exc))}")
+            return None
+        if cpu > self.watchdog.budget_ns or wall > self.watchdog.wall_ns:
+            self._fail(inp.step, "overrun", f"took {cpu / 1e6:.3f} ms CPU, {wall / 1e6:.3f} ms "
+                                            f"wall (budget {self._budget_text()})")
+            return None
+        command = command_of(value)
+        if isinstance(command, str):
+            self._fail(inp.step, "bad_output", command)
+            return None
+        if not all(math.isfinite(v) for v in command):
+            self._fail(inp.step, "non_finite", f"returned {command!r}")
+            return None
+        return command
+
+    def _overrun_detail(self) -> str:
+        return f"cut off after the budget ({self._budget_text()})"
+
+    def _budget_text(self) -> str:
+        return (f"{self.watchdog.budget_ns / 1e6:g} ms CPU, "
+                f"{self.watchdog.wall_ns / 1e6:g} ms wall")
+
+    def _fail(self, step: int, kind: str, detail: str) -> None:
+        action = ("holding the last command" if self.failed_in_a_row < self.hold_steps
+                  else "fading to neutral")
+        failure = Failure(step, kind, f"{self.name}: {detail}; {action}")
+        self.counts[kind] += 1
+        self.first.setdefault(kind, failure)
+        self.failures.append(failure)
+
+    def take_events(self) -> list[Failure]:
+        """The failed steps since the last call (each a wall-clock fallback)."""
+        out, self.failures = self.failures, []
+        return out
+
+    def summary(self) -> str:
+        """One line: the failed steps per kind (empty if none)."""
+        parts = [f"{kind} {n} (first at step {self.first[kind].step})"
+                 for kind, n in self.counts.items() if n]
+        return f"user controller {self.name}: failed steps: " + ", ".join(parts) if parts else ""
+
+    # --- helpers --------------------------------------------------------------------------
+    def _clip(self, value: float) -> float:
+        return max(-self.max_angle, min(self.max_angle, value))
+
+    def _output(self, step: int, command: tuple[float, float], error: float,
+                desired: float | None = None) -> ControllerOutput:
+        self.last = ControllerOutput(step, command[0],
+                                     self.desired if desired is None else desired, error, None,
+                                     front_correction=command[1])
+        return self.last
+
+
+def host(name: str, design: Design, params: VehicleParams, *, max_angle: float,
+         handover_time: float = 0.1, budget: float = DEFAULT_BUDGET,
+         path: Sequence[str] = ()) -> UserController:
+    """The host of user controller ``name`` (UserControllerError if it cannot be loaded)."""
+    return UserController(name, design, params, max_angle=max_angle,
+                          handover_time=handover_time, budget=budget, path=path)

@@ -1,0 +1,66 @@
+"""User controllers for the tests of the user-controller slot (yaw_controller/user.py): a P law
+that misbehaves at chosen steps, and classes that cannot be built."""
+
+from __future__ import annotations
+
+import time
+
+from yaw_controller.user import UserContext, UserInput
+
+RAISE_AT, NAN_AT, HANG_AT, GARBAGE_AT, SLEEP_AT = 400, 500, 600, 700, 800
+
+
+class Misbehaving:
+    """δr = P·ΔΨ̇, but at RAISE_AT it raises, at NAN_AT it returns NaN, at HANG_AT it never
+    returns (a busy loop: only the host's cut-off ends it), at GARBAGE_AT it returns a
+    string; the front correction is 0.01 rad from step 300 on (carried by the host)."""
+
+    def __init__(self, context: UserContext) -> None:
+        self.gain = context.design.p_gain
+
+    def step(self, inp: UserInput) -> tuple[float, float] | float | str:
+        if inp.step == RAISE_AT:
+            raise ZeroDivisionError("scripted")
+        if inp.step == NAN_AT:
+            return float("nan")
+        if inp.step == HANG_AT:
+            while True:
+                pass
+        if inp.step == GARBAGE_AT:
+            return "left"
+        return self.gain * inp.yaw_rate_error, 0.01 if inp.step >= 300 else 0.0
+
+
+class Sleeps(Misbehaving):
+    """Blocks for 10 s at SLEEP_AT (no CPU used: only the wall limit cuts it off), and
+    swallows the first cut-off (``except BaseException``): the host raises again."""
+
+    def step(self, inp: UserInput) -> tuple[float, float] | float | str:
+        if inp.step == SLEEP_AT:
+            try:
+                time.sleep(10.0)
+            except BaseException:
+                time.sleep(10.0)
+        return self.gain * inp.yaw_rate_error
+
+
+class Fails(Misbehaving):
+    """Raises at every step from RAISE_AT on (a controller that stays broken)."""
+
+    def step(self, inp: UserInput) -> tuple[float, float] | float | str:
+        if inp.step >= RAISE_AT:
+            raise RuntimeError("broken for good")
+        return self.gain * inp.yaw_rate_error
+
+
+class BrokenInit:
+    def __init__(self, context: UserContext) -> None:
+        raise KeyError("no such gain")
+
+    def step(self, inp: UserInput) -> float:
+        return 0.0
+
+
+class NoStep:
+    def __init__(self, context: UserContext) -> None:
+        pass
