@@ -26,6 +26,7 @@ actuator's limit, the bumpless handover — and isolates the user's code:
 
 from __future__ import annotations
 
+import gc
 import importlib
 import math
 import re
@@ -214,6 +215,7 @@ class Watchdog:
         self.running = False  # inside the call: an alarm raises there
         self.armed = False  # our timer may fire: an alarm is ours
         self.cut = False
+        self.cut_at = (0, 0)  # CPU and wall time [ns] the call had used when it was cut
 
     def alarm(self) -> None:
         if not self.running:
@@ -221,6 +223,8 @@ class Watchdog:
         cpu = time.thread_time_ns() - self.cpu0
         wall = time.perf_counter_ns() - self.wall0
         if cpu >= self.budget_ns or wall >= self.wall_ns or self.cut:
+            if not self.cut:
+                self.cut_at = (cpu, wall)
             self.cut = True
             signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
             raise StepOverrun
@@ -236,6 +240,10 @@ class Watchdog:
         timed = threading.current_thread() is threading.main_thread()
         self.cut = False
         outer = (0.0, 0.0)
+        # No garbage collection inside the call: a full collection of a node's heap (rclpy,
+        # numpy, numba loaded) takes milliseconds that are not the user's; it runs after.
+        collecting = gc.isenabled()
+        gc.disable()
         if timed:
             if _getsignal(signal.SIGALRM) is not _on_alarm:
                 _previous = signal.signal(signal.SIGALRM, _on_alarm)
@@ -256,6 +264,9 @@ class Watchdog:
             if timed:
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
                 self.armed = False
+            if collecting:
+                gc.enable()
+            if timed:
                 if outer[0] > 0.0:
                     signal.setitimer(signal.ITIMER_REAL, max(outer[0] - wall * 1e-9, 1e-6),
                                      outer[1])
@@ -355,7 +366,9 @@ class UserController(YawController):
         return command
 
     def _overrun_detail(self) -> str:
-        return f"cut off after the budget ({self._budget_text()})"
+        cpu, wall = self.watchdog.cut_at
+        return (f"cut off after {cpu / 1e6:.3f} ms CPU, {wall / 1e6:.3f} ms wall (budget "
+                f"{self._budget_text()})")
 
     def _budget_text(self) -> str:
         return (f"{self.watchdog.budget_ns / 1e6:g} ms CPU, "

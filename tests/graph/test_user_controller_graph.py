@@ -1,0 +1,100 @@
+"""A user's own controller in the node graph (yaw_controller/user.py hosted by the controller
+node): hot-swapped in and out while the graph runs, bumpless and with the in-process bits;
+a step that raises, returns NaN or garbage or never returns makes the run degraded (exit 5),
+recorded, and the run completes; a class that cannot be built stops the node's configure."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.lifecycle import TransitionCallbackReturn
+
+from acm_vehicle_model.params import load
+from acm_vehicle_sim.graph_run import run_graph
+from acm_vehicle_sim.inprocess import simulate
+from yaw_controller.controller_node import YawControllerNode
+from yaw_controller.design import design
+from yaw_controller.user import node_name
+
+from .. import user_toys
+from ..helpers import assert_bag_sane, run_options
+
+ROOT = Path(__file__).resolve().parents[2]
+PI = "examples.pi_yaw:PiYawRate"
+TOY = "tests.user_toys:Misbehaving"
+
+
+def command_change_after(commands: np.ndarray, step: int, steps: int = 10) -> float:
+    """Largest step-to-step rear-command change [deg] from the step before ``step`` to
+    ``steps`` steps after it."""
+    window = commands[(commands[:, 0] >= step - 1) & (commands[:, 0] <= step + steps)]
+    assert len(window) == steps + 2, window[:, 0]
+    return math.degrees(float(np.max(np.abs(np.diff(window[:, 1])))))
+
+
+def test_hot_swap_p_to_a_user_controller_and_back(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(ROOT)  # examples/ is found from the working directory, as documented
+    options = run_options("lane_change", "--mu", "0.07", "--controller", "p", "--swap-at",
+                          f"3:{PI}", "--swap-at", "6:p", out=tmp_path)
+    result = run_graph(options)
+    s = result.summarize()
+    assert s["steps"] == 2000 and result.fallbacks == []
+    assert [(e["controller"], e["step"]) for e in s["events"]] == [(PI, 600), ("p", 1200)]
+    commands = result.command_series()
+    assert np.array_equal(commands[:, 0], np.arange(2001))  # one command every step, no gap
+    changes = [command_change_after(commands, k) for k in (600, 1200)]
+    print(f"largest command change within 10 steps of the swaps: {changes} deg")
+    assert max(changes) <= 0.05
+    assert result.digest == simulate(options.config).digest  # graph == in-process
+    run_dir = next((tmp_path / "runs").iterdir())
+    log = (run_dir / f"{node_name(PI)}.log").read_text()
+    assert "active from step 600" in log and "inactive from step 1200" in log
+    assert result.bag is not None and assert_bag_sane(result.bag) > 20_000
+
+
+def test_a_misbehaving_user_controller_degrades_the_run_and_nothing_hangs(
+        tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "run", "lane_change", "--mu", "0.07", "--controller", TOY,
+                           "--no-bag", "--json", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 5, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["steps"] == 2000
+    fallbacks = s["wall_clock_fallbacks"]
+    assert [(e["step"], e["kind"]) for e in fallbacks["first"]] == [
+        (user_toys.RAISE_AT, "raised"), (user_toys.NAN_AT, "non_finite"),
+        (user_toys.HANG_AT, "overrun"), (user_toys.GARBAGE_AT, "bad_output")]
+    assert {e["node"] for e in fallbacks["first"]} == {node_name(TOY)}
+    assert "degraded: 4 wall-clock fallback(s)" in proc.stderr
+    # The cut-off of a step that never returns does not depend on timing: in-process bits.
+    sim = subprocess.run(["acm-sim", "simulate", "lane_change", "--mu", "0.07", "--controller",
+                          TOY, "--json"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert sim.returncode == 5 and json.loads(sim.stdout)["digest"] == s["digest"]
+    log = (next((tmp_path / "runs").iterdir()) / f"{node_name(TOY)}.log").read_text()
+    for kind in ("raised", "non_finite", "overrun", "bad_output"):
+        assert log.count(f": {kind}: ") == 1, kind  # one line per kind ...
+    assert ("failed steps: raised 1 (first at step 400), non_finite 1 (first at step 500), "
+            "bad_output 1 (first at step 700), overrun 1 (first at step 600)") in log  # + counts
+
+
+def test_a_class_that_cannot_be_built_fails_the_node_configure(
+        tmp_path: Path, ros_context: None) -> None:
+    design_file = tmp_path / "design.json"
+    design(load(None)).save(design_file)
+    rclpy.init(args=["--ros-args", "-p", f"design_file:={design_file}",
+                     "-p", "controller:=tests.user_toys:BrokenInit",
+                     "-p", f"controller_path:={ROOT}"])
+    node = YawControllerNode()
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+        assert node.core is None
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
