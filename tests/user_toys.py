@@ -32,8 +32,8 @@ class Misbehaving:
 
 
 class Sleeps(Misbehaving):
-    """Blocks for 10 s at SLEEP_AT (no CPU used: only the wall limit cuts it off), and
-    swallows the first cut-off (``except BaseException``): the host raises again."""
+    """Blocks for 10 s at SLEEP_AT (blocked time is the step's own: cut off at the budget),
+    and swallows the first cut-off (``except BaseException``): the host raises again."""
 
     def step(self, inp: UserInput) -> tuple[float, float] | float | str:
         if inp.step == SLEEP_AT:
@@ -41,6 +41,16 @@ class Sleeps(Misbehaving):
                 time.sleep(10.0)
             except BaseException:
                 time.sleep(10.0)
+        return self.gain * inp.yaw_rate_error
+
+
+class Computes(Misbehaving):
+    """Computes for 0.3 ms of its thread's CPU time at every step, then answers P."""
+
+    def step(self, inp: UserInput) -> tuple[float, float] | float | str:
+        end = time.thread_time_ns() + 300_000
+        while time.thread_time_ns() < end:
+            pass
         return self.gain * inp.yaw_rate_error
 
 

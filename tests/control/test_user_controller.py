@@ -5,8 +5,11 @@ returns NaN or garbage, or overruns its budget, and the command line's refusals.
 from __future__ import annotations
 
 import math
+import os
 import signal
 import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -20,11 +23,11 @@ from yaw_controller.design import design
 from yaw_controller.gains import Design
 from yaw_controller.user import (
     HOLD_TIME,
+    RERAISE_PERIOD,
     UserController,
     UserControllerError,
     host,
     node_name,
-    wall_limit,
 )
 
 from .. import user_toys
@@ -147,7 +150,7 @@ def test_a_step_that_never_returns_is_cut_off_within_its_budget(gains: Design) -
     assert (now[0] > 0.0) == (outer[0] > 0.0) and now[0] <= outer[0]
 
 
-def test_a_blocked_step_is_cut_off_at_the_wall_limit_even_if_it_swallows_it(
+def test_a_blocked_step_is_cut_off_at_its_budget_even_if_it_swallows_it(
         gains: Design) -> None:
     core = make(f"{TOYS}:Sleeps", gains)
     for inp in inputs(user_toys.SLEEP_AT)[:-1]:
@@ -155,8 +158,38 @@ def test_a_blocked_step_is_cut_off_at_the_wall_limit_even_if_it_swallows_it(
     start = time.perf_counter()
     core.step(ControllerInput(user_toys.SLEEP_AT, 0.0, 0.0, 0.0))
     took = time.perf_counter() - start
-    assert wall_limit(1e-3) <= took < wall_limit(1e-3) + 0.1, took
-    assert [e.kind for e in core.take_events()] == ["overrun"]
+    assert 1e-3 + RERAISE_PERIOD <= took < 0.05, took  # cut, swallowed, cut again
+    (event,) = core.take_events()
+    assert event.kind == "overrun" and "cut off after 1.0" in event.detail, event.detail
+
+
+def test_time_the_os_gives_other_processes_is_not_the_step_s(gains: Design) -> None:
+    """Three busy loops on our CPU: steps that compute 0.3 ms take several ms of wall time,
+    none overruns the 1 ms budget (schedstat's runqueue wait is not the step's time)."""
+    cpu = min(os.sched_getaffinity(0))
+    saved = os.sched_getaffinity(0)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
+    core = make(f"{TOYS}:Computes", gains)
+    walls = []
+    try:
+        for p in busy:
+            os.sched_setaffinity(p.pid, {cpu})
+        os.sched_setaffinity(0, {cpu})
+        time.sleep(0.05)
+        for inp in inputs(300):
+            t0 = time.perf_counter()
+            core.step(inp)
+            walls.append(time.perf_counter() - t0)
+    finally:
+        os.sched_setaffinity(0, saved)
+        for p in busy:
+            p.kill()
+            p.wait()
+    late = sum(w > 1e-3 for w in walls)
+    print(f"steps over 1 ms of wall time: {late} of {len(walls)}, longest "
+          f"{max(walls) * 1e3:.1f} ms")
+    assert late >= 10  # the OS did take the CPU away, often
+    assert core.take_events() == []
 
 
 def test_the_host_costs_little_per_step(gains: Design) -> None:

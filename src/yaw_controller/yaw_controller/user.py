@@ -16,12 +16,15 @@ actuator's limit, the bumpless handover — and isolates the user's code:
   the command in force and fades to the user's (bumpless, like a swap);
 - every failed step is an event (``take_events``) that the node records as a wall-clock
   fallback (the run exits 5, "degraded") and the in-process run puts in its result;
-- the budget (default ``DEFAULT_BUDGET`` = 1 ms) counts the CPU time of the step in the
-  calling thread, so time the OS gives other processes does not count; a step that
-  blocks (sleep, I/O, a lock) is cut off after ``wall_limit(budget)`` of wall time. Both
-  are enforced while the step runs (``signal.setitimer(ITIMER_REAL)``; the handler
-  raises ``StepOverrun`` inside the user's code), in the main thread only — Python runs
-  signal handlers there; from another thread a step is judged once it returns.
+- the budget (default ``DEFAULT_BUDGET`` = 1 ms a step) counts the step's *own* time: the
+  wall time of the call less the time the OS kept its thread waiting for a CPU while other
+  processes ran (``/proc/thread-self/schedstat``), so computing, blocking (sleep, I/O, a
+  lock) and page faults count, a loaded machine's preemptions do not; where schedstat is
+  missing, the thread's CPU time. Whatever it counts, no step lasts more than
+  ``WALL_LIMIT`` of wall time. Both are enforced while the step runs
+  (``signal.setitimer(ITIMER_REAL)``: the handler raises ``StepOverrun`` inside the user's
+  code) in the main thread — Python runs signal handlers there; called from another
+  thread a step is judged once it returns. Garbage collection is off during the call.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from __future__ import annotations
 import gc
 import importlib
 import math
+import os
 import re
 import signal
 import sys
@@ -46,8 +50,11 @@ from acm_vehicle_model.params import VehicleParams
 from .controllers import ControllerInput, ControllerOutput, YawController
 from .gains import Design
 
-DEFAULT_BUDGET = 1e-3  # s of CPU time per step
-MAX_BUDGET = 0.05  # s: a larger one would let a blocked step approach command_timeout (1 s)
+DEFAULT_BUDGET = 1e-3  # s of a step's own time (module docstring)
+MAX_BUDGET = 0.05  # s
+# s of wall time after which a step is cut off whatever the OS did meanwhile: half the rear
+# corners' command_timeout (1 s), so they never give up on a hung controller first.
+WALL_LIMIT = 0.5
 HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command is held
 # s between further StepOverrun raises, should the user's code swallow the first.
 RERAISE_PERIOD = 0.01
@@ -75,7 +82,7 @@ class UserContext:
     dt: float  # exchange period [s]
     speed: float  # forward speed [m/s]
     max_angle: float  # rear actuator's limit [rad]: the host saturates the command there
-    budget: float  # CPU time per step [s]
+    budget: float  # own time a step may take [s] (the module docstring says what counts)
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,11 +126,6 @@ def check_spec(name: str) -> str:
 def node_name(name: str) -> str:
     """The controller node's name: ``yaw_<name>``, a user spec's '.' and ':' as '_'."""
     return "yaw_" + re.sub(r"\W", "_", name)
-
-
-def wall_limit(budget: float) -> float:
-    """Wall time after which a step is cut off whatever it does (a blocked step)."""
-    return max(0.1, 10.0 * budget)
 
 
 def check_budget(budget: float) -> float:
@@ -200,43 +202,68 @@ def _on_alarm(signum: int, frame: FrameType | None) -> None:
         _previous(signum, frame)
 
 
+def _schedstat() -> int | None:
+    """A descriptor of this thread's /proc schedstat (None where there is none)."""
+    try:
+        fd = os.open("/proc/thread-self/schedstat", os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        int(os.pread(fd, 64, 0).split()[1])
+    except (OSError, ValueError, IndexError):
+        os.close(fd)
+        return None
+    return fd
+
+
+_main_schedstat: int | None = -1  # the main thread's schedstat fd; -1: not opened yet
+
+
 class Watchdog:
-    """Runs one call under the budget: cut off (StepOverrun raised inside it) once it has
-    used ``budget`` of its thread's CPU time or ``wall_limit(budget)`` of wall time. One
-    SIGALRM handler serves every watchdog and hands other alarms to the handler it replaced;
-    a timer armed before (pytest-timeout's) is suspended during the call and resumed, less
-    the call's time, after it."""
+    """Runs one call under the budget: cut off (StepOverrun raised inside it) once its own
+    time (module docstring) reaches ``budget`` or its wall time WALL_LIMIT. One SIGALRM
+    handler serves every watchdog and hands other alarms to the handler it replaced; a timer
+    armed before (pytest-timeout's) is suspended during the call and resumed, less the
+    call's time, after it."""
 
     def __init__(self, budget: float) -> None:
         self.budget_ns = int(check_budget(budget) * 1e9)
-        self.wall_ns = int(wall_limit(budget) * 1e9)
-        self.cpu0 = 0
+        self.wall_ns = int(WALL_LIMIT * 1e9)
+        self.fd: int | None = None  # schedstat of the calling thread (main thread only)
         self.wall0 = 0
+        self.cpu0 = 0
+        self.wait0 = 0
         self.running = False  # inside the call: an alarm raises there
         self.armed = False  # our timer may fire: an alarm is ours
         self.cut = False
-        self.cut_at = (0, 0)  # CPU and wall time [ns] the call had used when it was cut
+        self.cut_at = (0, 0)  # own and wall time [ns] the call had used when it was cut
+
+    def _own(self, wall: int) -> int:
+        """The call's own time [ns] after ``wall`` ns of wall time."""
+        if self.fd is not None:
+            return wall - (int(os.pread(self.fd, 64, 0).split()[1]) - self.wait0)
+        return time.thread_time_ns() - self.cpu0
 
     def alarm(self) -> None:
         if not self.running:
             return  # fired as the call returned: it is judged on its own
-        cpu = time.thread_time_ns() - self.cpu0
         wall = time.perf_counter_ns() - self.wall0
-        if cpu >= self.budget_ns or wall >= self.wall_ns or self.cut:
+        own = self._own(wall)
+        if own >= self.budget_ns or wall >= self.wall_ns or self.cut:
             if not self.cut:
-                self.cut_at = (cpu, wall)
+                self.cut_at = (own, wall)
             self.cut = True
             signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
             raise StepOverrun
-        # Preempted or blocked so far: look again when the rest of the CPU budget could be
-        # used up, but at most ten times per wall limit (each look costs CPU of its own).
-        left = min(max(self.budget_ns - cpu, self.wall_ns // 10), self.wall_ns - wall)
+        # Kept waiting for a CPU so far: look again when the rest of the budget could be used
+        # up (at least 0.1 ms on: each look costs time of its own).
+        left = min(max(self.budget_ns - own, 100_000), self.wall_ns - wall)
         signal.setitimer(signal.ITIMER_REAL, max(left, 10_000) * 1e-9)
 
     def call(self, fn: Callable[[Any], object], arg: object) -> tuple[object, int, int]:
-        """``fn(arg)`` and its CPU and wall time [ns]; raises what it raises (StepOverrun
+        """``fn(arg)`` and its own and wall time [ns]; raises what it raises (StepOverrun
         when cut off)."""
-        global _current, _previous
+        global _current, _previous, _main_schedstat
         timed = threading.current_thread() is threading.main_thread()
         self.cut = False
         outer = (0.0, 0.0)
@@ -248,6 +275,13 @@ class Watchdog:
             if _getsignal(signal.SIGALRM) is not _on_alarm:
                 _previous = signal.signal(signal.SIGALRM, _on_alarm)
             _current = self
+            if _main_schedstat == -1:
+                _main_schedstat = _schedstat()
+            self.fd = _main_schedstat
+            if self.fd is not None:
+                self.wait0 = int(os.pread(self.fd, 64, 0).split()[1])
+        else:
+            self.fd = None
         self.wall0 = time.perf_counter_ns()
         self.cpu0 = time.thread_time_ns()
         try:
@@ -259,18 +293,17 @@ class Watchdog:
             self.running = False
         finally:
             self.running = False
-            cpu = time.thread_time_ns() - self.cpu0
             wall = time.perf_counter_ns() - self.wall0
+            own = self._own(wall)
             if timed:
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
                 self.armed = False
             if collecting:
                 gc.enable()
-            if timed:
-                if outer[0] > 0.0:
-                    signal.setitimer(signal.ITIMER_REAL, max(outer[0] - wall * 1e-9, 1e-6),
-                                     outer[1])
-        return result, cpu, wall
+            if timed and outer[0] > 0.0:
+                signal.setitimer(signal.ITIMER_REAL, max(outer[0] - wall * 1e-9, 1e-6),
+                                 outer[1])
+        return result, own, wall
 
 
 class UserController(YawController):
@@ -343,7 +376,7 @@ class UserController(YawController):
     def _ask(self, inp: UserInput) -> tuple[float, float] | None:
         """The user's commands for ``inp``, or None after recording why not."""
         try:
-            value, cpu, wall = self.watchdog.call(self.user.step, inp)
+            value, own, wall = self.watchdog.call(self.user.step, inp)
         except StepOverrun:
             self._fail(inp.step, "overrun", self._overrun_detail())
             return None
@@ -352,8 +385,8 @@ class UserController(YawController):
                 raise
             self._fail(inp.step, "raised", f"{type(exc).__name__}: {_one_line(str(exc))}")
             return None
-        if cpu > self.watchdog.budget_ns or wall > self.watchdog.wall_ns:
-            self._fail(inp.step, "overrun", f"took {cpu / 1e6:.3f} ms CPU, {wall / 1e6:.3f} ms "
+        if own > self.watchdog.budget_ns or wall > self.watchdog.wall_ns:
+            self._fail(inp.step, "overrun", f"took {own / 1e6:.3f} ms, {wall / 1e6:.3f} ms "
                                             f"wall (budget {self._budget_text()})")
             return None
         command = command_of(value)
@@ -366,12 +399,12 @@ class UserController(YawController):
         return command
 
     def _overrun_detail(self) -> str:
-        cpu, wall = self.watchdog.cut_at
-        return (f"cut off after {cpu / 1e6:.3f} ms CPU, {wall / 1e6:.3f} ms wall (budget "
+        own, wall = self.watchdog.cut_at
+        return (f"cut off after {own / 1e6:.3f} ms, {wall / 1e6:.3f} ms wall (budget "
                 f"{self._budget_text()})")
 
     def _budget_text(self) -> str:
-        return (f"{self.watchdog.budget_ns / 1e6:g} ms CPU, "
+        return (f"{self.watchdog.budget_ns / 1e6:g} ms, at most "
                 f"{self.watchdog.wall_ns / 1e6:g} ms wall")
 
     def _fail(self, step: int, kind: str, detail: str) -> None:
