@@ -11,6 +11,7 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -265,3 +266,19 @@ def test_simulate_with_a_failing_controller_exits_5_and_counts_per_kind() -> Non
                    f"{TOYS}:Fails", "--json", timeout=120)
     assert proc.returncode == 5, proc.stderr
     assert "x raised (first at step 400" in proc.stderr and "degraded" in proc.stderr
+
+
+def test_an_external_controller_is_alone_and_named_like_a_node(tmp_path: Path) -> None:
+    from acm_vehicle_model.params import ParameterError
+
+    from ..helpers import run_options
+
+    options = run_options("lane_change", "--external-controller", "ext_p", out=tmp_path)
+    assert options.external_controller == "ext_p"
+    for extra, words in ((("--controller", "p"), "not with --controller"),
+                         (("--standby", "lqg"), "not with --standby"),
+                         (("--start-at", "1:lqg"), "not with --start-at")):
+        with pytest.raises(ParameterError, match=words):
+            run_options("lane_change", "--external-controller", "ext_p", *extra, out=tmp_path)
+    with pytest.raises(ParameterError, match="is not a ROS node name"):
+        run_options("lane_change", "--external-controller", "ext-p", out=tmp_path)

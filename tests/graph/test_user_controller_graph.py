@@ -7,7 +7,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +102,40 @@ def test_a_class_that_cannot_be_built_fails_the_node_configure(
     finally:
         node.destroy_node()
         rclpy.shutdown()
+
+
+def test_a_controller_process_that_follows_the_topic_contract(tmp_path: Path) -> None:
+    """examples/external_p.py — rclpy and the standard messages only, as a process in another
+    language would be — joins a run started with --external-controller by the domain and
+    enclave `acm-sim run` prints, and gives the bits of the built-in P: the contract of
+    docs/user_controllers.md is what the graph does."""
+    run = subprocess.Popen(["acm-sim", "run", "lane_change", "--mu", "0.07",
+                            "--external-controller", "ext_p", "--no-bag", "--json",
+                            "--out", str(tmp_path)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    external = None
+    try:
+        assert run.stderr is not None
+        found = None
+        while found is None:
+            line = run.stderr.readline()
+            assert line, "acm-sim ended before it printed the run's domain"
+            found = re.search(r"ROS_DOMAIN_ID=(\d+) \(enclave (\S+)\)", line)
+        domain, enclave = found.groups()
+        env = {**os.environ, "ROS_DOMAIN_ID": domain, "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
+               "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+        external = subprocess.Popen([sys.executable, str(ROOT / "examples/external_p.py"),
+                                     "--ros-args", "--enclave", enclave, "-r", "__node:=ext_p"],
+                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    text=True)
+        out, err = run.communicate(timeout=300)
+    finally:
+        run.kill()
+        if external is not None:
+            external.send_signal(signal.SIGINT)  # it leaves cleanly
+            external.wait(timeout=30)
+    assert run.returncode == 0, err
+    s = json.loads(out)
+    assert s["steps"] == 2000 and s["wall_clock_fallbacks"]["count"] == 0
+    p = run_options("lane_change", "--mu", "0.07", "--controller", "p", out=tmp_path)
+    assert s["digest"] == simulate(p.config).digest

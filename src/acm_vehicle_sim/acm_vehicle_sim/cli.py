@@ -20,6 +20,7 @@ import argparse
 import dataclasses
 import json
 import math
+import re
 import signal
 import sys
 from collections.abc import Sequence
@@ -166,6 +167,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--start-at", type=_event("--start-at", need_name=True), action="append",
                      default=[], metavar="T:NAME",
                      help="start controller NAME as a new process at sim time T (it takes over)")
+    run.add_argument("--external-controller", metavar="NODE",
+                     help="a controller process of your own (any language) joins the run as "
+                          "node NODE: step 0 waits for it (docs/user_controllers.md)")
     sim = sub.add_parser("simulate", help="run the same configuration in-process")
     _add_run_options(sim)
     sim.add_argument("--find-max-speed", nargs="?", const="30:150", metavar="LO:HI",
@@ -356,10 +360,23 @@ def run_options(args: argparse.Namespace) -> RunOptions:
     config = configure(args)
     _check_within_run(config.duration, ("--kill-at", [t for t, _ in args.kill_at]),
                       ("--start-at", [t for t, _ in args.start_at]))
+    external = args.external_controller
+    if external is not None:
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", external):
+            raise ParameterError(f"--external-controller: {external!r} is not a ROS node name "
+                                 "(letters, digits, _)")
+        clash = [flag for flag, used in (
+            ("--controller", config.controller is not None), ("--swap-at", bool(config.swaps)),
+            ("--standby", bool(config.standby)), ("--kill-at", bool(args.kill_at)),
+            ("--start-at", bool(args.start_at))) if used]
+        if clash:
+            raise ParameterError(f"--external-controller: not with {clash[0]} (two controllers "
+                                 "would command the rear)")
     return RunOptions(config, out=args.out, vehicle_file=args.vehicle, design_file=args.design,
                       kill_at=tuple(args.kill_at), start_at=tuple(args.start_at),
                       domain_id=args.domain_id, timeout=args.timeout, record=not args.no_bag,
-                      bag=args.bag, bag_storage=args.bag_storage, noop=args.noop, rtf=args.rtf)
+                      bag=args.bag, bag_storage=args.bag_storage, noop=args.noop, rtf=args.rtf,
+                      external_controller=external)
 
 
 def _check_within_run(duration: float, *events: tuple[str, list[float]]) -> None:

@@ -44,10 +44,12 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     """Every node of the run but the recorder, the chassis last."""
     config = options.config
     common = common_params(options)
-    with_controller = bool(config.controllers) or bool(options.start_at)
+    external = options.external_controller
+    with_controller = bool(config.controllers) or bool(options.start_at) or external is not None
     faults = {corner: fault for corner, fault in config.faults}
     rear: dict[str, object] = {"wait_for_rear_command": with_controller,
-                               "rear_command_from_step": rear_command_from_step(config)}
+                               "rear_command_from_step": 1 if external is not None
+                               else rear_command_from_step(config)}
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
                         {**common, "corner": c.label, "plant": config.plant,
                          **({} if c.is_front else rear),
@@ -60,7 +62,8 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
                    for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
                       {**common, "scenario": spec(config.manoeuvre), **driver_params(config)})
-    answering = [s.name for s in (*corners, driver, *controllers)]
+    answering = [s.name for s in (*corners, driver, *controllers)] + (
+        [] if external is None else [external])
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
         "scenario": spec(config.manoeuvre),
@@ -125,7 +128,7 @@ def step_topics(options: RunOptions) -> list[str]:
     if not options.kill_at and not options.start_at:
         names += [contract.controller_signals(controller_node_name(n)).name
                   for n in config.controllers]
-        if config.controller is not None:
+        if config.controller is not None or options.external_controller is not None:
             names.append(contract.REAR_STEER_CMD.name)
     return names
 

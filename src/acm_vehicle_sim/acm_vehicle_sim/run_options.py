@@ -35,6 +35,9 @@ class RunOptions:
     bag_storage: str = "mcap"
     noop: bool = False  # model and control law replaced by constants (the middleware ceiling)
     rtf: float | None = None  # at most this many times real time; None: flat out
+    # A controller process of the user's own (any language, docs/user_controllers.md) that
+    # joins the run as this node: step 0 waits for it, the rear corners for its commands.
+    external_controller: str | None = None
 
 
 def check_run_length(flag: str, duration: float, params: VehicleParams) -> None:
