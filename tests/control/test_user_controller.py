@@ -23,6 +23,7 @@ from yaw_controller.controllers import ControllerInput, PController
 from yaw_controller.design import design
 from yaw_controller.gains import Design
 from yaw_controller.user import (
+    BLOCK_LIMIT,
     HOLD_TIME,
     RERAISE_PERIOD,
     UserController,
@@ -151,7 +152,7 @@ def test_a_step_that_never_returns_is_cut_off_within_its_budget(gains: Design) -
     assert (now[0] > 0.0) == (outer[0] > 0.0) and now[0] <= outer[0]
 
 
-def test_a_blocked_step_is_cut_off_at_its_budget_even_if_it_swallows_it(
+def test_a_blocked_step_is_cut_off_at_the_block_limit_even_if_it_swallows_it(
         gains: Design) -> None:
     core = make(f"{TOYS}:Sleeps", gains)
     for inp in inputs(user_toys.SLEEP_AT)[:-1]:
@@ -159,14 +160,16 @@ def test_a_blocked_step_is_cut_off_at_its_budget_even_if_it_swallows_it(
     start = time.perf_counter()
     core.step(ControllerInput(user_toys.SLEEP_AT, 0.0, 0.0, 0.0))
     took = time.perf_counter() - start
-    assert 1e-3 + RERAISE_PERIOD <= took < 0.05, took  # cut, swallowed, cut again
+    assert BLOCK_LIMIT <= took < BLOCK_LIMIT + RERAISE_PERIOD + 0.1, took  # cut, swallowed, cut
     (event,) = core.take_events()
-    assert event.kind == "overrun" and "cut off after 1.0" in event.detail, event.detail
+    assert event.kind == "overrun" and "cut off after" in event.detail, event.detail
+    assert "ms waiting" in event.detail
 
 
 def test_time_the_os_gives_other_processes_is_not_the_step_s(gains: Design) -> None:
     """Three busy loops on our CPU: steps that compute 0.3 ms take several ms of wall time,
-    none overruns the 1 ms budget (schedstat's runqueue wait is not the step's time)."""
+    none overruns the 1 ms CPU budget nor counts as waiting (schedstat's wait for a CPU is
+    not the step's)."""
     cpu = min(os.sched_getaffinity(0))
     saved = os.sched_getaffinity(0)
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]

@@ -125,9 +125,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "swap-controller NAME` activates it) (repeatable)")
     p.add_argument("--step-budget", type=_number("--step-budget", 0.0, user.MAX_BUDGET),
                    default=user.DEFAULT_BUDGET, metavar="S",
-                   help="user controllers: time a step may take [s], not counting the time "
-                        f"other processes had the CPU (default {user.DEFAULT_BUDGET:g}); a "
-                        "step over it is cut off and its command held")
+                   help="user controllers: CPU time a step may take [s] (default "
+                        f"{user.DEFAULT_BUDGET:g}); a step over it, or waiting 50 ms, is cut "
+                        "off and its command held")
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--fault", type=_fault, action="append", default=[],
                    metavar="T:CORNER:KIND[:VALUE]",

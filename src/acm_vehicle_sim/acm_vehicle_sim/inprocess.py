@@ -59,8 +59,9 @@ class RunConfig:
     faults: Sequence[tuple[Corner, Fault]] = field(default_factory=tuple)
     standby: Sequence[str] = field(default_factory=tuple)  # inactive unless swapped in
     plant: str = "simple"  # acm_vehicle_model.plant.PLANTS
-    # User controllers ("package.module:Class", yaw_controller.user): the time a step may
-    # take [s] (what counts: yaw_controller.user), and where their modules are looked up first.
+    # User controllers ("package.module:Class", yaw_controller.user): the CPU time a step
+    # may take [s] (what else counts: yaw_controller.user), and where their modules are
+    # looked up first.
     step_budget: float = user.DEFAULT_BUDGET
     controller_path: tuple[str, ...] = ()
 

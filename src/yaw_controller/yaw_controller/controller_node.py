@@ -87,7 +87,7 @@ class YawControllerNode(LifecycleNode):
         self.kr = runtime.float_parameter(self, "kr", 0.0)  # 0: Kr(v) of the vehicle
         self.tau_r = runtime.float_parameter(self, "tau_r", 0.1)
         self.handover_time = runtime.float_parameter(self, "handover_time", 0.1)
-        # A user controller's time budget per step [s] and where its module is looked up first
+        # A user controller's CPU time per step [s] and where its module is looked up first
         # (directories separated by os.pathsep; acm-sim passes its working directory).
         self.step_budget = runtime.float_parameter(self, "step_budget", user.DEFAULT_BUDGET)
         self.controller_path = str(self.declare_parameter("controller_path", "").value)

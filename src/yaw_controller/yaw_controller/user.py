@@ -16,15 +16,15 @@ actuator's limit, the bumpless handover — and isolates the user's code:
   the command in force and fades to the user's (bumpless, like a swap);
 - every failed step is an event (``take_events``) that the node records as a wall-clock
   fallback (the run exits 5, "degraded") and the in-process run puts in its result;
-- the budget (default ``DEFAULT_BUDGET`` = 1 ms a step) counts the step's *own* time: the
-  wall time of the call less the time the OS kept its thread waiting for a CPU while other
-  processes ran (``/proc/thread-self/schedstat``), so computing, blocking (sleep, I/O, a
-  lock) and page faults count, a loaded machine's preemptions do not; where schedstat is
-  missing, the thread's CPU time. Whatever it counts, no step lasts more than
-  ``WALL_LIMIT`` of wall time. Both are enforced while the step runs
-  (``signal.setitimer(ITIMER_REAL)``: the handler raises ``StepOverrun`` inside the user's
-  code) in the main thread — Python runs signal handlers there; called from another
-  thread a step is judged once it returns. Garbage collection is off during the call.
+- the budget (default ``DEFAULT_BUDGET`` = 1 ms a step) is the step's CPU time in its
+  thread: time the OS gives other processes, or another thread holding the GIL, does not
+  count. A step that waits — sleeps, I/O, a lock: its wall time less the time its thread
+  waited for a CPU (``/proc/thread-self/schedstat``) less its CPU time — is cut off after
+  ``BLOCK_LIMIT`` (50 ms) of waiting, and any step after ``WALL_LIMIT`` (0.5 s) of wall
+  time. All three are enforced while the step runs (``signal.setitimer(ITIMER_REAL)``:
+  the handler raises ``StepOverrun`` inside the user's code) in the main thread — Python
+  runs signal handlers there; called from another thread a step is judged once it
+  returns. Garbage collection is off during the call.
 """
 
 from __future__ import annotations
@@ -50,10 +50,12 @@ from acm_vehicle_model.params import VehicleParams
 from .controllers import ControllerInput, ControllerOutput, YawController
 from .gains import Design
 
-DEFAULT_BUDGET = 1e-3  # s of a step's own time (module docstring)
+DEFAULT_BUDGET = 1e-3  # s of a step's CPU time (module docstring)
 MAX_BUDGET = 0.05  # s
-# s of wall time after which a step is cut off whatever the OS did meanwhile: half the rear
-# corners' command_timeout (1 s), so they never give up on a hung controller first.
+# s a step may wait (sleep, I/O, a lock, the GIL: its own time less its CPU time), and s of
+# wall time after which it is cut off whatever the OS did meanwhile: half the rear corners'
+# command_timeout (1 s), so they never give up on a hung controller first.
+BLOCK_LIMIT = 0.05
 WALL_LIMIT = 0.5
 HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command is held
 # s between further StepOverrun raises, should the user's code swallow the first.
@@ -82,7 +84,7 @@ class UserContext:
     dt: float  # exchange period [s]
     speed: float  # forward speed [m/s]
     max_angle: float  # rear actuator's limit [rad]: the host saturates the command there
-    budget: float  # own time a step may take [s] (the module docstring says what counts)
+    budget: float  # CPU time a step may take [s] (the module docstring says what else counts)
 
 
 @dataclass(frozen=True, slots=True)
@@ -220,52 +222,65 @@ _main_schedstat: int | None = -1  # the main thread's schedstat fd; -1: not open
 
 
 class Watchdog:
-    """Runs one call under the budget: cut off (StepOverrun raised inside it) once its own
-    time (module docstring) reaches ``budget`` or its wall time WALL_LIMIT. One SIGALRM
-    handler serves every watchdog and hands other alarms to the handler it replaced; a timer
-    armed before (pytest-timeout's) is suspended during the call and resumed, less the
-    call's time, after it."""
+    """Runs one call under the budget: cut off (StepOverrun raised inside it) once it has
+    used ``budget`` of CPU time, waited BLOCK_LIMIT or lasted WALL_LIMIT (module docstring).
+    One SIGALRM handler serves every watchdog and hands other alarms to the handler it
+    replaced; a timer armed before (pytest-timeout's) is suspended during the call and
+    resumed, less the call's time, after it."""
 
     def __init__(self, budget: float) -> None:
         self.budget_ns = int(check_budget(budget) * 1e9)
+        self.block_ns = int(BLOCK_LIMIT * 1e9)
         self.wall_ns = int(WALL_LIMIT * 1e9)
         self.fd: int | None = None  # schedstat of the calling thread (main thread only)
         self.wall0 = 0
         self.cpu0 = 0
         self.wait0 = 0
+        self.overhead = 0  # CPU time [ns] of our own alarm handling inside the call
         self.running = False  # inside the call: an alarm raises there
         self.armed = False  # our timer may fire: an alarm is ours
         self.cut = False
-        self.cut_at = (0, 0)  # own and wall time [ns] the call had used when it was cut
+        self.used = (0, 0, 0)  # CPU, own and wall time [ns] of the last call (or at its cut)
 
-    def _own(self, wall: int) -> int:
-        """The call's own time [ns] after ``wall`` ns of wall time."""
-        if self.fd is not None:
-            return wall - (int(os.pread(self.fd, 64, 0).split()[1]) - self.wait0)
-        return time.thread_time_ns() - self.cpu0
+    def measure(self) -> tuple[int, int, int]:
+        """CPU, own (wall less the wait for a CPU; CPU time without schedstat) and wall time
+        [ns] since the call began."""
+        wall = time.perf_counter_ns() - self.wall0
+        cpu = time.thread_time_ns() - self.cpu0 - self.overhead
+        if self.fd is None:
+            return cpu, cpu, wall
+        waited_for_cpu = int(os.pread(self.fd, 64, 0).split()[1]) - self.wait0
+        return cpu, wall - waited_for_cpu - self.overhead, wall
+
+    def over(self, used: tuple[int, int, int]) -> bool:
+        cpu, own, wall = used
+        return cpu > self.budget_ns or own - cpu > self.block_ns or wall > self.wall_ns
 
     def alarm(self) -> None:
         if not self.running:
             return  # fired as the call returned: it is judged on its own
-        wall = time.perf_counter_ns() - self.wall0
-        own = self._own(wall)
-        if own >= self.budget_ns or wall >= self.wall_ns or self.cut:
+        entered = time.thread_time_ns()
+        used = self.measure()
+        if self.cut or self.over(used):
             if not self.cut:
-                self.cut_at = (own, wall)
+                self.used = used
             self.cut = True
             signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
             raise StepOverrun
-        # Kept waiting for a CPU so far: look again when the rest of the budget could be used
-        # up (at least 0.1 ms on: each look costs time of its own).
-        left = min(max(self.budget_ns - own, 100_000), self.wall_ns - wall)
-        signal.setitimer(signal.ITIMER_REAL, max(left, 10_000) * 1e-9)
+        # Waiting (for a CPU, a lock, a sleep) so far: look again when the rest of the first
+        # limit to be reached could be used up, not sooner than 0.5 ms from now.
+        cpu, own, wall = used
+        left = min(self.budget_ns - cpu, self.block_ns - (own - cpu), self.wall_ns - wall)
+        signal.setitimer(signal.ITIMER_REAL, max(left, 500_000) * 1e-9)
+        self.overhead += time.thread_time_ns() - entered
 
-    def call(self, fn: Callable[[Any], object], arg: object) -> tuple[object, int, int]:
-        """``fn(arg)`` and its own and wall time [ns]; raises what it raises (StepOverrun
-        when cut off)."""
+    def call(self, fn: Callable[[Any], object], arg: object) -> object:
+        """``fn(arg)``; raises what it raises (StepOverrun when cut off). ``used``: what it
+        took."""
         global _current, _previous, _main_schedstat
         timed = threading.current_thread() is threading.main_thread()
         self.cut = False
+        self.overhead = 0
         outer = (0.0, 0.0)
         # No garbage collection inside the call: a full collection of a node's heap (rclpy,
         # numpy, numba loaded) takes milliseconds that are not the user's; it runs after.
@@ -293,17 +308,17 @@ class Watchdog:
             self.running = False
         finally:
             self.running = False
-            wall = time.perf_counter_ns() - self.wall0
-            own = self._own(wall)
+            if not self.cut:
+                self.used = self.measure()
             if timed:
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
                 self.armed = False
             if collecting:
                 gc.enable()
             if timed and outer[0] > 0.0:
-                signal.setitimer(signal.ITIMER_REAL, max(outer[0] - wall * 1e-9, 1e-6),
-                                 outer[1])
-        return result, own, wall
+                signal.setitimer(signal.ITIMER_REAL,
+                                 max(outer[0] - self.used[2] * 1e-9, 1e-6), outer[1])
+        return result
 
 
 class UserController(YawController):
@@ -376,18 +391,17 @@ class UserController(YawController):
     def _ask(self, inp: UserInput) -> tuple[float, float] | None:
         """The user's commands for ``inp``, or None after recording why not."""
         try:
-            value, own, wall = self.watchdog.call(self.user.step, inp)
+            value = self.watchdog.call(self.user.step, inp)
         except StepOverrun:
-            self._fail(inp.step, "overrun", self._overrun_detail())
+            self._fail(inp.step, "overrun", "cut off after " + self._used_text())
             return None
         except BaseException as exc:
             if isinstance(exc, KeyboardInterrupt):
                 raise
             self._fail(inp.step, "raised", f"{type(exc).__name__}: {_one_line(str(exc))}")
             return None
-        if own > self.watchdog.budget_ns or wall > self.watchdog.wall_ns:
-            self._fail(inp.step, "overrun", f"took {own / 1e6:.3f} ms, {wall / 1e6:.3f} ms "
-                                            f"wall (budget {self._budget_text()})")
+        if self.watchdog.over(self.watchdog.used):  # judged once it returned
+            self._fail(inp.step, "overrun", "took " + self._used_text())
             return None
         command = command_of(value)
         if isinstance(command, str):
@@ -398,14 +412,12 @@ class UserController(YawController):
             return None
         return command
 
-    def _overrun_detail(self) -> str:
-        own, wall = self.watchdog.cut_at
-        return (f"cut off after {own / 1e6:.3f} ms, {wall / 1e6:.3f} ms wall (budget "
-                f"{self._budget_text()})")
-
-    def _budget_text(self) -> str:
-        return (f"{self.watchdog.budget_ns / 1e6:g} ms, at most "
-                f"{self.watchdog.wall_ns / 1e6:g} ms wall")
+    def _used_text(self) -> str:
+        cpu, own, wall = self.watchdog.used
+        w = self.watchdog
+        return (f"{cpu / 1e6:.3f} ms CPU, {(own - cpu) / 1e6:.3f} ms waiting, {wall / 1e6:.3f} "
+                f"ms wall (limits {w.budget_ns / 1e6:g} ms CPU, {w.block_ns / 1e6:g} ms "
+                f"waiting, {w.wall_ns / 1e6:g} ms wall)")
 
     def _fail(self, step: int, kind: str, detail: str) -> None:
         action = ("holding the last command" if self.failed_in_a_row < self.hold_steps
