@@ -139,3 +139,31 @@ def test_a_controller_process_that_follows_the_topic_contract(tmp_path: Path) ->
     assert s["steps"] == 2000 and s["wall_clock_fallbacks"]["count"] == 0
     p = run_options("lane_change", "--mu", "0.07", "--controller", "p", out=tmp_path)
     assert s["digest"] == simulate(p.config).digest
+
+
+def test_a_requested_swap_to_a_user_standby_and_back(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """`acm-sim swap-controller MODULE:CLASS` activates a user standby; swapping back to P
+    finds the user controller as the active one (its node is looked up by its name)."""
+    from .test_trust import start_acm_sim, stop_run, wait_until_stepping
+
+    monkeypatch.chdir(ROOT)
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "12", "--rtf", "1",
+                        "--no-bag", "--controller", "p", "--standby", PI, "--json",
+                        "--out", str(tmp_path))
+    try:
+        domain = str(wait_until_stepping(run))
+        to_user = subprocess.run(["acm-sim", "swap-controller", PI, "--domain-id", domain],
+                                 capture_output=True, text=True, timeout=60)
+        assert to_user.returncode == 0, to_user.stderr
+        assert f"swapped yaw_p -> {node_name(PI)}" in to_user.stdout
+        back = subprocess.run(["acm-sim", "swap-controller", "p", "--domain-id", domain],
+                              capture_output=True, text=True, timeout=60)
+        assert back.returncode == 0, back.stderr
+        assert f"swapped {node_name(PI)} -> yaw_p" in back.stdout
+        out, err = run.communicate(timeout=120)
+    finally:
+        stop_run(run)
+    assert run.returncode == 0, err
+    s = json.loads(out)
+    assert s["wall_clock_fallbacks"]["count"] == 0 and s["rear_steer_peak_deg"] <= 0.5

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 
 from acm_vehicle_model.params import load
 from yaw_controller.controllers import CONTROLLERS
@@ -23,6 +24,21 @@ def swap_controller(name: str, domain: int) -> int:
         return _swap(name, domain, Supervisor(load().simulation.dt_ns))
 
 
+def _controller_nodes(supervisor: Supervisor, nodes: set[str], wait: float = 1.0) -> set[str]:
+    """The controller nodes of the run seen within ``wait`` s, by their node names or their
+    lifecycle services (user controllers' names are not known in advance)."""
+    deadline = time.monotonic() + wait
+    found: set[str] = set()
+    while True:
+        found |= {n for n in nodes if n.startswith("yaw_")}
+        found |= {name.split("/")[1] for name, _ in supervisor.node.get_service_names_and_types()
+                  if name.startswith("/yaw_") and name.endswith("/get_state")}
+        if time.monotonic() > deadline:
+            return found
+        time.sleep(0.1)
+        nodes = {n for n, _ in supervisor.node.get_node_names_and_namespaces()}
+
+
 def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
     try:
         new = controller_node_name(name)
@@ -35,7 +51,7 @@ def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
         # node is asked for if it is the one named, or if it is seen).
         states = {}
         candidates = {controller_node_name(c) for c in CONTROLLERS} | {new}
-        candidates |= {n for n in nodes if n.startswith("yaw_")}
+        candidates |= _controller_nodes(supervisor, nodes)
         for node in sorted(candidates):
             with contextlib.suppress(LaunchError):
                 states[node] = supervisor.state(node, timeout=3.0 if node not in nodes else 10.0)
