@@ -62,7 +62,8 @@ HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command i
 RERAISE_PERIOD = 0.01
 KINDS = ("raised", "non_finite", "bad_output", "overrun")
 
-_SPEC = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$")
+# ASCII identifiers: the node's name is made from it, and ROS names are ASCII.
+_SPEC = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$", re.ASCII)
 
 
 class UserControllerError(ValueError):
