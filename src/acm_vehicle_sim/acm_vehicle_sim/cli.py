@@ -3,6 +3,7 @@
     acm-sim run SCENARIO [--mu MU] [--speed-kmh V] [--rate HZ] [--duration S] [--json]
                          [--plant simple|multibody] [--controller none|p|lqg|MODULE:CLASS]
                          [--swap-at T:NAME ...] [--kill-at T[:NAME]] [--start-at T:NAME]
+                         [--step-budget S] [--external-controller NODE]
     acm-sim simulate SCENARIO [same options; --swap-at only]
     acm-sim swap-controller NAME --domain-id N
     acm-sim evaluate [--plant simple|multibody] [--json] [--out DIR]
