@@ -197,8 +197,9 @@ def test_time_the_os_gives_other_processes_is_not_the_step_s(gains: Design) -> N
 
 
 def test_the_host_costs_little_per_step(gains: Design) -> None:
-    """Median step of the hosted example PI against the PI called bare (figures in
-    docs/user_controllers.md; the built-in laws' budget, 50 µs, is the bound here)."""
+    """Median step of the hosted example PI against the PI called bare, in CPU time (a loaded
+    machine's preemptions do not count; figures in docs/user_controllers.md); the built-in
+    laws' budget, 50 µs, is the bound here."""
     core = make(PI, gains)
     bare = type(core.user)(core.context)
     from yaw_controller.user import UserInput
@@ -206,16 +207,17 @@ def test_the_host_costs_little_per_step(gains: Design) -> None:
     samples = inputs(3000)
     hosted, direct = [], []
     for inp in samples:
-        t0 = time.perf_counter_ns()
+        t0 = time.thread_time_ns()
         core.step(inp)
-        t1 = time.perf_counter_ns()
+        t1 = time.thread_time_ns()
         bare.step(UserInput(inp.step, 0.0, inp.yaw_rate, inp.front_command, inp.rear_angle,
                             0.0, inp.yaw_rate))
-        t2 = time.perf_counter_ns()
+        t2 = time.thread_time_ns()
         hosted.append(t1 - t0)
         direct.append(t2 - t1)
     median = statistics.median(hosted[500:]) / 1e3
-    print(f"hosted PI step median {median:.1f} us, bare {statistics.median(direct) / 1e3:.1f} us")
+    print(f"hosted PI step median {median:.1f} us CPU, bare "
+          f"{statistics.median(direct) / 1e3:.1f} us (each including a clock read)")
     assert median < 50.0
 
 

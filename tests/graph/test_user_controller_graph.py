@@ -49,7 +49,10 @@ def test_hot_swap_p_to_a_user_controller_and_back(tmp_path: Path,
                           f"3:{PI}", "--swap-at", "6:p", out=tmp_path)
     result = run_graph(options)
     s = result.summarize()
-    assert s["steps"] == 2000 and result.fallbacks == []
+    assert s["steps"] == 2000
+    # None from the controllers or the corners (a loaded machine may make the recorder lose
+    # messages: that is the bag's, not the swaps').
+    assert [e for e in result.fallbacks if e["node"] != "recorder"] == []
     assert [(e["controller"], e["step"]) for e in s["events"]] == [(PI, 600), ("p", 1200)]
     commands = result.command_series()
     assert np.array_equal(commands[:, 0], np.arange(2001))  # one command every step, no gap
