@@ -21,10 +21,10 @@ actuator's limit, the bumpless handover — and isolates the user's code:
   count. A step that waits — sleeps, I/O, a lock: its wall time less the time its thread
   waited for a CPU (``/proc/thread-self/schedstat``) less its CPU time — is cut off after
   ``BLOCK_LIMIT`` (50 ms) of waiting, and any step after ``WALL_LIMIT`` (0.5 s) of wall
-  time. All three are enforced while the step runs (``signal.setitimer(ITIMER_REAL)``:
-  the handler raises ``StepOverrun`` inside the user's code) in the main thread — Python
-  runs signal handlers there; called from another thread a step is judged once it
-  returns. Garbage collection is off during the call.
+  time. All three are enforced while the step runs (``signal.setitimer``: ITIMER_PROF for
+  the CPU budget, ITIMER_REAL for the others; the handler raises ``StepOverrun`` inside the
+  user's code) in the main thread — Python runs signal handlers there; called from another
+  thread a step is judged once it returns. Garbage collection is off during the call.
 """
 
 from __future__ import annotations
@@ -194,15 +194,15 @@ def command_of(value: object) -> tuple[float, float] | str:
 _getsignal: Callable[[int], Any] = getattr(
     importlib.import_module("_signal"), "getsignal", signal.getsignal)
 _current: Watchdog | None = None  # the watchdog of the step in progress (main thread)
-_previous: Any = None  # the SIGALRM handler ours replaced: it gets every alarm not ours
+_previous: dict[int, Any] = {}  # the handlers ours replaced: they get every signal not ours
 
 
-def _on_alarm(signum: int, frame: FrameType | None) -> None:
+def _on_signal(signum: int, frame: FrameType | None) -> None:
     w = _current
     if w is not None and w.armed:
-        w.alarm()
-    elif callable(_previous):  # e.g. pytest-timeout's, whose timer we suspended and restored
-        _previous(signum, frame)
+        w.alarm(signum)
+    elif callable(previous := _previous.get(signum)):  # pytest-timeout's, say: its timer
+        previous(signum, frame)  # we suspended during the call and resumed
 
 
 def _schedstat() -> int | None:
@@ -222,11 +222,17 @@ def _schedstat() -> int | None:
 _main_schedstat: int | None = -1  # the main thread's schedstat fd; -1: not opened yet
 
 
+# Our two timers: process CPU time (ITIMER_PROF: fires only once the CPU budget can be
+# used up, so a step that waits costs no alarms) and wall time (ITIMER_REAL: the waiting and
+# wall limits, and a raise again after a swallowed cut-off).
+_TIMERS = ((signal.ITIMER_PROF, signal.SIGPROF), (signal.ITIMER_REAL, signal.SIGALRM))
+
+
 class Watchdog:
     """Runs one call under the budget: cut off (StepOverrun raised inside it) once it has
     used ``budget`` of CPU time, waited BLOCK_LIMIT or lasted WALL_LIMIT (module docstring).
-    One SIGALRM handler serves every watchdog and hands other alarms to the handler it
-    replaced; a timer armed before (pytest-timeout's) is suspended during the call and
+    One handler per signal serves every watchdog and hands other signals to the handler it
+    replaced; timers armed before (pytest-timeout's) are suspended during the call and
     resumed, less the call's time, after it."""
 
     def __init__(self, budget: float) -> None:
@@ -237,9 +243,9 @@ class Watchdog:
         self.wall0 = 0
         self.cpu0 = 0
         self.wait0 = 0
-        self.overhead = 0  # CPU time [ns] of our own alarm handling inside the call
-        self.running = False  # inside the call: an alarm raises there
-        self.armed = False  # our timer may fire: an alarm is ours
+        self.overhead = 0  # CPU time [ns] of our own signal handling inside the call
+        self.running = False  # inside the call: a signal raises there
+        self.armed = False  # our timers may fire: a signal is ours
         self.cut = False
         self.used = (0, 0, 0)  # CPU, own and wall time [ns] of the last call (or at its cut)
 
@@ -257,7 +263,7 @@ class Watchdog:
         cpu, own, wall = used
         return cpu > self.budget_ns or own - cpu > self.block_ns or wall > self.wall_ns
 
-    def alarm(self) -> None:
+    def alarm(self, signum: int) -> None:
         if not self.running:
             return  # fired as the call returned: it is judged on its own
         entered = time.thread_time_ns()
@@ -268,28 +274,30 @@ class Watchdog:
             self.cut = True
             signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
             raise StepOverrun
-        # Waiting (for a CPU, a lock, a sleep) so far: look again when the rest of the first
-        # limit to be reached could be used up, not sooner than 0.5 ms from now.
         cpu, own, wall = used
-        left = min(self.budget_ns - cpu, self.block_ns - (own - cpu), self.wall_ns - wall)
-        signal.setitimer(signal.ITIMER_REAL, max(left, 500_000) * 1e-9)
+        if signum == signal.SIGPROF:  # other threads' CPU counted too: the rest of ours
+            signal.setitimer(signal.ITIMER_PROF, max(self.budget_ns - cpu, 100_000) * 1e-9)
+        else:  # kept waiting for a CPU so far: when the rest of either limit could be used
+            left = min(self.block_ns - (own - cpu), self.wall_ns - wall)
+            signal.setitimer(signal.ITIMER_REAL, max(left, 1_000_000) * 1e-9)
         self.overhead += time.thread_time_ns() - entered
 
     def call(self, fn: Callable[[Any], object], arg: object) -> object:
         """``fn(arg)``; raises what it raises (StepOverrun when cut off). ``used``: what it
         took."""
-        global _current, _previous, _main_schedstat
+        global _current, _main_schedstat
         timed = threading.current_thread() is threading.main_thread()
         self.cut = False
         self.overhead = 0
-        outer = (0.0, 0.0)
+        outer = [(0.0, 0.0), (0.0, 0.0)]
         # No garbage collection inside the call: a full collection of a node's heap (rclpy,
         # numpy, numba loaded) takes milliseconds that are not the user's; it runs after.
         collecting = gc.isenabled()
         gc.disable()
         if timed:
-            if _getsignal(signal.SIGALRM) is not _on_alarm:
-                _previous = signal.signal(signal.SIGALRM, _on_alarm)
+            for _, signum in _TIMERS:
+                if _getsignal(signum) is not _on_signal:
+                    _previous[signum] = signal.signal(signum, _on_signal)
             _current = self
             if _main_schedstat == -1:
                 _main_schedstat = _schedstat()
@@ -304,7 +312,8 @@ class Watchdog:
             self.running = True
             if timed:
                 self.armed = True
-                outer = signal.setitimer(signal.ITIMER_REAL, self.budget_ns * 1e-9)
+                outer[0] = signal.setitimer(signal.ITIMER_PROF, self.budget_ns * 1e-9)
+                outer[1] = signal.setitimer(signal.ITIMER_REAL, self.block_ns * 1e-9)
             result = fn(arg)
             self.running = False
         finally:
@@ -312,13 +321,16 @@ class Watchdog:
             if not self.cut:
                 self.used = self.measure()
             if timed:
+                signal.setitimer(signal.ITIMER_PROF, 0.0)
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
                 self.armed = False
             if collecting:
                 gc.enable()
-            if timed and outer[0] > 0.0:
-                signal.setitimer(signal.ITIMER_REAL,
-                                 max(outer[0] - self.used[2] * 1e-9, 1e-6), outer[1])
+            if timed:
+                for (which, _), (left, interval) in zip(_TIMERS, outer, strict=True):
+                    if left > 0.0:  # an outer timer, less the time the call took
+                        spent = self.used[0 if which == signal.ITIMER_PROF else 2] * 1e-9
+                        signal.setitimer(which, max(left - spent, 1e-6), interval)
         return result
 
 
