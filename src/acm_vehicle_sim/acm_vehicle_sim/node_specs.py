@@ -3,6 +3,7 @@ controllers, the chassis and the bag recorder."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 from driver_scenarios.closed_loop import ClosedLoop
 from driver_scenarios.manoeuvres import spec
+from yaw_controller import user
 from yaw_controller.controllers import CONTROLLERS
 
 from .inprocess import RunConfig, activations, schedules
@@ -19,7 +21,8 @@ from .run_options import RunOptions
 
 
 def controller_node_name(name: str) -> str:
-    return f"yaw_{name}"
+    """``yaw_p``, ``yaw_lqg``; a user controller's ``yaw_<module>_<Class>``."""
+    return user.node_name(name)
 
 
 def common_params(options: RunOptions) -> dict[str, object]:
@@ -44,10 +47,12 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     """Every node of the run but the recorder, the chassis last."""
     config = options.config
     common = common_params(options)
-    with_controller = bool(config.controllers) or bool(options.start_at)
+    external = options.external_controller
+    with_controller = bool(config.controllers) or bool(options.start_at) or external is not None
     faults = {corner: fault for corner, fault in config.faults}
     rear: dict[str, object] = {"wait_for_rear_command": with_controller,
-                               "rear_command_from_step": rear_command_from_step(config)}
+                               "rear_command_from_step": 1 if external is not None
+                               else rear_command_from_step(config)}
     corrected = steers_front(options)
     front: dict[str, object] = {"wait_for_front_correction": corrected,
                                 "front_correction_from_step": rear_command_from_step(config)}
@@ -63,7 +68,8 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
                    for name in config.controllers]
     driver = NodeSpec("driver", "driver_scenarios", "driver",
                       {**common, "scenario": spec(config.manoeuvre), **driver_params(config)})
-    answering = [s.name for s in (*corners, driver, *controllers)]
+    answering = [s.name for s in (*corners, driver, *controllers)] + (
+        [] if external is None else [external])
     chassis = NodeSpec("chassis", "acm_vehicle_sim", "chassis", {
         **common,
         "scenario": spec(config.manoeuvre),
@@ -110,7 +116,8 @@ def steers_front(options: RunOptions) -> bool:
     front: then every controller node publishes the correction when active, and the front
     corners wait for it (``contract.FRONT_CORRECTION``)."""
     names = [*options.config.controllers, *(name for _, name in options.start_at)]
-    return any(CONTROLLERS[name].steers_front for name in names if name in CONTROLLERS)
+    return any(user.steers_front(name, options.config.controller_path) if user.is_user_spec(name)
+               else CONTROLLERS[name].steers_front for name in names if name)
 
 
 def controller_spec(name: str, options: RunOptions, initial_state: str, *,
@@ -120,6 +127,10 @@ def controller_spec(name: str, options: RunOptions, initial_state: str, *,
                                      "front_correction": steers_front(options)}
     if schedule:
         parameters["schedule"] = list(schedule)
+    if user.is_user_spec(name):
+        config = options.config
+        parameters["step_budget"] = config.step_budget
+        parameters["controller_path"] = os.pathsep.join(config.controller_path)
     if options.design_file is not None:
         parameters["design_file"] = str(options.design_file.resolve())
     return NodeSpec(controller_node_name(name), "yaw_controller", "yaw_controller", parameters)
@@ -133,7 +144,7 @@ def step_topics(options: RunOptions) -> list[str]:
     if not options.kill_at and not options.start_at:
         names += [contract.controller_signals(controller_node_name(n)).name
                   for n in config.controllers]
-        if config.controller is not None:
+        if config.controller is not None or options.external_controller is not None:
             names.append(contract.REAR_STEER_CMD.name)
             if steers_front(options):
                 names.append(contract.FRONT_CORRECTION.name)
