@@ -193,6 +193,7 @@ def test_standard_tests_give_one_row_per_case_and_a_table_of_runs(
     # the case's worst ratio is the max over its runs
     assert float(cases[0]["ratio_1s_max"]) == max(float(r["ratio_1s"]) for r in amplitudes
                                                   if r["ratio_1s"])  # (empty: undefined)
+    assert (tmp_path / "heatmap_pass_sine_with_dwell.png").exists()
     argv = shlex.split(amplitudes[-1]["replay"])
     code, out, _ = run_cli([*argv[1:], "--json"], capsys)
     assert code == 0 and json.loads(out)["digest"] == amplitudes[-1]["digest"]

@@ -435,6 +435,7 @@ def finish(out: Path, plan: Plan) -> list[Path]:
     tests = [json.loads((chunks / f"test-{t.index:06d}").read_text()) for t in plan.tests]
     if tests:
         files += write_tests(out, tests)
+        files += pass_maps(out, tests)
     files += heatmaps(out, table)
     files.append(write_summary(out, table, tests))
     return files
@@ -554,6 +555,46 @@ def heatmaps(out: Path, table: Path) -> list[Path]:
             fig.savefig(path, dpi=100)
             plt.close(fig)
             files.append(path)
+    return files
+
+
+def pass_maps(out: Path, tests: Sequence[Mapping[str, Any]]) -> list[Path]:
+    """Per test with verdicts: the share of its cases that pass over μ × controller (over
+    the perturbations and plants); the speed is the standard's own."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for name in dict.fromkeys(t["case"]["test"] for t in tests):
+        judged = [t for t in tests if t["case"]["test"] == name and t["passed"] is not None]
+        if not judged:
+            continue
+        mus = sorted({t["case"]["mu"] for t in judged})
+        ctrls = list(dict.fromkeys(t["case"]["controller"] or "none" for t in judged))
+        share = np.full((len(ctrls), len(mus)), np.nan)
+        for i, c in enumerate(ctrls):
+            for j, mu in enumerate(mus):
+                cell = [bool(t["passed"]) for t in judged
+                        if (t["case"]["controller"] or "none") == c and t["case"]["mu"] == mu]
+                if cell:
+                    share[i, j] = sum(cell) / len(cell)
+        fig, ax = plt.subplots(figsize=(1.0 + 0.7 * len(mus), 1.2 + 0.5 * len(ctrls)),
+                               layout="constrained")
+        image = ax.imshow(share, origin="lower", aspect="auto", vmin=0.0, vmax=1.0,
+                          cmap="RdYlGn")
+        ax.set_xticks(range(len(mus)), [f"{m:g}" for m in mus], fontsize=7)
+        ax.set_yticks(range(len(ctrls)), ctrls, fontsize=7)
+        for (y, x), v in np.ndenumerate(share):
+            if math.isfinite(v):
+                ax.text(x, y, f"{100 * v:.0f} %", ha="center", va="center", fontsize=7)
+        ax.set(xlabel="μ", ylabel="controller", title=f"{name}: cases passed")
+        fig.colorbar(image, ax=ax, label="share passed")
+        path = out / f"heatmap_pass_{_slug(name)}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files.append(path)
     return files
 
 
