@@ -580,7 +580,7 @@ def pass_maps(out: Path, tests: Sequence[Mapping[str, Any]]) -> list[Path]:
                         if (t["case"]["controller"] or "none") == c and t["case"]["mu"] == mu]
                 if cell:
                     share[i, j] = sum(cell) / len(cell)
-        fig, ax = plt.subplots(figsize=(1.0 + 0.7 * len(mus), 1.2 + 0.5 * len(ctrls)),
+        fig, ax = plt.subplots(figsize=(max(4.0, 1.6 + 0.7 * len(mus)), 1.4 + 0.5 * len(ctrls)),
                                layout="constrained")
         image = ax.imshow(share, origin="lower", aspect="auto", vmin=0.0, vmax=1.0,
                           cmap="RdYlGn")
