@@ -263,6 +263,7 @@ class Outcome:
     # CPU time of the runs: this process, plus the worker processes' (local or Dask) over
     # their tasks; a figure the machine's other load does not inflate as it does the wall.
     cpu_time_s: float = 0.0
+    ran: int = 0  # rows run by this invocation (a resumed sweep: the rest)
 
 
 def start(out: Path, plan: Plan) -> None:
@@ -314,9 +315,10 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
     cpu_total = time.process_time() - cpu + worker_cpu
     files = finish(out, plan)
     wall = time.perf_counter() - begin
-    durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in plan.scenarios}}
-    sim = sum(durations[s.manoeuvre] for s in plan.scenarios)
-    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks, cpu_total)
+    ran = [s for n, p in pending if n.startswith("rows-") for _, s in p[1]]  # this time
+    durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in ran}}
+    sim = sum(durations[s.manoeuvre] for s in ran)
+    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks, cpu_total, len(ran))
 
 
 def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
@@ -655,13 +657,15 @@ def interrupted_message(out: Path, plan: Plan) -> str:
 
 def print_outcome(outcome: Outcome, as_json: bool, stream: Any = None) -> None:
     rtf = outcome.sim_time_s / outcome.wall_time_s if outcome.wall_time_s > 0 else math.inf
-    doc = {"out": str(outcome.out), "rows": outcome.rows, "wall_time_s": outcome.wall_time_s,
+    doc = {"out": str(outcome.out), "rows": outcome.rows, "rows_run": outcome.ran,
+           "wall_time_s": outcome.wall_time_s,
            "aggregate_real_time_factor": rtf, "files": [str(f) for f in outcome.files]}
     stream = stream or sys.stdout
     if as_json:
         print(json.dumps(doc), file=stream)
     else:
-        print(f"sweep: {outcome.rows} runs in {outcome.wall_time_s:.1f} s "
+        done = "" if outcome.ran == outcome.rows else f" ({outcome.ran} run now)"
+        print(f"sweep: {outcome.rows} rows{done} in {outcome.wall_time_s:.1f} s "
               f"({rtf:.0f}x real time aggregate); {outcome.out / 'summary.md'}", file=stream)
 
 
