@@ -73,6 +73,10 @@ def test_spec_sample_is_reproducible_by_seed_and_per_index() -> None:
     assert [k for k, _ in a[0].overrides] == ["body.mass", "cg_shift",
                                                "actuator_rear.time_constant"]
     assert len({s.overrides for s in a}) == 6
+    reordered = {**dict(reversed(list(SPEC.items()))),
+                 "set": dict(reversed(list(SPEC["set"].items())))}
+    assert [(s.mu, dict(s.overrides)) for s in sweep.sample(reordered)] == [
+        (s.mu, dict(s.overrides)) for s in a]  # the keys' order does not matter
 
 
 @pytest.mark.parametrize("spec, field", [
@@ -221,3 +225,23 @@ def test_local_worker_processes_give_the_same_rows(tmp_path: Path,
                                                    (os.cpu_count() or 1) > 1 else 0)
     assert ((one / "sweep.csv").read_text().replace(str(one.resolve()), "DIR")
             == (two / "sweep.csv").read_text().replace(str(two.resolve()), "DIR"))
+
+
+def test_the_documented_spec_file_runs(tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    import yaml
+
+    text = (Path(__file__).parents[2] / "docs" / "sweeps.md").read_text()
+    block = text.split("## The spec file")[1].split("```yaml\n")[1].split("```")[0]
+    spec = yaml.safe_load(block)
+    assert spec["n"] == 10000 and set(spec["set"]) >= {"body.mass", "cg_shift"}
+    spec["n"] = 6
+    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
+    code, out, err = run_cli(["sweep", "--spec", str(tmp_path / "spec.yaml"), "--json",
+                              "--out", str(tmp_path / "o")], capsys)
+    assert code == 0, err
+    table = rows(tmp_path / "o" / "sweep.csv")
+    assert len(table) == 6 == json.loads(out)["rows"]
+    assert all(r["manoeuvre"].startswith("lane_change:amplitude=") for r in table)
+    assert [float(r["body.mass"]) for r in table] == [
+        dict(s.overrides)["body.mass"] for s in sweep.sample(spec)]

@@ -22,6 +22,7 @@ import math
 import shlex
 import threading
 import time
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -234,8 +235,8 @@ def _bounds(name: str, rule: Any) -> list[Any]:
 
 
 def sample(spec: Mapping[str, Any]) -> list[Scenario]:
-    """``spec['n']`` scenarios drawn from the spec's distributions (docs/sweeps.md), scenario i
-    from its own generator seeded (seed, i): row i does not depend on N or on chunking."""
+    """``spec['n']`` scenarios drawn from the spec's distributions (docs/sweeps.md), each input
+    of scenario i from its own generator seeded (seed, i, crc32 of the input's name)."""
     unknown = sorted(set(map(str, spec)) - set(SPEC_KEYS))
     if unknown:
         raise ParameterError(f"spec: unknown key {unknown[0]!r}; allowed: {', '.join(SPEC_KEYS)}")
@@ -258,10 +259,14 @@ def sample(spec: Mapping[str, Any]) -> list[Scenario]:
     for name, rule in rules.items():  # range ends and listed values, before any draw
         for value in _bounds(name, rule):
             _check_drawn(name, value, checks)
+    # One generator per (seed, scenario, input): a row does not depend on N, on chunking,
+    # nor on the order of the keys in the file.
+    streams = {name: zlib.crc32(name.encode()) for name in rules}
     out = []
     for i in range(n):
-        rng = np.random.default_rng([seed, i])
-        drawn = {name: _draw(name, rule, rng) for name, rule in rules.items()}
+        drawn = {name: _draw(name, rule, np.random.default_rng([seed, i, streams[name]]))
+                 if isinstance(rule, list | tuple | Mapping) else rule  # (a constant)
+                 for name, rule in rules.items()}
         values: dict[str, Any] = {name: _check_drawn(name, v, checks)
                                   for name, v in drawn.items()}
         out.append(Scenario(
