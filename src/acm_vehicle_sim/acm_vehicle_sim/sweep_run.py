@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -392,8 +393,10 @@ def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
     client = connect(address)
     try:
         client.run(warm, vehicle)  # once per worker, before any task
-        futures = [client.submit(run_task, n, p, vehicle, out,
-                                 key=f"acm-sweep-{n}-{os.getpid()}", pure=False, retries=2)
+        run = uuid.uuid4().hex[:12]  # keys unique per sweep: a key the scheduler still
+        # holds from an earlier sweep of this process would return that sweep's result
+        futures = [client.submit(run_task, n, p, vehicle, out, key=f"acm-sweep-{run}-{n}",
+                                 pure=False, retries=2)
                    for n, p in pending]
         from distributed import as_completed
 
