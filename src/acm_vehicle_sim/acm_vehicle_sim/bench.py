@@ -39,6 +39,7 @@ import contextlib
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -163,6 +164,8 @@ def sweep_once(out: Path, n: int, scheduler: str | None = None,
             "aggregate_real_time_factor_with_outputs": o.sim_time_s / o.wall_time_s,
             "ms_per_scenario": 1e3 * o.tasks_time_s / n,
             "cpu_ms_per_scenario": 1e3 * o.cpu_time_s / n,
+            # this process's peak resident memory so far (Linux: kB): bounded by the chunks
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             # what the machine's cores give if the CPU time were the whole cost (no other load)
             "cpu_bound_real_time_factor": o.sim_time_s / (o.cpu_time_s / (os.cpu_count() or 1))}
 
@@ -256,6 +259,9 @@ def print_sweeps(s: dict[str, Any]) -> None:
               f"{r['aggregate_real_time_factor']:9.0f} {r['ms_per_scenario']:12.3f} "
               f"{r['wall_time_s']:7.2f} {r['aggregate_real_time_factor_with_outputs']:8.0f} "
               f"{r['cpu_ms_per_scenario']:10.3f} {r['cpu_bound_real_time_factor']:8.0f}" + where)
+    one = s["embedded_one_process"]
+    print(f"  peak memory of this process after the one-process sweep of {one['scenarios']}: "
+          f"{one['peak_rss_mb']:.0f} MB")
     fit = s["linear_fit"]
     print(f"  wall = {fit['fixed_s']:.2f} s + {fit['ms_per_scenario']:.3f} ms x N (largest "
           f"residual {100 * fit['max_relative_residual']:.1f} %); Dask / embedded throughput "
