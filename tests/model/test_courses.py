@@ -23,6 +23,7 @@ from driver_scenarios.courses import (
     cones_hit,
     iso3888_1,
     iso3888_2,
+    load_course,
     parse_course,
 )
 from driver_scenarios.path_driver import PathDriver, load_driver, parse_driver
@@ -173,3 +174,43 @@ def test_cli_bad_input_one_line_exit_2(argv: list[str], named: str, tmp_path: Pa
 def test_footprint_of_the_v70() -> None:
     fp = footprint(load())
     assert fp.front + fp.rear == pytest.approx(4.710, abs=1e-3) and fp.half_width == 0.902
+
+
+@pytest.mark.parametrize("loader", [load_course, load_driver])
+@pytest.mark.parametrize(("content", "named"), [
+    (None, "cannot read"),
+    (b"gates: [unclosed\n", "not valid YAML"),
+    (b"\xff\xfe centre_line", "not a UTF-8 text file"),
+    (b"[" * 100_000, "nested too deeply"),
+    (b"#" * 1_000_001, "1000001 bytes"),
+])
+def test_course_and_driver_files_are_read_like_the_vehicle_file(
+        loader: object, content: bytes | None, named: str, tmp_path: Path) -> None:
+    """One reader (``params.read_yaml``) for every parameter file: one line naming the file,
+    what it is and why."""
+    f = tmp_path / "file.yaml"
+    if content is not None:
+        f.write_bytes(content)
+    with pytest.raises(ParameterError) as info:
+        loader(f)  # type: ignore[operator]
+    what = "course file" if loader is load_course else "driver file"
+    message = str(info.value)
+    assert message.startswith(f"{f}: ") and named in message and what in message
+    assert "\n" not in message
+
+
+def test_find_max_speed_scans_past_a_hit_at_walking_pace(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A car that clips a cone at 10 km/h, runs clean from 12 to 51.2 km/h and hits above:
+    the scan brackets 50..60 after the first clean speed and the bisection ends at 51.2."""
+    from acm_vehicle_sim import course_runs
+
+    def fake(config: object, v: float, run: object = None) -> course_runs.CourseMetrics:
+        hit = int(v < 12.0 or v > 51.2)
+        return course_runs.CourseMetrics(v, hit, (4,) if hit else (), 0, 1.0, np.zeros((1, 3)))
+
+    monkeypatch.setattr(course_runs, "run_at", fake)
+    found = course_runs.find_max_speed(None, 10.0, 150.0)  # type: ignore[arg-type]
+    assert found.speed_kmh is not None and 50.7 <= found.speed_kmh <= 51.2
+    assert [r.speed_kmh for r in found.runs][:7] == [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 55.0]
+    monkeypatch.setattr(course_runs, "run_at", lambda c, v, r=None: fake(c, 0.0))
+    assert course_runs.find_max_speed(None, 10.0, 150.0).speed_kmh is None  # type: ignore[arg-type]

@@ -109,6 +109,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "length": Spec("m", 1.0, 30.0),
         "front_overhang": Spec("m", 0.0, 5.0, lo_inclusive=True),
         "rear_overhang": Spec("m", 0.0, 10.0, lo_inclusive=True),
+        "gross_vehicle_weight_rating": Spec("kg", 100.0, 100000.0),
     },
     "steering": {
         "ratio": Spec("1", 1.0, 100.0),
@@ -219,12 +220,14 @@ class Multibody:
 @dataclass(frozen=True)
 class Dimensions:
     """The body's footprint: overall width and length, overhangs ahead of the front axle and
-    behind the rear axle (wheelbase + overhangs = length, checked)."""
+    behind the rear axle (wheelbase + overhangs = length, checked); and the gross vehicle
+    weight rating, which picks the sine with dwell's displacement limit (≥ the mass, checked)."""
 
     width: float
     length: float
     front_overhang: float
     rear_overhang: float
+    gross_vehicle_weight_rating: float
 
 
 @dataclass(frozen=True)
@@ -435,7 +438,8 @@ def check_dimensions(params: VehicleParams) -> Dimensions:
     dims = params.dimensions
     if dims is None:
         raise ParameterError("dimensions: missing section (width, length, front_overhang, "
-                             "rear_overhang; the packaged vehicle.yaml has one to copy)")
+                             "rear_overhang, gross_vehicle_weight_rating; the packaged "
+                             "vehicle.yaml has one to copy)")
     b = params.body
     overall = b.wheelbase + dims.front_overhang + dims.rear_overhang
     if abs(overall - dims.length) > 1e-3:
@@ -448,6 +452,10 @@ def check_dimensions(params: VehicleParams) -> Dimensions:
             raise ParameterError(
                 f"dimensions.width: {dims.width:g} m is narrower than the {side} track "
                 f"({2.0 * half:g} m)")
+    if dims.gross_vehicle_weight_rating < b.mass:
+        raise ParameterError(
+            f"dimensions.gross_vehicle_weight_rating: {dims.gross_vehicle_weight_rating:g} kg "
+            f"is below the body's mass ({b.mass:g} kg)")
     return dims
 
 
@@ -494,27 +502,30 @@ def check_multibody(params: VehicleParams) -> Multibody:
 MAX_FILE_BYTES = 1_000_000  # a vehicle file is a few kB; refuse anything absurd up front
 
 
+def read_yaml(file: Path, what: str = "vehicle parameter file") -> object:
+    """The parsed YAML document of ``file``, a ``what`` (named in every refusal): at most
+    MAX_FILE_BYTES, UTF-8, valid YAML, not nested absurdly — else one-line ParameterError.
+    Every parameter file of the project (vehicle, course, driver) is read through here."""
+    try:
+        if file.stat().st_size > MAX_FILE_BYTES:
+            raise ParameterError(f"{file}: {file.stat().st_size} bytes; a {what} is at most "
+                                 f"{MAX_FILE_BYTES} bytes")
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{file}: cannot read {what} ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{file}: not a UTF-8 text file (byte {exc.start}: "
+                             f"{exc.reason}); a {what} is YAML") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        reason = " ".join(str(exc).split())  # one line: PyYAML's has a caret drawing
+        raise ParameterError(f"{file}: {what} is not valid YAML ({reason})") from None
+    except RecursionError:
+        raise ParameterError(f"{file}: nested too deeply to be a {what}") from None
+
+
 def load(path: str | Path | None = None) -> VehicleParams:
     """Load and validate a vehicle parameter file (default: the packaged V70-like car)."""
     file = Path(path) if path is not None else DEFAULT_VEHICLE_FILE
-    try:
-        if file.stat().st_size > MAX_FILE_BYTES:
-            raise ParameterError(f"{file}: {file.stat().st_size} bytes; a vehicle parameter "
-                                 f"file is at most {MAX_FILE_BYTES} bytes")
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(
-            f"{file}: cannot read vehicle parameter file ({exc.strerror})"
-        ) from None
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{file}: not a UTF-8 text file (byte {exc.start}: "
-                             f"{exc.reason}); a vehicle file is YAML") from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        reason = " ".join(str(exc).split())  # one line: PyYAML's has a caret drawing
-        raise ParameterError(f"{file}: not valid YAML ({reason})") from None
-    except RecursionError:
-        raise ParameterError(f"{file}: nested too deeply to be a vehicle file "
-                             "(sections of {value, unit, source} entries)") from None
-    return parse(document, origin=str(file))
+    return parse(read_yaml(file), origin=str(file))

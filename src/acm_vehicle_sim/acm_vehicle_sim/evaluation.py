@@ -1,7 +1,8 @@
 """The thesis's four-run evaluation (section 7.4) and the design report (`acm-sim design`).
 
 Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller, μ 0.07 with
-P, μ 0.07 with LQG — on the nonlinear model (through the graph, or in-process) and on the
+P, LQG (the thesis's four), the zero-sideslip feedforward, four-wheel steering and H∞ — on the
+nonlinear model (through the graph, or in-process) and on the
 linear model in-process. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
 path deviation from the μ 0.7 reference path, final Y.
 """
@@ -37,7 +38,8 @@ from .output import write_bag_report
 from .run_options import RunOptions
 
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
-                                              (0.07, "lqg"))
+                                              (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"),
+                                              (0.07, "hinf"))
 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
@@ -53,7 +55,7 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
     the thesis's design model, whatever the plant), the LQG re-tuned for it on ice on both
     plants, the plants' comparison table and the robustness verdict."""
     params = load()
-    gains = design(params)
+    gains = design(params, with_hinf=True)
     plants = ["simple"] if plant == "simple" else ["simple", "multibody"]
     nonlinear: list[dict[str, Any]] = []
     linear: list[dict[str, Any]] = []
@@ -127,10 +129,10 @@ def _by_plant(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
 
 
 def _cuts(rows: list[dict[str, Any]]) -> dict[str, float]:
-    """RMS ΔΨ̇ cut on ice of P and LQG against no control (rows in ``RUNS`` order)."""
+    """RMS ΔΨ̇ cut on ice of each controller against no control (rows in ``RUNS`` order)."""
     ice = rows[1]["yaw_rate_error_rms_deg_s"]
-    return {"p": 1.0 - rows[2]["yaw_rate_error_rms_deg_s"] / ice,
-            "lqg": 1.0 - rows[3]["yaw_rate_error_rms_deg_s"] / ice}
+    return {controller: 1.0 - row["yaw_rate_error_rms_deg_s"] / ice
+            for (_, controller), row in zip(RUNS, rows, strict=False) if controller is not None}
 
 
 COMPARISON_COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("beta_peak_deg", "peak |β| °"),
@@ -188,7 +190,7 @@ def write_design(params: VehicleParams, out: Path, *, plant: str = "simple") -> 
     check (``frequency``)."""
     out.mkdir(parents=True, exist_ok=True)
     lin = linearize(params)
-    gains = design(params, lin=lin)
+    gains = design(params, lin=lin, with_hinf=True)
     gains.save(out / "design.json")
     paths = design_figures(lin, out)
     comparison = linear_vs_nonlinear(params, lin, out)

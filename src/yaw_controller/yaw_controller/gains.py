@@ -44,6 +44,68 @@ class LqgWeights:
 RETUNED_LQG_WEIGHTS = LqgWeights(q_yaw=2.0)
 
 
+# Feedforward coefficients as the kernel takes them (``Feedforward.vector``).
+FF_REAR_R, FF_REAR_RDOT, FF_FRONT_R, FF_FRONT_RDOT, FB_FRONT, FF_RATIO, FF_INV_TAU = range(7)
+N_FEEDFORWARD = 7
+
+
+@dataclass(frozen=True)
+class Feedforward:
+    """The four-wheel-steering and zero-sideslip laws' gains (``design.feedforward``).
+
+    The single-track model's inverse for β ≡ 0 and Ψ̇ = Ψ̇des: road-wheel angles
+    δr = rear_r·Ψ̇des + rear_rdot·dΨ̇des/dt and δf + Δδf = front_r·Ψ̇des + front_rdot·dΨ̇des/dt;
+    the front also feeds the yaw-rate error back (Δδf −= front_feedback·ΔΨ̇). The ``ff`` law
+    is the steady-state part on the rear alone: δr = ratio·δf.
+    """
+
+    rear_r: float  # [rad·s/rad]
+    rear_rdot: float  # [rad·s²/rad]
+    front_r: float
+    front_rdot: float
+    front_feedback: float  # [s]
+    ratio: float  # δr/δf for β = 0 at steady state [-]
+    tau_r: float  # the reference's time constant [s]
+    max_correction: float  # |Δδf| bound [rad]
+    stiffness_factor: float  # the axles' cornering stiffnesses as used, × nominal [-]
+
+    def vector(self) -> list[float]:
+        return [self.rear_r, self.rear_rdot, self.front_r, self.front_rdot,
+                self.front_feedback, self.ratio, 1.0 / self.tau_r]
+
+
+@dataclass(frozen=True)
+class HinfWeights:
+    """Mixed-sensitivity weights (``design.hinf``): W1(s) = (s/M + ωb)/(s + ωb·A) on the
+    sensitivity S, a constant W2 on the rear command. ωb sets the bandwidth (the crossover
+    ≈ ωb/2π); 20 rad/s keeps the loop stable on the multibody plant, where the tires'
+    relaxation lag, left out of the design model, costs phase above ≈ 7 Hz (40 rad/s
+    limit-cycles there, measured)."""
+
+    bandwidth: float = 20.0  # ωb [rad/s]
+    peak: float = 2.0  # M: the |S| allowed at high frequency
+    low_frequency_error: float = 1e-3  # A: |S| at DC
+    effort: float = 0.05  # W2 on δr [1/rad]
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"hinf.{name}: must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class HinfGains:
+    """The H∞ controller, discretised (Tustin) at dt: x[k+1] = a x[k] + b ΔΨ̇[k],
+    δr[k] = −(c x[k] + d ΔΨ̇[k])."""
+
+    a: list[list[float]]
+    b: list[float]
+    c: list[float]
+    d: float
+    gamma: float  # the achieved ‖[W1·S; W2·K·S]‖∞
+    weights: HinfWeights
+
+
 @dataclass
 class Design:
     """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
@@ -59,6 +121,8 @@ class Design:
     beta_row: list[float]  # β̂ = beta_row · ẑ
     poles: list[list[float]] = field(default_factory=list)  # minimal model poles (re, im)
     dc_gain_yaw: float = math.nan
+    feedforward: Feedforward | None = None  # the ff and 4ws laws' (None in older files)
+    hinf: HinfGains | None = None  # the hinf law's (None in older files)
 
     def save(self, path: Path) -> None:
         path.write_text(self.dumps())
@@ -77,4 +141,9 @@ class Design:
             raise ValueError(f"design file {path}: not an {DESIGN_FORMAT} file")
         doc["reference"] = ReferenceParams(**doc["reference"])
         doc["weights"] = LqgWeights(**doc["weights"])
+        if doc.get("feedforward") is not None:
+            doc["feedforward"] = Feedforward(**doc["feedforward"])
+        if doc.get("hinf") is not None:
+            hinf = doc["hinf"]
+            doc["hinf"] = HinfGains(**{**hinf, "weights": HinfWeights(**hinf["weights"])})
         return cls(**doc)
