@@ -217,8 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
                                       "(docs/sweeps.md)")
     sw.add_argument("--mu", type=_text_list, help="comma list (default 0.7)")
     sw.add_argument("--speed-kmh", type=_text_list, help="comma list [km/h] (default 90)")
-    sw.add_argument("--controller", type=_text_list, help="comma list of none, p, lqg "
-                                                          "(default none)")
+    sw.add_argument("--controller", type=_text_list,
+                    help=f"comma list of none, {', '.join(CONTROLLERS)} (default none)")
     sw.add_argument("--manoeuvre", type=_spec_list,
                     help="comma list of scenario specs, e.g. lane_change,step_steer:"
                          "amplitude=0.01,start=2 (default lane_change)")
