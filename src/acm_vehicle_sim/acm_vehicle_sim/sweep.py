@@ -318,7 +318,7 @@ def perturbed(nominal: VehicleParams, overrides: Iterable[tuple[str, float]]
 def config_of(nominal: VehicleParams, s: Scenario, designs: dict[float, Design]) -> RunConfig:
     """The run of ``s``: the perturbed vehicle at its μ and speed, the controller designed on
     the nominal vehicle (the file's μ) at that speed (cached in ``designs`` by speed: a
-    design takes ~25 ms)."""
+    design takes ~4 ms, ~1 s with the H∞ synthesis)."""
     at_speed = nominal.with_overrides(speed=s.speed)
     params = at_speed.with_overrides(mu=s.mu)
     sets = perturbed(nominal, s.overrides)
