@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -266,6 +267,7 @@ class Outcome:
     # CPU time of the runs: this process, plus the worker processes' (local or Dask) over
     # their tasks; a figure the machine's other load does not inflate as it does the wall.
     cpu_time_s: float = 0.0
+    ran: int = 0  # rows run by this invocation (a resumed sweep: the rest)
 
 
 def start(out: Path, plan: Plan) -> None:
@@ -319,9 +321,10 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
     cpu_total = time.process_time() - cpu + worker_cpu
     files = finish(out, plan)
     wall = time.perf_counter() - begin
-    durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in plan.scenarios}}
-    sim = sum(durations[s.manoeuvre] for s in plan.scenarios)
-    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks, cpu_total)
+    ran = [s for n, p in pending if n.startswith("rows-") for _, s in p[1]]  # this time
+    durations = {m: manoeuvres.get(m).duration for m in {s.manoeuvre for s in ran}}
+    sim = sum(durations[s.manoeuvre] for s in ran)
+    return Outcome(out, len(plan.scenarios), wall, sim, files, tasks, cpu_total, len(ran))
 
 
 def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
@@ -395,8 +398,10 @@ def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
     client = connect(address)
     try:
         client.run(warm, vehicle)  # once per worker, before any task
-        futures = [client.submit(run_task, n, p, vehicle, out,
-                                 key=f"acm-sweep-{n}-{os.getpid()}", pure=False, retries=2)
+        run = uuid.uuid4().hex[:12]  # keys unique per sweep: a key the scheduler still
+        # holds from an earlier sweep of this process would return that sweep's result
+        futures = [client.submit(run_task, n, p, vehicle, out, key=f"acm-sweep-{run}-{n}",
+                                 pure=False, retries=2)
                    for n, p in pending]
         from distributed import as_completed
 
@@ -440,6 +445,7 @@ def finish(out: Path, plan: Plan) -> list[Path]:
     tests = [json.loads((chunks / f"test-{t.index:06d}").read_text()) for t in plan.tests]
     if tests:
         files += write_tests(out, tests)
+        files += pass_maps(out, tests)
     files += heatmaps(out, table)
     files.append(write_summary(out, table, tests))
     return files
@@ -562,6 +568,46 @@ def heatmaps(out: Path, table: Path) -> list[Path]:
     return files
 
 
+def pass_maps(out: Path, tests: Sequence[Mapping[str, Any]]) -> list[Path]:
+    """Per test with verdicts: the share of its cases that pass over μ × controller (over
+    the perturbations and plants); the speed is the standard's own."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for name in dict.fromkeys(t["case"]["test"] for t in tests):
+        judged = [t for t in tests if t["case"]["test"] == name and t["passed"] is not None]
+        if not judged:
+            continue
+        mus = sorted({t["case"]["mu"] for t in judged})
+        ctrls = list(dict.fromkeys(t["case"]["controller"] or "none" for t in judged))
+        share = np.full((len(ctrls), len(mus)), np.nan)
+        for i, c in enumerate(ctrls):
+            for j, mu in enumerate(mus):
+                cell = [bool(t["passed"]) for t in judged
+                        if (t["case"]["controller"] or "none") == c and t["case"]["mu"] == mu]
+                if cell:
+                    share[i, j] = sum(cell) / len(cell)
+        fig, ax = plt.subplots(figsize=(max(4.0, 1.6 + 0.7 * len(mus)), 1.4 + 0.5 * len(ctrls)),
+                               layout="constrained")
+        image = ax.imshow(share, origin="lower", aspect="auto", vmin=0.0, vmax=1.0,
+                          cmap="RdYlGn")
+        ax.set_xticks(range(len(mus)), [f"{m:g}" for m in mus], fontsize=7)
+        ax.set_yticks(range(len(ctrls)), ctrls, fontsize=7)
+        for (y, x), v in np.ndenumerate(share):
+            if math.isfinite(v):
+                ax.text(x, y, f"{100 * v:.0f} %", ha="center", va="center", fontsize=7)
+        ax.set(xlabel="μ", ylabel="controller", title=f"{name}: cases passed")
+        fig.colorbar(image, ax=ax, label="share passed")
+        path = out / f"heatmap_pass_{_slug(name)}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
 def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in text)[:60]
 
@@ -619,13 +665,15 @@ def interrupted_message(out: Path, plan: Plan) -> str:
 
 def print_outcome(outcome: Outcome, as_json: bool, stream: Any = None) -> None:
     rtf = outcome.sim_time_s / outcome.wall_time_s if outcome.wall_time_s > 0 else math.inf
-    doc = {"out": str(outcome.out), "rows": outcome.rows, "wall_time_s": outcome.wall_time_s,
+    doc = {"out": str(outcome.out), "rows": outcome.rows, "rows_run": outcome.ran,
+           "wall_time_s": outcome.wall_time_s,
            "aggregate_real_time_factor": rtf, "files": [str(f) for f in outcome.files]}
     stream = stream or sys.stdout
     if as_json:
         print(json.dumps(doc), file=stream)
     else:
-        print(f"sweep: {outcome.rows} runs in {outcome.wall_time_s:.1f} s "
+        done = "" if outcome.ran == outcome.rows else f" ({outcome.ran} run now)"
+        print(f"sweep: {outcome.rows} rows{done} in {outcome.wall_time_s:.1f} s "
               f"({rtf:.0f}x real time aggregate); {outcome.out / 'summary.md'}", file=stream)
 
 
