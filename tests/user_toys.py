@@ -74,3 +74,16 @@ class BrokenInit:
 class NoStep:
     def __init__(self, context: UserContext) -> None:
         pass
+
+
+class FrontSteering:
+    """Rear P law plus a constant 0.01 rad front correction, declared (``steers_front``): the
+    host bounds it to the design's 0.5° and the graph carries it."""
+
+    steers_front = True
+
+    def __init__(self, context: UserContext) -> None:
+        self.gain = context.design.p_gain
+
+    def step(self, inp: UserInput) -> tuple[float, float]:
+        return self.gain * inp.yaw_rate_error, 0.01

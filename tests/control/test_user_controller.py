@@ -66,12 +66,26 @@ def test_the_host_computes_the_reference_and_error_as_the_built_in_laws(gains: D
         a, b = p.step(inp), hosted.step(inp)
         assert (a.yaw_rate_desired, a.yaw_rate_error) == (b.yaw_rate_desired, b.yaw_rate_error)
         assert b.rear_command == pytest.approx(a.rear_command, abs=1e-15)  # the same P law
-        assert b.front_correction == (0.01 if inp.step >= 300 else 0.0)
+        assert b.front_correction == 0.0  # returned from step 300 on, but not declared
     assert hosted.take_events() == []
+
+
+def test_a_declared_front_correction_is_bounded_and_steers_the_front(gains: Design) -> None:
+    """``steers_front = True``: the correction is applied (δf + Δδf at the front corners),
+    bounded to the design's 0.5°; undeclared, the same numbers would be ignored."""
+    hosted = make(f"{TOYS}:FrontSteering", gains)
+    out = hosted.step(inputs(1)[0])
+    assert hosted.steers_front and out.front_correction == pytest.approx(math.radians(0.5))
+    run = simulate(config(f"{TOYS}:FrontSteering", gains))
+    assert np.all(run.control[5:, 6] == out.front_correction)
+    front = 0.5 * (run.column("fl_steer_angle") + run.column("fr_steer_angle"))
+    assert front[-1] == pytest.approx(run.front[-1] + math.radians(0.5), abs=1e-4)
 
 
 def test_saturation_rejected_inputs_and_commands_of_any_shape(gains: Design) -> None:
     class Loud:
+        steers_front = True
+
         def __init__(self, _context: object) -> None:
             self.out: object = 1.0
 

@@ -7,7 +7,6 @@ import os
 import time
 
 from acm_vehicle_model.params import load
-from yaw_controller.controllers import CONTROLLERS
 
 from .launcher import SAFE_DDS_ENV, LaunchError, ros_environment, shm_cleaned
 from .node_specs import controller_node_name
@@ -50,8 +49,9 @@ def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
         # discovered with their endpoints, node names may come later (a user controller's
         # node is asked for if it is the one named, or if it is seen).
         states = {}
-        candidates = {controller_node_name(c) for c in CONTROLLERS} | {new}
-        candidates |= _controller_nodes(supervisor, nodes)
+        # Only the nodes seen (and the one named): asking each absent built-in for its state
+        # costs a 3 s timeout, five of them outlast a short run.
+        candidates = {new} | _controller_nodes(supervisor, nodes)
         for node in sorted(candidates):
             with contextlib.suppress(LaunchError):
                 states[node] = supervisor.state(node, timeout=3.0 if node not in nodes else 10.0)
