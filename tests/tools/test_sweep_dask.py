@@ -9,6 +9,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,13 +35,14 @@ class Cluster:
         self.port = _free_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # one core per worker
+        dask = str(Path(sys.executable).with_name("dask"))  # this environment's, not PATH's
         self.scheduler = subprocess.Popen(
-            ["dask", "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
+            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
              "--no-dashboard"], stdout=(logs / "scheduler.log").open("w"),
             stderr=subprocess.STDOUT, env=env)
         # --no-nanny: a killed worker stays dead (a nanny would restart it)
         self.workers = [subprocess.Popen(
-            ["dask", "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1",
+            [dask, "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1",
              "--no-nanny", "--no-dashboard", "--death-timeout", "60"],
             stdout=(logs / f"worker{i}.log").open("w"), stderr=subprocess.STDOUT, env=env)
             for i in range(2)]

@@ -184,9 +184,11 @@ def local_cluster(workers: int = 2) -> Iterator[str]:
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
-    procs = [subprocess.Popen(["dask", "scheduler", "--host", "127.0.0.1", "--port",
+    # The dask CLI of this interpreter's environment, whatever PATH says.
+    dask = str(Path(sys.executable).with_name("dask"))
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port",
                                str(port), "--no-dashboard"], **quiet)]  # type: ignore[call-overload]
-    procs += [subprocess.Popen(["dask", "worker", address, "--host", "127.0.0.1",
+    procs += [subprocess.Popen([dask, "worker", address, "--host", "127.0.0.1",
                                 "--nthreads", "1", "--no-nanny", "--no-dashboard"],
                                **quiet)  # type: ignore[call-overload]
               for _ in range(workers)]
