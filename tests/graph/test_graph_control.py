@@ -196,3 +196,20 @@ def test_hinf_through_the_graph(tmp_path: Path) -> None:
                           "4", "--no-bag", out=tmp_path)
     graph = run_graph(options)
     assert graph.digest == simulate(options.config).digest and graph.fallbacks == []
+
+
+def test_a_4ws_controller_started_into_the_run_steers_the_front(tmp_path: Path) -> None:
+    """--start-at 2:4ws into a run without a controller: the front corners wait for its
+    corrections from the first one on (front_correction_from_step -1) and steer δf + Δδf."""
+    options = run_options("lane_change", "--mu", "0.7", "--start-at", "2:4ws", "--rtf", "1",
+                          "--duration", "6", "--no-bag", out=tmp_path)
+    result = run_graph(options)
+    assert result.summarize()["steps"] == 1200
+    assert not [e for e in result.fallbacks if e["kind"] == "correction_timeout"]
+    front = 0.5 * (result.column("fl_steer_angle") + result.column("fr_steer_angle"))
+    t = result.column("t")
+    late = t > 4.5  # joined (cold start ≈ 1-3 s wall) and steering: the front is not δf alone
+    assert np.max(np.abs(front[late] - result.front[late])) > 1e-4
+    early = t < 1.9  # before the start: the uncontrolled car's bits
+    alone = simulate(dataclasses.replace(options.config, duration=6.0))
+    assert np.array_equal(result.series[early], alone.series[early])

@@ -69,6 +69,7 @@ class CornerNode(Node):
             self.declare_parameter("wait_for_front_correction", False).value)
         self.correction_from = int(self.declare_parameter("front_correction_from_step", 1).value)
         self.corrections: dict[int, float] = {}
+        self.corrections_seen = False
         self.correction_lost = False
         self.commands_seen = False
         self.dt_ns = params.simulation.dt_ns
@@ -149,6 +150,7 @@ class CornerNode(Node):
         self.idle.touch()
         correction = self.correction_io.decode(data, self.dt_ns)
         self.corrections[correction.step] = correction.angle
+        self.corrections_seen = True
         if self.correction_lost:
             self.correction_lost = False
             self.get_logger().info(f"front corrections from the yaw controller again "
@@ -159,7 +161,7 @@ class CornerNode(Node):
         if not self.waits_for_correction:
             return False
         return step >= self.correction_from if self.correction_from >= 0 else \
-            bool(self.corrections)
+            self.corrections_seen
 
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()

@@ -207,13 +207,15 @@ def local_cluster(workers: int = 2) -> Iterator[str]:
                 p.wait()
 
 
-def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 2
-           ) -> dict[str, Any]:
+def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 2,
+           processes: bool = True) -> dict[str, Any]:
     """The sweep figures: embedded at each size (local processes, one per core: the
     default for long sweeps) with a least-squares fit wall = fixed + per-scenario · N; the
     largest in one process; then embedded and a local Dask cluster of ``workers``,
     alternating ``pairs`` times (the machine's other load drifts; medians compared)."""
-    cores = os.cpu_count() or 1
+    # --smoke (``processes`` False): this process only, the figures' shape without the
+    # local processes' start-up (seconds each, and the same code as the one-process path)
+    cores = (os.cpu_count() or 1) if processes else 0
     sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
     embedded = [sweep_once(out, n, workers=cores) for n in sizes]
     n = np.array([r["scenarios"] for r in embedded], dtype=float)
@@ -371,7 +373,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     report: dict[str, Any] = {"machine": machine(), "smoke": smoke}
     if sweeps_only:
         report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
-                                  pairs=1 if smoke else 2)
+                                  pairs=1 if smoke else 2, processes=not smoke)
         if as_json:
             print(json.dumps(report))
         else:
@@ -392,7 +394,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
     report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
-                              pairs=1 if smoke else 2)
+                              pairs=1 if smoke else 2, processes=not smoke)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
     ceiling = graph(200.0, duration, noop=True, out=out)
