@@ -172,3 +172,19 @@ def test_a_requested_swap_to_a_user_standby_and_back(tmp_path: Path,
     assert run.returncode == 0, err
     s = json.loads(out)
     assert s["wall_clock_fallbacks"]["count"] == 0 and s["rear_steer_peak_deg"] <= 0.5
+
+
+def test_a_user_front_correction_through_the_graph(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """A class with ``steers_front = True``: the graph carries its correction to the front
+    corners and gives the in-process bits (the front steered δf + 0.5°)."""
+    monkeypatch.chdir(ROOT)
+    options = run_options("lane_change", "--mu", "0.7", "--controller",
+                          "tests.user_toys:FrontSteering", "--duration", "3", "--no-bag",
+                          out=tmp_path)
+    result = run_graph(options)
+    inproc = simulate(options.config)
+    assert result.digest == inproc.digest
+    assert [e for e in result.fallbacks if e["node"] != "recorder"] == []
+    front = 0.5 * (result.column("fl_steer_angle") + result.column("fr_steer_angle"))
+    assert front[-1] == pytest.approx(result.front[-1] + math.radians(0.5), abs=1e-4)
