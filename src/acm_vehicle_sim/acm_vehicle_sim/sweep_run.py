@@ -25,6 +25,7 @@ import sys
 import time
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -333,17 +334,8 @@ def _embedded(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
     every core while the other packs or takes its figures), results in task order."""
     from concurrent.futures import ThreadPoolExecutor
 
-    pool = ThreadPoolExecutor(max_workers=IN_FLIGHT)
-    try:
-        futures = [pool.submit(run_task, n, p, vehicle, out) for n, p in pending[:IN_FLIGHT]]
-        for i in range(len(pending)):
-            task = futures[i].result()
-            if i + IN_FLIGHT < len(pending):
-                n, p = pending[i + IN_FLIGHT]
-                futures.append(pool.submit(run_task, n, p, vehicle, out))
-            yield task
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    yield from _windowed(ThreadPoolExecutor(max_workers=IN_FLIGHT), pending, IN_FLIGHT,
+                         vehicle, out)
 
 
 IN_FLIGHT = 2
@@ -369,8 +361,15 @@ def _processes(pending: Sequence[tuple[str, Any]], vehicle: str | None, out: str
     context.set_forkserver_preload(["acm_vehicle_sim.sweep_run"])  # imported once, forked
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=_worker_init, initargs=(vehicle,))
+    # 2 tasks a worker submitted ahead: bounded memory, no idle worker
+    yield from _windowed(pool, pending, 2 * workers, vehicle, out)
+
+
+def _windowed(pool: Executor, pending: Sequence[tuple[str, Any]], window: int,
+              vehicle: str | None, out: str) -> Iterator[Done]:
+    """``run_task`` of every pending task on ``pool``, at most ``window`` submitted ahead,
+    results in task order; the pool is shut down at the end (or when the caller stops)."""
     try:
-        window = 2 * workers  # tasks submitted ahead: bounded memory, no idle worker
         futures = [pool.submit(run_task, n, p, vehicle, out) for n, p in pending[:window]]
         for i in range(len(pending)):
             task = futures[i].result()
