@@ -178,16 +178,20 @@ def test_killed_4ws_controller_leaves_the_driver_steering(tmp_path: Path) -> Non
     """The 4WS process killed at 2 s: the front corners stop waiting for its correction after
     one command timeout and steer the driver's δf alone (recorded), the run goes on."""
     options = run_options("lane_change", "--mu", "0.7", "--controller", "4ws", "--kill-at",
-                          "2", "--duration", "4", "--no-bag", out=tmp_path)
+                          "2", "--duration", "6", "--no-bag", out=tmp_path)
     result = run_graph(options)
-    assert result.summarize()["steps"] == 800
+    assert result.summarize()["steps"] == 1200
     kinds = {(e["node"], e["kind"]) for e in result.fallbacks}
     assert ("corner_fl", "correction_timeout") in kinds and ("corner_fr", "correction_timeout") \
         in kinds
     log = (next((tmp_path / "runs").iterdir()) / "corner_fl.log").read_text()
     assert "steering the driver's command alone" in log
     t, front = result.column("t"), result.column("fl_steer_angle")
-    late = t > 3.0  # the driver's own command from then on (the actuator follows it)
+    # the kill lands at sim time ≥ 2 s (the launcher sees the clock late under load): from
+    # 1 s after it, the driver's own command (the actuator follows it)
+    killed = next(e["sim_time_s"] for e in result.events if e["action"] == "kill")
+    late = t > killed + 1.0
+    assert late.sum() > 100
     assert np.max(np.abs(front[late] - result.front[late])) < 2e-3
 
 

@@ -51,10 +51,10 @@ def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
         states = {}
         # Only the nodes seen (and the one named): asking each absent built-in for its state
         # costs a 3 s timeout, five of them outlast a short run.
-        candidates = {new} | _controller_nodes(supervisor, nodes)
-        for node in sorted(candidates):
-            with contextlib.suppress(LaunchError):
-                states[node] = supervisor.state(node, timeout=3.0 if node not in nodes else 10.0)
+        seen = _controller_nodes(supervisor, nodes)
+        for node in sorted({new} | seen):
+            with contextlib.suppress(LaunchError):  # a node seen gets the long timeout
+                states[node] = supervisor.state(node, timeout=10.0 if node in seen else 3.0)
         if new not in states:
             controllers = sorted(states) or ["none"]
             raise LaunchError(
