@@ -187,12 +187,14 @@ def test_killed_4ws_controller_leaves_the_driver_steering(tmp_path: Path) -> Non
     log = (next((tmp_path / "runs").iterdir()) / "corner_fl.log").read_text()
     assert "steering the driver's command alone" in log
     t, front = result.column("t"), result.column("fl_steer_angle")
-    # the kill lands at sim time ≥ 2 s (the launcher sees the clock late under load): from
-    # 1 s after it, the driver's own command (the actuator follows it)
-    killed = next(e["sim_time_s"] for e in result.events if e["action"] == "kill")
-    late = t > killed + 1.0
-    assert late.sum() > 100
-    assert np.max(np.abs(front[late] - result.front[late])) < 2e-3
+    # from the step the corner stopped waiting (the kill lands in wall time, late on a loaded
+    # machine), plus the actuator's settling: the driver's own command
+    lost = next(int(e["step"]) for e in result.fallbacks
+                if (e["node"], e["kind"]) == ("corner_fl", "correction_timeout"))
+    late = t > lost * options.config.params.simulation.dt + 0.5
+    assert late.sum() > 100, (result.events, result.fallbacks)
+    error = np.max(np.abs(front[late] - result.front[late]))
+    assert error < 2e-3, (error, result.events, result.fallbacks)
 
 
 def test_hinf_through_the_graph(tmp_path: Path) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import time
 
 from acm_vehicle_model.params import load
 
@@ -23,19 +22,13 @@ def swap_controller(name: str, domain: int) -> int:
         return _swap(name, domain, Supervisor(load().simulation.dt_ns))
 
 
-def _controller_nodes(supervisor: Supervisor, nodes: set[str], wait: float = 1.0) -> set[str]:
-    """The controller nodes of the run seen within ``wait`` s, by their node names or their
-    lifecycle services (user controllers' names are not known in advance)."""
-    deadline = time.monotonic() + wait
-    found: set[str] = set()
-    while True:
-        found |= {n for n in nodes if n.startswith("yaw_")}
-        found |= {name.split("/")[1] for name, _ in supervisor.node.get_service_names_and_types()
-                  if name.startswith("/yaw_") and name.endswith("/get_state")}
-        if time.monotonic() > deadline:
-            return found
-        time.sleep(0.1)
-        nodes = {n for n, _ in supervisor.node.get_node_names_and_namespaces()}
+def _controller_nodes(supervisor: Supervisor) -> set[str]:
+    """The controller nodes of the run: those it started with (the chassis's
+    ``expected_nodes``, which lists every node of the lockstep) and any seen since (a
+    ``--start-at`` controller). Their names all start with ``yaw_``."""
+    names = set(supervisor.string_array_parameter("chassis", "expected_nodes"))
+    names |= {n for n, _ in supervisor.node.get_node_names_and_namespaces()}
+    return {n for n in names if n.startswith("yaw_")}
 
 
 def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
@@ -45,23 +38,21 @@ def _swap(name: str, domain: int, supervisor: Supervisor) -> int:
         if "chassis" not in nodes:
             raise LaunchError(f"no acm-sim run on ROS_DOMAIN_ID {domain} (no chassis "
                               f"node found)")
-        # Each controller of the run, asked through its lifecycle service: services are
-        # discovered with their endpoints, node names may come later (a user controller's
-        # node is asked for if it is the one named, or if it is seen).
-        states = {}
-        # Only the nodes seen (and the one named): asking each absent built-in for its state
-        # costs a 3 s timeout, five of them outlast a short run.
-        seen = _controller_nodes(supervisor, nodes)
-        for node in sorted({new} | seen):
-            with contextlib.suppress(LaunchError):  # a node seen gets the long timeout
-                states[node] = supervisor.state(node, timeout=10.0 if node in seen else 3.0)
-        if new not in states:
-            controllers = sorted(states) or ["none"]
+        controllers = _controller_nodes(supervisor)
+        if new not in controllers:
             raise LaunchError(
                 f"no standby {new} in the run on ROS_DOMAIN_ID {domain} (controllers: "
-                f"{', '.join(controllers)}); a hot swap needs one started with the run: "
-                f"`acm-sim run ... --standby {name}` (then swap-controller) or "
+                f"{', '.join(sorted(controllers)) or 'none'}); a hot swap needs one started "
+                f"with the run: `acm-sim run ... --standby {name}` (then swap-controller) or "
                 f"`--swap-at T:{name}` (scheduled)")
+        # Each asked through its lifecycle service; one killed (--kill-at) does not answer.
+        states = {}
+        for node in sorted(controllers):
+            with contextlib.suppress(LaunchError):
+                states[node] = supervisor.state(node, timeout=10.0)
+        if new not in states:
+            raise LaunchError(f"{new} of the run on ROS_DOMAIN_ID {domain} does not answer "
+                              "its lifecycle service")
         current = next((n for n, state in states.items() if state == "active"), "none")
         if current == new:
             print(f"{new} is already active")

@@ -10,13 +10,14 @@ from __future__ import annotations
 import math
 import threading
 import time
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
@@ -53,7 +54,7 @@ class Supervisor:
         self._clock_io = codecs.ClockIO()
         self._rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.node.create_subscription(Clock, contract.CLOCK.name, self._on_clock,
-                                      runtime.qos(contract.CLOCK_QOS), raw=True)
+                                      runtime.qos(contract.SIM_TIME_QOS), raw=True)
         self.node.create_subscription(JointState, contract.REAR_STEER_CMD.name,
                                       self._on_rear, lockstep, raw=True)
         self.node.create_subscription(String, contract.ACTIVE_CONTROLLER.name,
@@ -106,25 +107,40 @@ class Supervisor:
                                          if isinstance(status.level, bytes) else int(status.level),
                                          status.message))
 
-    def set_parameter(self, node: str, name: str, value: str, timeout: float = 10.0) -> None:
-        """Set a string parameter of a running node through its parameter service."""
-        client = self.node.create_client(SetParameters, f"/{node}/set_parameters")
+    def _call(self, kind: Any, service: str, request: Any, timeout: float,
+              what: str) -> Any:
+        """One service call from this node, answered within ``timeout`` s (SupervisorError
+        naming ``what`` otherwise)."""
+        client = self.node.create_client(kind, service)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
-                raise SupervisorError(f"parameter service of {node!r} not available")
-            param = Parameter(name=name, value=ParameterValue(
-                type=ParameterType.PARAMETER_STRING, string_value=value))
-            future = client.call_async(SetParameters.Request(parameters=[param]))
+                raise SupervisorError(f"{what}: service {service} not available")
+            future = client.call_async(request)
             deadline = time.monotonic() + timeout
             while not future.done():
                 if time.monotonic() > deadline:
-                    raise SupervisorError(f"{node!r} did not answer set_parameters")
+                    raise SupervisorError(f"{what}: {service} did not answer in {timeout:g} s")
                 time.sleep(0.001)
-            result = future.result().results[0]
-            if not result.successful:
-                raise SupervisorError(f"{node!r} refused {name}={value!r}: {result.reason}")
+            return future.result()
         finally:
             self.node.destroy_client(client)
+
+    def set_parameter(self, node: str, name: str, value: str, timeout: float = 10.0) -> None:
+        """Set a string parameter of a running node through its parameter service."""
+        param = Parameter(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=value))
+        result = self._call(SetParameters, f"/{node}/set_parameters",
+                            SetParameters.Request(parameters=[param]), timeout,
+                            f"setting {name} of {node!r}").results[0]
+        if not result.successful:
+            raise SupervisorError(f"{node!r} refused {name}={value!r}: {result.reason}")
+
+    def string_array_parameter(self, node: str, name: str, timeout: float = 10.0) -> list[str]:
+        """A string-array parameter of a running node, through its parameter service."""
+        answer = self._call(GetParameters, f"/{node}/get_parameters",
+                            GetParameters.Request(names=[name]), timeout,
+                            f"reading {name} of {node!r}")
+        return [str(v) for v in answer.values[0].string_array_value]
 
     def _on_active(self, msg: String) -> None:
         with self._lock:
@@ -132,36 +148,16 @@ class Supervisor:
 
     def change_state(self, node: str, label: str, timeout: float = 10.0) -> None:
         """Request a lifecycle transition of ``/node`` by label and wait for the answer."""
-        client = self.node.create_client(ChangeState, f"/{node}/change_state")
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise SupervisorError(f"lifecycle service of {node!r} not available")
-            request = ChangeState.Request(transition=Transition(label=label))
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise SupervisorError(f"{node!r} did not answer {label!r} in {timeout:g} s")
-                time.sleep(0.001)
-            if not future.result().success:
-                raise SupervisorError(f"{node!r} refused the transition {label!r}")
-        finally:
-            self.node.destroy_client(client)
+        answer = self._call(ChangeState, f"/{node}/change_state",
+                            ChangeState.Request(transition=Transition(label=label)), timeout,
+                            f"{label} {node!r}")
+        if not answer.success:
+            raise SupervisorError(f"{node!r} refused the transition {label!r}")
 
     def state(self, node: str, timeout: float = 10.0) -> str:
-        client = self.node.create_client(GetState, f"/{node}/get_state")
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise SupervisorError(f"lifecycle service of {node!r} not available")
-            future = client.call_async(GetState.Request())
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise SupervisorError(f"{node!r} did not report its state")
-                time.sleep(0.001)
-            return str(future.result().current_state.label)
-        finally:
-            self.node.destroy_client(client)
+        answer = self._call(GetState, f"/{node}/get_state", GetState.Request(), timeout,
+                            f"state of {node!r}")
+        return str(answer.current_state.label)
 
     def wait_for_nodes(self, wanted: set[str], timeout: float) -> set[str]:
         """The graph's node names once ``wanted`` are all there, or after ``timeout`` s."""

@@ -113,6 +113,10 @@ LATCHED_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 # Transient-local: a node that subscribes late (the driver at start-up) still gets the
 # step it must answer; the lockstep cannot move on without that answer.
 CLOCK_QOS = QosSpec(reliable=True, transient_local=True, depth=1000)
+# A reader that needs only the current sim time (the launcher's supervisor, which kills and
+# starts controllers as sim time passes): a 1000-deep queue let its view of the clock fall
+# a second behind the graph on a loaded machine.
+SIM_TIME_QOS = QosSpec(reliable=True, transient_local=True, depth=1)
 # Writer timing of those QoS in Fast DDS (heartbeat period, NACK suppression): an XML
 # profile, because rmw_fastrtps takes these from the default profile only (why: in the file).
 FASTDDS_PROFILE = Path(__file__).parent.parent / "data" / "fastdds_profile.xml"
