@@ -27,9 +27,8 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
     sweeps = report["sweeps"]
     assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 40]
-    assert sweeps["dask"]["scenarios"] == 40 and sweeps["dask"]["workers"] == 2
+    assert sweeps["dask"] is None  # the cluster's sweep: tests/tools/test_sweep_dask.py
     for figure in (*(r["aggregate_real_time_factor"] for r in sweeps["embedded"]),
-                   sweeps["dask"]["aggregate_real_time_factor"], sweeps["dask_over_embedded"],
                    sweeps["embedded_one_process"]["aggregate_real_time_factor"],
                    sweeps["cost_per_scenario_ratio"]):
         assert math.isfinite(figure) and figure > 0.0

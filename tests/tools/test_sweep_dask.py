@@ -5,11 +5,8 @@ exit 2, within 10 s."""
 
 from __future__ import annotations
 
-import os
 import signal
-import socket
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from acm_vehicle_sim import cli
+from acm_vehicle_sim.dask_cluster import LocalCluster, free_port, local_cluster
 
 # Multibody rows (~0.15 s each, through the nodes' cores) make tasks long enough to kill a
 # worker while others are still queued; simple rows and a standard test ride along.
@@ -24,52 +22,10 @@ GRID = ["--mu", "0.07,0.7", "--controller", "none,lqg", "--speed-kmh", "60,90",
         "--plant", "simple,multibody", "--test", "iso7401_step", "--chunk", "2"]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Cluster:
-    def __init__(self, logs: Path) -> None:
-        self.port = _free_port()
-        self.address = f"tcp://127.0.0.1:{self.port}"
-        env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # one core per worker
-        dask = str(Path(sys.executable).with_name("dask"))  # this environment's, not PATH's
-        self.scheduler = subprocess.Popen(
-            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
-             "--no-dashboard"], stdout=(logs / "scheduler.log").open("w"),
-            stderr=subprocess.STDOUT, env=env)
-        # --no-nanny: a killed worker stays dead (a nanny would restart it)
-        self.workers = [subprocess.Popen(
-            [dask, "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1",
-             "--no-nanny", "--no-dashboard", "--death-timeout", "60"],
-            stdout=(logs / f"worker{i}.log").open("w"), stderr=subprocess.STDOUT, env=env)
-            for i in range(2)]
-        from distributed import Client
-
-        with Client(self.address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-
-    def stop(self) -> None:
-        for p in [*self.workers, self.scheduler]:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in [*self.workers, self.scheduler]:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-
-
 @pytest.fixture
-def cluster(tmp_path: Path) -> Iterator[Cluster]:
-    c = Cluster(tmp_path)
-    try:
+def cluster(tmp_path: Path) -> Iterator[LocalCluster]:
+    with local_cluster(2, logs=tmp_path) as c:
         yield c
-    finally:
-        c.stop()
 
 
 def _same(a: Path, b: Path, name: str) -> bool:
@@ -78,7 +34,7 @@ def _same(a: Path, b: Path, name: str) -> bool:
 
 
 def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
-        cluster: Cluster, tmp_path: Path) -> None:
+        cluster: LocalCluster, tmp_path: Path) -> None:
     embedded, distributed = tmp_path / "embedded", tmp_path / "dask"
     assert cli.main(["sweep", *GRID, "--out", str(embedded)]) == 0
     sweep = subprocess.Popen(["acm-sim", "sweep", *GRID, "--out", str(distributed),
@@ -102,7 +58,7 @@ def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
 
 def test_a_scheduler_that_does_not_answer_is_refused_within_10_s(tmp_path: Path) -> None:
     start = time.monotonic()
-    proc = subprocess.run(["acm-sim", "sweep", "--scheduler", f"tcp://127.0.0.1:{_free_port()}",
+    proc = subprocess.run(["acm-sim", "sweep", "--scheduler", f"tcp://127.0.0.1:{free_port()}",
                            "--out", str(tmp_path / "o")], capture_output=True, text=True,
                           timeout=30)
     assert time.monotonic() - start < 10.0

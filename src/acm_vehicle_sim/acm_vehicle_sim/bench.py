@@ -30,7 +30,8 @@ full graph on each in alternating order (simple, multibody, multibody, simple, .
 second of two back-to-back graph runs tends to be the faster), median steps/s and the ratio.
 
 Timings are wall-clock on a machine that should be otherwise idle; ``--smoke`` runs every
-part once at a tiny size (for CI: it checks that the command works, not the figures).
+part once at a tiny size but the Dask comparison (for CI: it checks that the command works,
+not the figures; `--sweeps --smoke` includes the cluster).
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ from yaw_controller.design import design
 from yaw_controller.gains import Design
 
 from . import sweep
+from .dask_cluster import local_cluster
 from .graph_run import run_graph
 from .inprocess import RunConfig, simulate
 from .launcher import TUNING_ENV
@@ -170,51 +172,15 @@ def sweep_once(out: Path, n: int, scheduler: str | None = None,
             "cpu_bound_real_time_factor": o.sim_time_s / (o.cpu_time_s / (os.cpu_count() or 1))}
 
 
-@contextlib.contextmanager
-def local_cluster(workers: int = 2) -> Iterator[str]:
-    """A Dask scheduler and ``workers`` one-thread workers (one core each: numba's threads
-    too) on 127.0.0.1, for as long as the block runs; yields the scheduler's address."""
-    import socket
-
-    from distributed import Client
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
-    # The dask CLI of this interpreter's environment, whatever PATH says.
-    dask = str(Path(sys.executable).with_name("dask"))
-    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port",
-                               str(port), "--no-dashboard"], **quiet)]  # type: ignore[call-overload]
-    procs += [subprocess.Popen([dask, "worker", address, "--host", "127.0.0.1",
-                                "--nthreads", "1", "--no-nanny", "--no-dashboard"],
-                               **quiet)  # type: ignore[call-overload]
-              for _ in range(workers)]
-    try:
-        with Client(address, timeout=30) as client:
-            client.wait_for_workers(workers, timeout=60)
-        yield address
-    finally:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-
-
 def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 2,
-           processes: bool = True) -> dict[str, Any]:
+           processes: bool = True, dask: bool = True) -> dict[str, Any]:
     """The sweep figures: embedded at each size (local processes, one per core: the
     default for long sweeps) with a least-squares fit wall = fixed + per-scenario · N; the
-    largest in one process; then embedded and a local Dask cluster of ``workers``,
+    largest in one process; then (``dask``) embedded and a local Dask cluster of ``workers``,
     alternating ``pairs`` times (the machine's other load drifts; medians compared)."""
-    # --smoke (``processes`` False): this process only, the figures' shape without the
-    # local processes' start-up (seconds each, and the same code as the one-process path)
+    # --smoke (``processes`` and ``dask`` False): this process only, the figures' shape
+    # without the local processes' and the cluster's start-up (seconds each; the cluster's
+    # sweep is tests/tools/test_sweep_dask.py's)
     cores = (os.cpu_count() or 1) if processes else 0
     sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
     embedded = [sweep_once(out, n, workers=cores) for n in sizes]
@@ -223,28 +189,31 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
     per, fixed = np.polyfit(n, wall, 1)
     residual = float(np.max(np.abs(wall - (fixed + per * n)) / wall))
     threads = sweep_once(out, sizes[-1], workers=0)  # this process alone, two chunks in flight
-    local, remote = [], []
-    with local_cluster(workers) as address:
+    figures: dict[str, Any] = {
+        "embedded": embedded, "embedded_one_process": threads,
+        "linear_fit": {"fixed_s": float(fixed), "ms_per_scenario": 1e3 * float(per),
+                       "max_relative_residual": residual},
+        "cost_per_scenario_ratio": (embedded[-1]["ms_per_scenario"]
+                                    / embedded[0]["ms_per_scenario"]),
+        "pairs": {"embedded": [], "dask": []}, "dask": None}
+    if not dask:
+        return figures
+    local, remote = figures["pairs"]["embedded"], figures["pairs"]["dask"]
+    with local_cluster(workers) as cluster:
         start = time.perf_counter()
-        sweep_once(out, 30, scheduler=address)  # the same warm-up on each worker
+        sweep_once(out, 30, scheduler=cluster.address)  # the same warm-up on each worker
         warm = time.perf_counter() - start
         for i in range(pairs):
             for use_dask in ((False, True) if i % 2 == 0 else (True, False)):
                 if use_dask:
-                    remote.append(sweep_once(out, sizes[-1], scheduler=address))
+                    remote.append(sweep_once(out, sizes[-1], scheduler=cluster.address))
                 else:
                     local.append(sweep_once(out, sizes[-1], workers=cores))
     local_s = statistics.median(r["runs_time_s"] for r in local)
     remote_s = statistics.median(r["runs_time_s"] for r in remote)
     local_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in local)
     remote_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in remote)
-    return {"embedded": embedded, "embedded_one_process": threads,
-            "linear_fit": {"fixed_s": float(fixed), "ms_per_scenario": 1e3 * float(per),
-                           "max_relative_residual": residual},
-            "cost_per_scenario_ratio": (embedded[-1]["ms_per_scenario"]
-                                        / embedded[0]["ms_per_scenario"]),
-            "pairs": {"embedded": local, "dask": remote},
-            "dask": {**remote[-1], "workers": workers, "warm_up_s": warm},
+    return {**figures, "dask": {**remote[-1], "workers": workers, "warm_up_s": warm},
             "dask_over_embedded": local_s / remote_s,
             "dask_over_embedded_cpu": local_cpu / remote_cpu}
 
@@ -268,9 +237,12 @@ def print_sweeps(s: dict[str, Any]) -> None:
           f"{one['peak_rss_mb']:.0f} MB")
     fit = s["linear_fit"]
     print(f"  wall = {fit['fixed_s']:.2f} s + {fit['ms_per_scenario']:.3f} ms x N (largest "
-          f"residual {100 * fit['max_relative_residual']:.1f} %); Dask / embedded throughput "
-          f"(medians, alternating): {s['dask_over_embedded']:.2f} wall, "
-          f"{s['dask_over_embedded_cpu']:.2f} CPU (after a "
+          f"residual {100 * fit['max_relative_residual']:.1f} %)", end="")
+    if s["dask"] is None:
+        print("; Dask: not measured (--smoke)")
+        return
+    print(f"; Dask / embedded throughput (medians, alternating): "
+          f"{s['dask_over_embedded']:.2f} wall, {s['dask_over_embedded_cpu']:.2f} CPU (after a "
           f"{s['dask']['warm_up_s']:.1f} s warm-up sweep of 30 on the new workers)")
 
 
@@ -394,7 +366,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
         report["inprocess"]["real_time_factor"] / report["commonroad_mb"]["real_time_factor"])
     report["batch"] = batch(params, (1, 10) if smoke else BATCH_SIZES, duration)
     report["sweeps"] = sweeps(out, (10, 40) if smoke else SWEEP_SIZES,
-                              pairs=1 if smoke else 2, processes=not smoke)
+                              processes=not smoke, dask=not smoke)
     rates = (200.0,) if smoke else RATES_HZ
     report["graph"] = [graph(r, duration, noop=False, out=out) for r in rates]
     ceiling = graph(200.0, duration, noop=True, out=out)
