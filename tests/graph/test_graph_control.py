@@ -57,29 +57,6 @@ def test_hot_swap_p_to_lqg_at_4_s(tmp_path: Path) -> None:
     assert result.bag is not None and assert_bag_sane(result.bag) > 20_000
 
 
-def test_replacing_a_killed_controller(tmp_path: Path) -> None:
-    """Step steer on ice: the controllers hold a steady rear angle, so it shows whether the
-    new one steers whatever its start-up takes (≈ 1-4 s wall, depending on the load)."""
-    options = run_options("step_steer", "--mu", "0.07", "--controller", "p", "--kill-at", "3",
-                          "--start-at", "4:lqg", "--rtf", "1", "--duration", "14",
-                          out=tmp_path)
-    result = run_graph(options)
-    assert result.summarize()["steps"] == 2800
-    run_dir = next((tmp_path / "runs").iterdir())
-    corner_log = (run_dir / "corner_rl.log").read_text()
-    assert "rear to neutral" in corner_log
-    assert "commands from the yaw controller again" in corner_log
-    t = result.column("t")
-    rear = np.abs(0.5 * (result.column("rl_steer_angle") + result.column("rr_steer_angle")))
-    assert np.max(rear[t < 3.0]) > 5e-4  # P steers before the kill
-    neutral = np.flatnonzero((t > 3.0) & (rear < 1e-7))
-    assert len(neutral) > 20, "rear did not go to neutral after the kill"
-    first_neutral = t[neutral[0]]
-    assert first_neutral < 3.3  # one command timeout + the actuator's decay, in sim time
-    assert np.min(rear[t > 13.0]) > 2e-4  # then the new controller steers (≈ 4e-4 rad)
-    assert result.bag is not None and assert_bag_sane(result.bag) > 20_000
-
-
 def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None:
     """A fault set through the parameter service of a running corner, seen in /diagnostics;
     the run is recorded and its bag is sane."""

@@ -164,10 +164,17 @@ def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> No
     argv = ["lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
             "--duration", "5"]
     expected = simulate(run_options(*argv, out=tmp_path).config).digest
-    for i in range(3):
-        proc = acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
-        assert proc.returncode == 0, proc.stderr
-        s = json.loads(proc.stdout)
+    # three runs at once: each a domain of its own, each loaded by the others
+    runs = [start_acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
+            for i in range(3)]
+    try:
+        outputs = [run.communicate(timeout=300) for run in runs]
+    finally:
+        for run in runs:
+            stop_run(run)
+    for i, (run, (out, err)) in enumerate(zip(runs, outputs, strict=True)):
+        assert run.returncode == 0, err
+        s = json.loads(out)
         assert s["digest"] == expected, i
         assert s["events"][0]["sim_time_s"] == 4.0 and s["events"][0]["step"] == 800
         assert s["wall_clock_fallbacks"] == {"count": 0, "first": []}
@@ -224,39 +231,59 @@ def _takeover(result: RunResult, kill_step: int) -> tuple[int, np.ndarray]:
     and its commands from there on."""
     cmds = result.command_series()
     gaps = np.flatnonzero(np.diff(cmds[:, 0]) > 1)
-    assert len(gaps) == 1 and cmds[gaps[0], 0] >= kill_step - 1, cmds[gaps, 0]
+    # the kill lands once /clock shows kill_step, published after the rear corners answered
+    # step kill_step - 1, which waited for the command of step kill_step - 2
+    assert len(gaps) == 1 and cmds[gaps[0], 0] >= kill_step - 2, cmds[gaps, 0]
     new = cmds[gaps[0] + 1:]
     return int(new[0, 0]), new[:, 1]
 
 
 def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
         tmp_path: Path) -> None:
-    """Killed at 2 s, a new LQG started at 2.5 s (the issue's 3 s / 4 s, measured in the
-    README, leave less of the manoeuvre for it when the machine is slow to start a process)."""
+    """Killed at 2 s: the rear corners go to neutral after one command timeout; a new LQG
+    started at 2.5 s joins the lockstep and takes over bumplessly (the issue's 3 s / 4 s,
+    measured in the README, leave less of the manoeuvre for it when the machine is slow to
+    start a process), and steers better than nobody (the same kill without it, run at the
+    same time: two runs at once)."""
     base = ["lane_change", "--mu", "0.07", "--controller", "lqg", "--kill-at", "2", "--rtf",
-            "1", "--duration", "8", "--no-bag"]
-    options = run_options(*base, "--start-at", "2.5:lqg", out=tmp_path / "joined")
-    joined = run_graph(options)
-    options = run_options(*base, out=tmp_path / "killed")
-    killed = run_graph(options)
+            "1", "--duration", "8"]
+    alone = start_acm_sim("run", *base, "--no-bag", "--json", "--out",
+                          str(tmp_path / "killed"))
+    try:
+        joined = run_graph(run_options(*base, "--start-at", "2.5:lqg",
+                                       out=tmp_path / "joined"))
+        out, err = alone.communicate(timeout=120)
+    finally:
+        stop_run(alone)
+    assert alone.returncode == 0, err  # a scripted kill explains its fallbacks
+    killed = json.loads(out)
     first, commands = _takeover(joined, 400)
+    t = joined.column("t")
     rear = 0.5 * (joined.column("rl_steer_angle") + joined.column("rr_steer_angle"))
+    assert np.max(np.abs(rear[t < 2.0])) > 1e-4  # LQG steers before the kill (≈ 3e-4 rad)
+    neutral = np.flatnonzero((t > 2.0) & (np.abs(rear) < 1e-7))
+    assert len(neutral) > 20 and t[neutral[0]] < 2.3  # one command timeout + the decay
+    assert t[first] > t[neutral[0]]
     jumps = np.abs(np.diff(np.concatenate([[rear[first]], commands[:11]])))
     assert math.degrees(float(np.max(jumps))) <= 0.05, np.degrees(jumps)
     s = joined.summarize()
     assert s["rear_steer_peak_deg"] <= 0.5
-    assert s["yaw_rate_error_rms_deg_s"] < killed.summarize()["yaw_rate_error_rms_deg_s"]
+    assert s["yaw_rate_error_rms_deg_s"] < killed["yaw_rate_error_rms_deg_s"]
     assert all(e["scripted"] for e in s["wall_clock_fallbacks"]["first"])
-    log = next((tmp_path / "joined" / "runs").iterdir()) / "yaw_lqg.2.log"
-    assert "joined the lockstep at step" in log.read_text()
+    run_dir = next((tmp_path / "joined" / "runs").iterdir())
+    assert "joined the lockstep at step" in (run_dir / "yaw_lqg.2.log").read_text()
+    corner_log = (run_dir / "corner_rl.log").read_text()
+    assert "rear to neutral" in corner_log
+    assert "commands from the yaw controller again" in corner_log
+    assert joined.bag is not None and assert_bag_sane(joined.bag) > 10_000
 
 
 def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: Path) -> None:
     """A standby with no controller active before it: the rear corners hold neutral
     (nominal) and wait for commands only once the swapped-in controller sends them."""
-    # 12 s at real time: two swap-controller processes (start-up, discovery, lifecycle
-    # calls: ≈ 5 s each on a loaded machine) both find the run still going.
-    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "12", "--rtf",
+    # 10 s at real time: two swap-controller processes (start-up, discovery, lifecycle
+    # calls: ≈ 1.5 s each, ≈ 4 s on a loaded machine) both find the run still going.
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "10", "--rtf",
                         "1", "--no-bag", "--standby", "lqg", "--json", "--out", str(tmp_path))
     try:
         domain = wait_until_stepping(run)

@@ -151,9 +151,9 @@ def test_a_requested_swap_to_a_user_standby_and_back(tmp_path: Path,
     from .test_trust import start_acm_sim, stop_run, wait_until_stepping
 
     monkeypatch.chdir(ROOT)
-    # 25 s at real time: two swap-controller processes (≈ 5 s each on a loaded machine) both
-    # find the run still going.
-    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "25", "--rtf", "1",
+    # 14 s at real time: two swap-controller processes (≈ 1.5 s each, ≈ 4 s on a loaded
+    # machine) both find the run still going.
+    run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "14", "--rtf", "1",
                         "--no-bag", "--controller", "p", "--standby", PI, "--json",
                         "--out", str(tmp_path))
     try:
