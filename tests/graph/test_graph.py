@@ -67,13 +67,12 @@ def test_graph_matches_fully_coupled_reference(dry_graph_runs: list[RunResult],
 
 
 def test_ice_lane_change_through_the_graph(dry_graph_runs: list[RunResult],
-                                           tmp_path: Path) -> None:
+                                           ice: dict[str, RunResult], tmp_path: Path) -> None:
     options = run_options("lane_change", "--mu", "0.07", out=tmp_path)
-    ice = run_graph(options)
-    s, dry = ice.summarize(), dry_graph_runs[0].summarize()
+    s, dry = ice["none"].summarize(), dry_graph_runs[0].summarize()
     assert s["axles_at_friction_limit"], s["friction_use_peak"]
     assert s["yaw_rate_peak_deg_s"] < dry["yaw_rate_peak_deg_s"]
-    assert ice.digest == simulate(options.config).digest
+    assert ice["none"].digest == simulate(options.config).digest
 
 
 def udp_inodes() -> set[str]:

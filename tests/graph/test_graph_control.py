@@ -18,16 +18,6 @@ from bag_tools.analysis import bag_metrics
 from ..helpers import assert_bag_sane, run_options
 
 
-@pytest.fixture(scope="module")
-def ice(tmp_path_factory: pytest.TempPathFactory) -> dict[str, RunResult]:
-    out = tmp_path_factory.mktemp("ice")
-    runs = {}
-    for name in ("none", "p", "lqg"):
-        options = run_options("lane_change", "--mu", "0.07", "--controller", name, out=out)
-        runs[name] = run_graph(options)
-    return runs
-
-
 def test_p_and_lqg_through_the_graph_on_ice(ice: dict[str, RunResult],
                                             tmp_path: Path) -> None:
     none = ice["none"].summarize()["yaw_rate_error_rms_deg_s"]

@@ -164,17 +164,10 @@ def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> No
     argv = ["lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
             "--duration", "5"]
     expected = simulate(run_options(*argv, out=tmp_path).config).digest
-    # three runs at once: each a domain of its own, each loaded by the others
-    runs = [start_acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
-            for i in range(3)]
-    try:
-        outputs = [run.communicate(timeout=300) for run in runs]
-    finally:
-        for run in runs:
-            stop_run(run)
-    for i, (run, (out, err)) in enumerate(zip(runs, outputs, strict=True)):
-        assert run.returncode == 0, err
-        s = json.loads(out)
+    for i in range(2):  # (two at once: the kill-and-restart test)
+        proc = acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
+        assert proc.returncode == 0, proc.stderr
+        s = json.loads(proc.stdout)
         assert s["digest"] == expected, i
         assert s["events"][0]["sim_time_s"] == 4.0 and s["events"][0]["step"] == 800
         assert s["wall_clock_fallbacks"] == {"count": 0, "first": []}
@@ -279,14 +272,20 @@ def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
 
 
 def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: Path) -> None:
-    """A standby with no controller active before it: the rear corners hold neutral
-    (nominal) and wait for commands only once the swapped-in controller sends them."""
-    # 10 s at real time: two swap-controller processes (start-up, discovery, lifecycle
-    # calls: ≈ 1.5 s each, ≈ 4 s on a loaded machine) both find the run still going.
+    """A controller the run did not start is refused at once with the hint; a standby with
+    no controller active before it: the rear corners hold neutral (nominal) and wait for
+    commands only once the swapped-in controller sends them."""
+    # 10 s at real time: three swap-controller processes (start-up, discovery, lifecycle
+    # calls: ≈ 1.5 s each, ≈ 4 s on a loaded machine) all find the run still going.
     run = start_acm_sim("run", "lane_change", "--mu", "0.07", "--duration", "10", "--rtf",
                         "1", "--no-bag", "--standby", "lqg", "--json", "--out", str(tmp_path))
     try:
         domain = wait_until_stepping(run)
+        t0 = time.monotonic()
+        absent = acm_sim("swap-controller", "p", "--domain-id", str(domain), timeout=60)
+        assert time.monotonic() - t0 < 8.0  # not the 11 s of waiting for a node
+        assert absent.returncode == 2
+        assert "no standby yaw_p" in absent.stderr and "--standby p" in absent.stderr
         swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
         assert swap.returncode == 0, swap.stderr
         assert "swapped none -> yaw_lqg" in swap.stdout
@@ -298,15 +297,3 @@ def test_swap_controller_without_a_standby_fails_at_once_with_a_hint(tmp_path: P
     assert run.returncode == 0, err
     s = json.loads(out)
     assert s["wall_clock_fallbacks"]["count"] == 0 and s["rear_steer_peak_deg"] > 0.01
-
-    run = start_acm_sim("run", "straight", "--duration", "20", "--rtf", "1", "--no-bag",
-                        "--controller", "p", "--out", str(tmp_path))
-    try:
-        domain = wait_until_stepping(run)
-        t0 = time.monotonic()
-        swap = acm_sim("swap-controller", "lqg", "--domain-id", str(domain), timeout=60)
-        assert time.monotonic() - t0 < 8.0  # not the 11 s of waiting for a node
-        assert swap.returncode == 2
-        assert "no standby yaw_lqg" in swap.stderr and "--standby lqg" in swap.stderr
-    finally:
-        stop_run(run)
