@@ -25,18 +25,18 @@ from ..helpers import acm_sim, assert_bag_sane, bag_tools, run_options
 MULTIBODY = ("--plant", "multibody")
 
 
-def test_two_graph_runs_and_simulate_give_one_multibody_digest(tmp_path: Path) -> None:
+def test_a_recorded_multibody_graph_run_gives_the_in_process_digest(tmp_path: Path) -> None:
     """Ice lane change with LQG on the multibody plant (the digest covers the 12 body and the
-    8 suspension joint states): graph, graph again (no bag) and in-process, bit for bit."""
+    8 suspension joint states): graph with its bag and in-process, bit for bit (without a
+    bag: the 4WS and closed-loop multibody graph tests)."""
     options = run_options("lane_change", "--mu", "0.07", "--controller", "lqg", *MULTIBODY,
                           "--duration", "4", out=tmp_path)
     first = run_graph(options)
-    second = run_graph(dataclasses.replace(options, record=False))
     inproc = simulate(options.config)
-    assert first.plant == second.plant == inproc.plant == "multibody"
-    assert first.digest == second.digest == inproc.digest
+    assert first.plant == inproc.plant == "multibody"
+    assert first.digest == inproc.digest
     assert np.array_equal(first.series, inproc.series)
-    assert first.fallbacks == [] and second.fallbacks == []
+    assert first.fallbacks == []
     assert simulate(dataclasses.replace(options.config, plant="simple")).digest != first.digest
     # Recorded: one wheels message per step, every one through the raw codecs.
     assert first.bag is not None
