@@ -36,5 +36,9 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
     assert all(g["bit_identical_to_inprocess"] for g in [*report["graph"], report["untuned"]])
     assert math.isfinite(sweeps["linear_fit"]["ms_per_scenario"])  # (its sign: not at N=40)
     load = report["under_load"]
-    assert load["runs"] == 1 and load["tuned"]["bit_identical"] == 1
-    assert load["untuned"]["bit_identical"] == 1
+    assert load["runs"] == 1
+    for label in ("tuned", "untuned"):
+        # the in-process bits, or a wall-clock fallback that says why not (four busy loops
+        # on two cores can starve a node past its 1 s wall timeout: seen once, untuned)
+        assert load[label]["silently_different"] == 0, load[label]
+    assert load["tuned"]["bit_identical"] == 1, load["tuned"]

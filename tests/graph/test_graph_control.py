@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -175,14 +176,21 @@ def test_a_4ws_controller_started_into_the_run_steers_the_front(tmp_path: Path) 
     """--start-at 2:4ws into a run without a controller: the front corners wait for its
     corrections from the first one on (front_correction_from_step -1) and steer δf + Δδf."""
     options = run_options("lane_change", "--mu", "0.7", "--start-at", "2:4ws", "--rtf", "1",
-                          "--duration", "6", "--no-bag", out=tmp_path)
+                          "--duration", "7", "--no-bag", out=tmp_path)
     result = run_graph(options)
-    assert result.summarize()["steps"] == 1200
+    assert result.summarize()["steps"] == 1400
     assert not [e for e in result.fallbacks if e["kind"] == "correction_timeout"]
+    log = (next((tmp_path / "runs").iterdir()) / "yaw_4ws.log").read_text()
+    joined = re.search(r"joined the lockstep at step (\d+)", log)
+    assert joined is not None, log  # a cold start (≈ 1-3 s wall) within the 5 s left
     front = 0.5 * (result.column("fl_steer_angle") + result.column("fr_steer_angle"))
     t = result.column("t")
-    late = t > 4.5  # joined (cold start ≈ 1-3 s wall) and steering: the front is not δf alone
-    assert np.max(np.abs(front[late] - result.front[late])) > 1e-4
+    alone = simulate(options.config)  # (--start-at is the graph's: no controller here)
+    alone_front = 0.5 * (alone.column("fl_steer_angle") + alone.column("fr_steer_angle"))
+    # from its first correction on, the front is not the driver's δf alone (the front
+    # actuator follows δf + Δδf; the uncontrolled car's front follows δf)
+    late = t > int(joined.group(1)) * options.config.params.simulation.dt + 0.1
+    assert late.sum() > 50, log
+    assert np.max(np.abs(front[late] - alone_front[late])) > 1e-6
     early = t < 1.9  # before the start: the uncontrolled car's bits
-    alone = simulate(dataclasses.replace(options.config, duration=6.0))
     assert np.array_equal(result.series[early], alone.series[early])

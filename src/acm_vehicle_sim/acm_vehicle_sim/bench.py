@@ -274,15 +274,21 @@ def under_load(runs: int, duration: float, out: Path) -> dict[str, Any]:
                               os.getloadavg()[0]}
     with cpu_hogs():
         for label, context in (("tuned", contextlib.nullcontext), ("untuned", untuned)):
-            identical, walls, fallbacks = 0, [], 0
+            identical, silent, walls, fallbacks = 0, 0, [], 0
+            kinds: set[str] = set()
             with context():
                 for _ in range(runs):
                     result = run_graph(options)
                     clean = not result.fallbacks
                     identical += int(result.digest == expected and clean)
+                    # a run that differs must say why (a wall-clock fallback, exit 5)
+                    silent += int(result.digest != expected and clean)
                     fallbacks += len(result.fallbacks)
+                    kinds |= {f"{e['node']}:{e['kind']}" for e in result.fallbacks}
                     walls.append(result.wall_time_s)
-            report[label] = {"bit_identical": identical, "wall_clock_fallbacks": fallbacks,
+            report[label] = {"bit_identical": identical, "silently_different": silent,
+                             "wall_clock_fallbacks": fallbacks,
+                             "fallback_kinds": sorted(kinds),
                              "wall_time_s_median": statistics.median(walls)}
     report["load_average_1min_after"] = os.getloadavg()[0]
     return report
@@ -440,5 +446,7 @@ def print_report(r: dict[str, Any]) -> None:
     for label in ("tuned", "untuned"):
         u = load[label]
         print(f"  {label:>7}: bit-identical under load: {u['bit_identical']}/{load['runs']} "
-              f"(wall-clock fallbacks {u['wall_clock_fallbacks']}, median wall "
+              f"(wall-clock fallbacks {u['wall_clock_fallbacks']}"
+              f"{': ' + ', '.join(u['fallback_kinds']) if u['fallback_kinds'] else ''}; "
+              f"different without one: {u['silently_different']}; median wall "
               f"{u['wall_time_s_median']:.1f} s)")
