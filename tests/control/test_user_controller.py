@@ -28,6 +28,7 @@ from yaw_controller.user import (
     RERAISE_PERIOD,
     UserController,
     UserControllerError,
+    Watchdog,
     host,
     node_name,
 )
@@ -164,6 +165,19 @@ def test_a_step_that_never_returns_is_cut_off_within_its_budget(gains: Design) -
     # Any outer timer runs on, less the time the step took; no SIGALRM is left behind.
     now = signal.getitimer(signal.ITIMER_REAL)
     assert (now[0] > 0.0) == (outer[0] > 0.0) and now[0] <= outer[0]
+
+
+def test_a_cpu_clock_that_runs_ahead_of_the_wall_clock_is_no_overrun(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A thread's CPU clock read 1.263 ms over 0.009 ms of wall on a loaded VM: the CPU time
+    taken is at most the wall time, so a quick step is not judged over its 1 ms budget."""
+    watchdog = Watchdog(1e-3)
+    real = time.thread_time_ns
+    reads = iter([0, 5_000_000])  # the call's start, then 5 ms later by this clock alone
+    monkeypatch.setattr(time, "thread_time_ns", lambda: real() + next(reads, 5_000_000))
+    assert watchdog.call(abs, -1.0) == 1.0
+    cpu, _own, wall = watchdog.used
+    assert cpu <= wall < 1_000_000 and not watchdog.over(watchdog.used)
 
 
 def test_a_blocked_step_is_cut_off_at_the_block_limit_even_if_it_swallows_it(

@@ -193,9 +193,12 @@ def test_a_node_that_never_starts_is_named_after_a_bounded_wait(graph: Graph,
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_stopping_acm_sim_stops_every_node(sig: signal.Signals, tmp_path: Path) -> None:
+    """Also when started with the signal ignored, as a script's background job is (the
+    suite run in one once kept a run going to its end)."""
     proc = subprocess.Popen(["acm-sim", "run", "lane_change", "--duration", "60", "--rtf", "1",
                              "--out", str(tmp_path)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(sig, signal.SIG_IGN))
     deadline = time.monotonic() + 60
     nodes: list[int] = []
     while time.monotonic() < deadline and not list(tmp_path.glob("runs/*/bag")):

@@ -164,7 +164,7 @@ def test_a_scripted_swap_lands_on_its_step_with_one_digest(tmp_path: Path) -> No
     argv = ["lane_change", "--mu", "0.07", "--controller", "p", "--swap-at", "4:lqg",
             "--duration", "5"]
     expected = simulate(run_options(*argv, out=tmp_path).config).digest
-    for i in range(2):  # (two at once: the kill-and-restart test)
+    for i in range(2):
         proc = acm_sim("run", *argv, "--no-bag", "--json", "--out", str(tmp_path / str(i)))
         assert proc.returncode == 0, proc.stderr
         s = json.loads(proc.stdout)
@@ -236,20 +236,13 @@ def test_a_controller_started_into_a_running_graph_takes_over_bumplessly(
     """Killed at 2 s: the rear corners go to neutral after one command timeout; a new LQG
     started at 2.5 s joins the lockstep and takes over bumplessly (the issue's 3 s / 4 s,
     measured in the README, leave less of the manoeuvre for it when the machine is slow to
-    start a process), and steers better than nobody (the same kill without it, run at the
-    same time: two runs at once)."""
+    start a process), and steers better than nobody (the same kill without it; after, not
+    beside it: a second graph's load once delayed the new process's start past the run's
+    end)."""
     base = ["lane_change", "--mu", "0.07", "--controller", "lqg", "--kill-at", "2", "--rtf",
             "1", "--duration", "8"]
-    alone = start_acm_sim("run", *base, "--no-bag", "--json", "--out",
-                          str(tmp_path / "killed"))
-    try:
-        joined = run_graph(run_options(*base, "--start-at", "2.5:lqg",
-                                       out=tmp_path / "joined"))
-        out, err = alone.communicate(timeout=120)
-    finally:
-        stop_run(alone)
-    assert alone.returncode == 0, err  # a scripted kill explains its fallbacks
-    killed = json.loads(out)
+    joined = run_graph(run_options(*base, "--start-at", "2.5:lqg", out=tmp_path / "joined"))
+    killed = run_graph(run_options(*base, "--no-bag", out=tmp_path / "killed")).summarize()
     first, commands = _takeover(joined, 400)
     t = joined.column("t")
     rear = 0.5 * (joined.column("rl_steer_angle") + joined.column("rr_steer_angle"))

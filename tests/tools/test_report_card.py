@@ -6,9 +6,14 @@ import json
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from acm_vehicle_model.params import load
 from acm_vehicle_sim.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
+
+ROOT = Path(__file__).resolve().parents[2]
+PI = "examples.pi_yaw:PiYawRate"
 
 
 def test_report_card_values_are_the_runs_metrics(tmp_path: Path) -> None:
@@ -31,9 +36,33 @@ def test_report_card_values_are_the_runs_metrics(tmp_path: Path) -> None:
     assert "4/4 runs" in proc.stderr  # the progress line's last state
 
 
-def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path) -> None:
+def test_a_user_controller_gets_a_report_card(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--controller MODULE:CLASS` (looked up from the current directory, as for `simulate`):
+    its verdict's values are its own in-process run's metrics."""
+    monkeypatch.chdir(ROOT)
+    proc = subprocess.run(["acm-sim", "report-card", "--test", "lane_change", "--controller",
+                           f"none,{PI}", "--mu", "0.07", "--quick", "--json", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=300,
+                          check=True)
+    verdicts = json.loads(proc.stdout)["verdicts"]
+    assert [v["controller"] for v in verdicts] == ["none", PI]
+    lc = manoeuvres.get("lane_change")
+    ice = load().with_overrides(mu=0.07)
+    own = simulate(RunConfig(ice, lc, lc.duration, controller=PI,
+                             controller_path=(str(ROOT),))).summarize()
+    assert verdicts[1]["values"]["yaw_rate_error_rms_deg_s"] == own["yaw_rate_error_rms_deg_s"]
+    assert verdicts[1]["values"]["yaw_rate_error_rms_deg_s"] \
+        < verdicts[0]["values"]["yaw_rate_error_rms_deg_s"]
+    assert f"| simple | 0.07 | {PI} |" in (tmp_path / "report.md").read_text()
+
+
+def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(ROOT)
     for argv in (["--test", "slalom"], ["--mu", "0"], ["--controller", "pid"],
-                 ["--plant", "rocket"]):
+                 ["--plant", "rocket"], ["--controller", "p,examples.pi_yaw:Nope"],
+                 ["--controller", ","]):
         proc = subprocess.run(["acm-sim", "report-card", *argv, "--out", str(tmp_path)],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, (argv, proc.stderr)

@@ -217,8 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
     card = sub.add_parser("report-card", help="every standard test for every controller: "
                                               "verdicts, values, figures, report.md")
     card.add_argument("--plant", type=_choices("--plant", PLANTS), default=["simple"])
-    card.add_argument("--controller", type=_choices("--controller", ("none", *CONTROLLERS)),
-                      default=["none", *CONTROLLERS])
+    card.add_argument("--controller", type=_controllers("--controller"),
+                      default=["none", *CONTROLLERS],
+                      help="built-in names or a user class MODULE:CLASS (default: every "
+                           "built-in)")
     card.add_argument("--mu", type=_numbers("--mu", 0.0, 2.0), default=[0.7, 0.07])
     card.add_argument("--test", type=_choices("--test", None), default=None,
                       help="tests to run (default: all; names in docs/standard_tests.md)")
@@ -375,6 +377,18 @@ def _controller(flag: str, *, none: bool = False) -> Any:
     return parse
 
 
+def _controllers(flag: str) -> Any:
+    """A comma list of controllers (``_controller``'s names, ``none`` included)."""
+    one = _controller(flag, none=True)
+
+    def parse(text: str) -> list[str]:
+        names = [one(n.strip()) for n in text.split(",") if n.strip()]
+        if not names:
+            raise argparse.ArgumentTypeError(f"{flag}: no controller in {text!r}")
+        return list(dict.fromkeys(names))
+    return parse
+
+
 def check_user_controllers(config: RunConfig) -> RunConfig:
     """Each user controller of ``config`` imported and constructed once, here, so that one
     that cannot be is refused before anything starts (UserControllerError: one line, exit
@@ -486,6 +500,9 @@ def _terminate(signum: int, _frame: object) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
+    # Also when started with SIGINT ignored (a background job of a script inherits SIG_IGN,
+    # and Python then keeps it): `kill -INT` stops the graph as Ctrl-C does.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return _command(args)
     except LaunchError as exc:
@@ -529,9 +546,15 @@ def _command(args: argparse.Namespace) -> int:
     if args.command == "report-card":
         from .report_card import report_card
 
+        path = (str(Path.cwd()),)  # a user controller's module: as for `run` and `simulate`
+        for name in args.controller:
+            if user.is_user_spec(name):
+                check_user_controllers(RunConfig(load(), manoeuvres.get("lane_change"), 1.0,
+                                                 controller=name, controller_path=path))
         return report_card(args.out, plants=args.plant, mus=args.mu, tests=args.test,
                            controllers=[None if c == "none" else c for c in args.controller],
-                           graph=args.graph, quick=args.quick, as_json=args.json)
+                           graph=args.graph, quick=args.quick, as_json=args.json,
+                           controller_path=path)
     if args.command == "demo":
         return demo(args.out, as_json=args.json)
     if args.command == "evaluate":

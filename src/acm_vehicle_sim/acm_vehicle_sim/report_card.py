@@ -14,7 +14,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -389,8 +389,9 @@ class Progress:
 def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str | None],
                 mus: Sequence[float], tests: Sequence[str] | None = None, graph: bool = False,
                 quick: bool = False, as_json: bool = False,
-                runner: Runner | None = None) -> int:
-    """Every test of ``tests`` (default: all) for every plant × μ × controller."""
+                runner: Runner | None = None, controller_path: tuple[str, ...] = ()) -> int:
+    """Every test of ``tests`` (default: all) for every plant × μ × controller (user
+    controllers' modules looked up first in ``controller_path``)."""
     names = list(tests or TESTS)
     for name in names:
         if name not in TESTS:
@@ -402,7 +403,7 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     run = runner or (_graph_runner(out) if graph else simulate)
 
     def counted(config: RunConfig) -> RunResult:
-        result = run(config)
+        result = run(replace(config, controller_path=controller_path))
         progress.step(f"{manoeuvres.spec(config.manoeuvre)}, {config.plant}")
         return result
 

@@ -253,7 +253,9 @@ class Watchdog:
         """CPU, own (wall less the wait for a CPU; CPU time without schedstat) and wall time
         [ns] since the call began."""
         wall = time.perf_counter_ns() - self.wall0
-        cpu = time.thread_time_ns() - self.cpu0 - self.overhead
+        # A thread's CPU time cannot exceed its wall time: a larger reading is the clocks'
+        # artefact (seen on a loaded VM: 1.263 ms CPU within 0.009 ms wall), not the user's.
+        cpu = min(time.thread_time_ns() - self.cpu0 - self.overhead, wall)
         if self.fd is None:
             return cpu, cpu, wall
         waited_for_cpu = int(os.pread(self.fd, 64, 0).split()[1]) - self.wait0
