@@ -140,6 +140,8 @@ class Supervisor:
         answer = self._call(GetParameters, f"/{node}/get_parameters",
                             GetParameters.Request(names=[name]), timeout,
                             f"reading {name} of {node!r}")
+        if not answer.values:
+            raise SupervisorError(f"{node!r} has no parameter {name!r}")
         return [str(v) for v in answer.values[0].string_array_value]
 
     def _on_active(self, msg: String) -> None:
