@@ -27,7 +27,7 @@ import math
 import re
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -271,29 +271,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _choices(flag: str, allowed: Sequence[str] | None) -> Any:
-    """A comma list of names from ``allowed`` (None: checked by the command)."""
-    def parse(text: str) -> list[str]:
-        names = [n.strip() for n in text.split(",") if n.strip()]
-        bad = [n for n in names if allowed is not None and n not in allowed]
-        if not names or bad:
-            raise argparse.ArgumentTypeError(
-                f"{flag}: {bad[0] if bad else text!r} is not one of "
-                f"{', '.join(allowed or ())}")
-        return list(dict.fromkeys(names))
-    return parse
-
-
-def _numbers(flag: str, lo: float, hi: float) -> Any:
-    """A comma list of finite numbers in (lo, hi]."""
-    one = _number(flag, lo, hi)
-
-    def parse(text: str) -> list[float]:
-        values = [one(v) for v in text.split(",") if v.strip()]
+def _comma_list(flag: str, one: Callable[[str], Any]) -> Any:
+    """A comma list, each item parsed by ``one``, repeats dropped (in order); empty refused."""
+    def parse(text: str) -> list[Any]:
+        values = [one(v.strip()) for v in text.split(",") if v.strip()]
         if not values:
             raise argparse.ArgumentTypeError(f"{flag}: no value in {text!r}")
         return list(dict.fromkeys(values))
     return parse
+
+
+def _choices(flag: str, allowed: Sequence[str] | None) -> Any:
+    """A comma list of names from ``allowed`` (None: checked by the command)."""
+    def one(name: str) -> str:
+        if allowed is not None and name not in allowed:
+            raise argparse.ArgumentTypeError(f"{flag}: {name} is not one of "
+                                             f"{', '.join(allowed)}")
+        return name
+    return _comma_list(flag, one)
+
+
+def _numbers(flag: str, lo: float, hi: float) -> Any:
+    """A comma list of finite numbers in (lo, hi]."""
+    return _comma_list(flag, _number(flag, lo, hi))
 
 
 # Set by their own options (the design's dt and the reference follow them).
@@ -379,14 +379,13 @@ def _controller(flag: str, *, none: bool = False) -> Any:
 
 def _controllers(flag: str) -> Any:
     """A comma list of controllers (``_controller``'s names, ``none`` included)."""
-    one = _controller(flag, none=True)
+    return _comma_list(flag, _controller(flag, none=True))
 
-    def parse(text: str) -> list[str]:
-        names = [one(n.strip()) for n in text.split(",") if n.strip()]
-        if not names:
-            raise argparse.ArgumentTypeError(f"{flag}: no controller in {text!r}")
-        return list(dict.fromkeys(names))
-    return parse
+
+def user_controller_path() -> tuple[str, ...]:
+    """Where a user controller's module is looked up first: the current directory (as
+    `python -m` would), in-process and in the controller node alike."""
+    return (str(Path.cwd()),)
 
 
 def check_user_controllers(config: RunConfig) -> RunConfig:
@@ -442,14 +441,12 @@ def configure(args: argparse.Namespace) -> RunConfig:
             raise ParameterError(f"--fault {corner.label}: {exc}") from None
     _check_within_run(duration, ("--swap-at", [t for t, _ in args.swap_at]),
                       ("--fault", [f.start for _, f in faults]))
-    # A user controller's module is looked up first in the current directory (as `python
-    # -m` would), in-process and in the controller node alike.
     return check_user_controllers(RunConfig(
         params, manoeuvre, duration, gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
         controller=None if args.controller == "none" else args.controller,
         swaps=tuple(Swap(t, name) for t, name in args.swap_at), design=gains,
         faults=faults, standby=tuple(args.standby), plant=args.plant,
-        step_budget=args.step_budget, controller_path=(str(Path.cwd()),)))
+        step_budget=args.step_budget, controller_path=user_controller_path()))
 
 
 def check_plant(plant: str, params: VehicleParams) -> None:
@@ -546,7 +543,7 @@ def _command(args: argparse.Namespace) -> int:
     if args.command == "report-card":
         from .report_card import report_card
 
-        path = (str(Path.cwd()),)  # a user controller's module: as for `run` and `simulate`
+        path = user_controller_path()
         for name in args.controller:
             if user.is_user_spec(name):
                 check_user_controllers(RunConfig(load(), manoeuvres.get("lane_change"), 1.0,
