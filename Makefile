@@ -92,15 +92,8 @@ build: $(VENV_STAMP)
 	find install -name '*.nb[ic]' -delete
 	$(PY_ENV) python -m acm_vehicle_sim.warmup
 
-# Two pytest processes at once: the graph tests (real node processes, ~80 % of the time) and
-# the others. Serially the suite kept the 2 cores ~2/3 busy; the others' report follows.
 test: setup lint
-	@mkdir -p build
-	$(PY_ENV) { rc=0; python -m pytest tests -q -m "not graph" > build/pytest-not-graph.log \
-	  2>&1 || rc=$$?; echo $$rc > build/pytest-not-graph.rc; } & \
-	  graph=0; $(PY_ENV) python -m pytest tests -q -m graph || graph=$$?; wait; \
-	  echo "--- the tests not marked graph (run beside them):"; cat build/pytest-not-graph.log; \
-	  others=$$(cat build/pytest-not-graph.rc); [ $$graph -eq 0 ] && [ $$others -eq 0 ]
+	$(PY_ENV) python -m pytest tests -q
 
 demo: setup
 	$(PY_ENV) acm-sim demo
