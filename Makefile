@@ -90,7 +90,7 @@ build: $(VENV_STAMP)
 	@# numba checks a cached kernel against its own file only: a kernel whose callee changed
 	@# (e.g. corner_step, called by lockstep.run_vehicle) would load stale code. Recompile all.
 	find install -name '*.nb[ic]' -delete
-	$(PY_ENV) python -m acm_vehicle_sim.warmup
+	$(PY_ENV) python -m acm_vehicle_sim.engine.warmup
 
 test: setup lint
 	$(PY_ENV) python -m pytest tests -q
@@ -98,23 +98,12 @@ test: setup lint
 demo: setup
 	$(PY_ENV) acm-sim demo
 
-# The pure cores (no rclpy import): mypy --strict. The ROS shells (acm_vehicle_model/shell/,
-# protocol/messages.py and codecs.py, the nodes) are exercised by the graph tests.
-CORE_MODULES := $(wildcard src/acm_vehicle_model/acm_vehicle_model/*.py) \
-	$(wildcard src/acm_vehicle_model/acm_vehicle_model/standards/*.py) \
-	$(addprefix src/acm_vehicle_model/acm_vehicle_model/protocol/,__init__.py contract.py) \
-	src/acm_corner_modules/acm_corner_modules/corner_module.py \
-	$(wildcard src/driver_scenarios/driver_scenarios/manoeuvres/*.py) \
-	$(addprefix src/driver_scenarios/driver_scenarios/,path_driver.py courses.py closed_loop.py) \
-	$(addprefix src/acm_vehicle_sim/acm_vehicle_sim/,chassis_sim.py inprocess.py frequency.py \
-	calibrate.py launcher.py linear_sim.py engine.py lockstep.py commonroad_mb.py sweep.py warmup.py \
-	standard_tests.py \
-	run_options.py node_specs.py course_runs.py) \
-	$(addprefix src/yaw_controller/yaw_controller/,linearize.py gains.py \
-	design.py controllers.py schedule.py) \
-	src/yaw_controller/yaw_controller/user.py \
-	$(addprefix bag_tools/bag_tools/,storage.py qos.py write_queue.py recorder.py typestore.py \
-	scan.py salvage.py bag_reader.py topics.py analysis.py report.py cli.py completeness.py)
+# mypy --strict on every module but the ROS shell (acm_ros/, the node modules, the graph's
+# supervisor: rclpy is untyped), which the graph tests exercise. Folders, not file lists: a new
+# module is checked where it lands (docs/architecture.md).
+ROS_SHELL := src/acm_ros/% %_node.py %/node.py %/graph/supervisor.py %/setup.py
+CORE_MODULES := $(filter-out $(ROS_SHELL),$(sort $(wildcard src/*/*/*.py src/*/*/*/*.py \
+	bag_tools/bag_tools/*.py)))
 
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)

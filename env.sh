@@ -61,7 +61,7 @@ case ":$PATH:" in
 esac
 
 # Shared memory only: with the default (SUBNET) discovery range this opens no socket at all.
-# Not LOCALHOST: rmw_fastrtps then adds a UDP transport (see acm_vehicle_sim/launcher.py).
+# Not LOCALHOST: rmw_fastrtps then adds a UDP transport (see acm_vehicle_sim/graph/launcher.py).
 : "${FASTDDS_BUILTIN_TRANSPORTS:=SHM}"
 export FASTDDS_BUILTIN_TRANSPORTS
 

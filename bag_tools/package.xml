@@ -8,8 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>acm_vehicle_model</exec_depend>
+  <exec_depend>acm_ros</exec_depend>  <!-- the node only -->
   <exec_depend>driver_scenarios</exec_depend>
-  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rclpy</exec_depend>  <!-- the recorder node; bag-tools needs no ROS -->
   <exec_depend>rosidl_runtime_py</exec_depend>
   <!-- PyPI (requirements.txt); rosdep key python3-rosbags where available -->
   <exec_depend>python3-rosbags</exec_depend>

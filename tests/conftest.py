@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 import rclpy
 
-from acm_vehicle_sim.launcher import Graph, domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import Graph, domain_id, ros_environment, shm_cleaned
 
 GRAPH_TESTS = Path(__file__).parent / "graph"
 COMMANDS = {p.name for p in (Path(__file__).parents[1] / "bin").iterdir()}  # acm-sim, bag-tools
@@ -87,7 +87,7 @@ def no_fast_dds_files_left() -> Iterator[None]:
     launcher does after a run, what it created that no process uses any more, and names it
     (a run's own clean-up is checked by
     graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
-    from acm_vehicle_sim.launcher import remove_orphan_shm
+    from acm_vehicle_sim.graph.launcher import remove_orphan_shm
 
     start = time.time()
     yield

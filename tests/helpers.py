@@ -10,13 +10,14 @@ from pathlib import Path
 
 from rosbags.rosbag2 import Reader
 
-from acm_vehicle_sim import cli
-from acm_vehicle_sim.run_options import RunOptions
+from acm_vehicle_sim.cli.parser import build_parser
+from acm_vehicle_sim.cli.run import run_options as cli_run_options
+from acm_vehicle_sim.graph.options import RunOptions
 
 
 def run_options(*argv: str, out: Path) -> RunOptions:
     """The options of `acm-sim run ARGV --out OUT`."""
-    return cli.run_options(cli.build_parser().parse_args(["run", *argv, "--out", str(out)]))
+    return cli_run_options(build_parser().parse_args(["run", *argv, "--out", str(out)]))
 
 
 def acm_sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:

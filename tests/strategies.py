@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 from acm_vehicle_model import params as vp
-from acm_vehicle_model.chassis import State, WheelLoad, initial_state
 from acm_vehicle_model.corners import CORNERS, Corner
+from acm_vehicle_model.rigid_body import State, WheelLoad, initial_state
 from yaw_controller.controllers import ControllerInput
 
 Draw = Callable[[st.SearchStrategy[Any]], Any]

@@ -58,7 +58,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
-from acm_vehicle_model.shell import runtime
+from acm_ros import runtime
 
 from . import completeness
 from .qos import SubscriptionQos, make_qos, subscription_qos

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.protocol import contract
 
-# acm_vehicle_sim.node_specs.controller_node_name(...) of yaw_controller.controllers.CONTROLLERS
+# graph.node_specs.controller_node_name(...) of yaw_controller.controllers.CONTROLLERS
 CONTROLLER_NODES = ("yaw_p", "yaw_lqg", "yaw_ff", "yaw_4ws", "yaw_hinf")
 
 

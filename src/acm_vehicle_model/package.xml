@@ -3,7 +3,7 @@
 <package format="3">
   <name>acm_vehicle_model</name>
   <version>0.1.0</version>
-  <description>The pure core of the ACM simulator (vehicle model, parameters, lockstep kernels, results and metrics), the graph protocol (protocol/) and the node runtime (shell/).</description>
+  <description>The pure core of the ACM simulator (vehicle model, parameters, lockstep kernels, results and metrics), and the graph protocol as plain values (protocol/contract). It imports no ROS package.</description>
   <maintainer email="acm@example.invalid">ACM project</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,12 +12,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-mujoco-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- protocol/ and shell/ only: the core imports no ROS package -->
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>acm_vehicle_model</exec_depend>
+  <exec_depend>acm_ros</exec_depend>  <!-- the node only -->
   <exec_depend>acm_corner_modules</exec_depend>
   <exec_depend>driver_scenarios</exec_depend>
   <exec_depend>yaw_controller</exec_depend>

@@ -25,8 +25,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'chassis = acm_vehicle_sim.chassis_node:main',
-            'acm-sim = acm_vehicle_sim.cli:main',
+            'chassis = acm_vehicle_sim.chassis.node:main',
+            'acm-sim = acm_vehicle_sim.cli.main:main',
         ],
     },
 )

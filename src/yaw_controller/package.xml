@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>acm_vehicle_model</exec_depend>
+  <exec_depend>acm_ros</exec_depend>  <!-- the node only -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>

@@ -9,7 +9,7 @@ import pytest
 from acm_corner_modules.corner_module import Fault
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.corners import Corner
-from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design
 

@@ -10,7 +10,7 @@ import pytest
 
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference_model import THESIS_KR, ReferenceParams
-from acm_vehicle_sim.evaluation import linear_vs_nonlinear
+from acm_vehicle_sim.studies.evaluation import linear_vs_nonlinear
 from yaw_controller.design import design, error_system, lqg_gains, lqg_loop, lqry, p_loop
 from yaw_controller.gains import Design, LqgWeights
 from yaw_controller.linearize import linearize

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference_model import axle_cornering_stiffnesses, reference_for
 from acm_vehicle_model.results import RunResult
-from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import feedforward
 

@@ -10,7 +10,7 @@ import pytest
 
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference_model import reference_for
-from acm_vehicle_sim.inprocess import RunConfig, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange
 from yaw_controller.design import design, error_system, hinf
 from yaw_controller.gains import HinfGains, HinfWeights

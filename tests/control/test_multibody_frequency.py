@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from acm_vehicle_model import params as vp
-from acm_vehicle_sim import frequency as fq
-from acm_vehicle_sim.inprocess import RunConfig, simulate_cores
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate_cores
+from acm_vehicle_sim.studies import frequency as fq
 from driver_scenarios.manoeuvres import get
 from yaw_controller.design import design
 from yaw_controller.gains import Design

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from acm_vehicle_model.params import load
-from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import get
 from yaw_controller.controllers import ControllerInput, PController
 from yaw_controller.design import design

@@ -8,7 +8,7 @@ import pytest
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_model.reference_model import THESIS_KR
-from acm_vehicle_sim.inprocess import RunConfig, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange, StepSteer, get
 from yaw_controller.design import design
 
@@ -80,7 +80,7 @@ def test_step_steer_reference_gain() -> None:
 def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
     """Vehicle i of a sweep (other μ, speed and controller beside it, padded arrays) gives
     the digest ``simulate`` gives for its configuration alone."""
-    from acm_vehicle_sim import sweep
+    from acm_vehicle_sim.studies import sweep
 
     m = LaneChange(duration=2.0)
     scenarios = sweep.grid(20)  # all three controllers at five speeds, two μ

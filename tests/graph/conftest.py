@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from acm_vehicle_model.results import RunResult
-from acm_vehicle_sim.graph_run import run_graph
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import run_options
 

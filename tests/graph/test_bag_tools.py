@@ -22,8 +22,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.results import RunResult
-from acm_vehicle_sim.inprocess import RunConfig
-from acm_vehicle_sim.launcher import (
+from acm_vehicle_sim.engine.inprocess import RunConfig
+from acm_vehicle_sim.graph.launcher import (
     Graph,
     NodeSpec,
     Process,
@@ -33,7 +33,7 @@ from acm_vehicle_sim.launcher import (
     shm_cleaned,
     wait_for,
 )
-from acm_vehicle_sim.node_specs import node_specs
+from acm_vehicle_sim.graph.node_specs import node_specs
 from bag_tools.bag_reader import decode
 
 from ..helpers import bag_tools, run_options
@@ -218,7 +218,7 @@ def test_sweep_run_and_bag_metrics_agree_bit_for_bit(mcap_run: Recording) -> Non
     """One definition per metric: the graph run's summary, its bag and a sweep row of the
     same scenario give the same floats (no tolerance)."""
     from acm_vehicle_model.metrics import run_metrics
-    from acm_vehicle_sim import sweep
+    from acm_vehicle_sim.studies import sweep
     from driver_scenarios.manoeuvres import get
 
     proc = bag_tools("metrics", str(mcap_run.bag), "--json")

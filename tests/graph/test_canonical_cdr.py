@@ -20,8 +20,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from acm_vehicle_model.protocol import codecs, contract
-from acm_vehicle_sim.graph_run import run_graph
+from acm_ros import codecs
+from acm_vehicle_model.protocol import contract
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import run_options
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import run_options
 

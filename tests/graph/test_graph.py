@@ -14,9 +14,8 @@ import pytest
 
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_model.results import RunResult
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.launcher import (
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.launcher import (
     SHM_DIR,
     Graph,
     LaunchError,
@@ -24,7 +23,8 @@ from acm_vehicle_sim.launcher import (
     descendants,
     wait_for,
 )
-from acm_vehicle_sim.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.graph.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import assert_bag_sane, run_options
 

@@ -11,9 +11,9 @@ import pytest
 
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.series import COL
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
-from acm_vehicle_sim.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.node_specs import node_specs, recorder_spec
+from acm_vehicle_sim.graph.run import run_graph
 from bag_tools.analysis import bag_metrics
 
 from ..helpers import assert_bag_sane, run_options
@@ -53,7 +53,7 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     the run is recorded and its bag is sane."""
     import os
 
-    from acm_vehicle_sim.launcher import (
+    from acm_vehicle_sim.graph.launcher import (
         SAFE_DDS_ENV,
         Graph,
         domain_id,
@@ -61,7 +61,7 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
         ros_environment,
         wait_for,
     )
-    from acm_vehicle_sim.supervisor import Supervisor
+    from acm_vehicle_sim.graph.supervisor import Supervisor
 
     options = run_options("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",
                           out=tmp_path)

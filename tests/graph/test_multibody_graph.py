@@ -17,8 +17,8 @@ import yaml
 from acm_vehicle_model.params import DEFAULT_VEHICLE_FILE
 from acm_vehicle_model.plant import DivergenceError
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import acm_sim, assert_bag_sane, bag_tools, run_options
 

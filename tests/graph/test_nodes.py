@@ -15,7 +15,12 @@ import rclpy
 
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_sim.launcher import domain_id, resolve_executable, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import (
+    domain_id,
+    resolve_executable,
+    ros_environment,
+    shm_cleaned,
+)
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),
@@ -64,7 +69,7 @@ def test_a_node_refuses_an_unknown_scheduling_policy() -> None:
      ["corner:=rl", "speed:=25", "mu:=1", "command_timeout:=2", "front_hold_time:=1",
       "command_max_age:=0", "idle_timeout:=30"]),
     ("driver_scenarios.driver_node", "DriverNode", ["speed:=25", "exchange_rate:=200"]),
-    ("acm_vehicle_sim.chassis_node", "ChassisNode",
+    ("acm_vehicle_sim.chassis.node", "ChassisNode",
      ["duration:=2", "step_timeout:=5", "real_time_factor:=1", "gyro_noise_std:=0"]),
     ("yaw_controller.controller_node", "YawControllerNode",
      ["p_gain:=2", "kr:=8", "tau_r:=1", "handover_time:=0"]),
@@ -96,7 +101,7 @@ def test_every_float_parameter_takes_an_integer(module: str, cls: str, params: l
 
 
 def test_a_float_parameter_refuses_a_string(ros_context: None) -> None:
-    from acm_vehicle_model.shell.runtime import float_parameter
+    from acm_ros.runtime import float_parameter
 
     rclpy.init(args=["--ros-args", "-p", "speed:=fast"])
     try:

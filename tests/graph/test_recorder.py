@@ -21,7 +21,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from acm_vehicle_sim.launcher import NodeSpec, domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import NodeSpec, domain_id, ros_environment, shm_cleaned
 
 from ..helpers import acm_sim, bag_custom, bag_tools, one_error_line, small_fs
 

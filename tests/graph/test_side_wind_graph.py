@@ -7,8 +7,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import bag_tools, run_options
 

@@ -15,9 +15,9 @@ from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.standards import sine_with_dwell as swd
 from acm_vehicle_model.standards import steady_state_circular as circular
 from acm_vehicle_model.standards import step_response as iso7401
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import RunConfig, simulate
-from acm_vehicle_sim.standard_tests import hand_wheel_at
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
+from acm_vehicle_sim.graph.run import run_graph
+from acm_vehicle_sim.studies.standard_tests import hand_wheel_at
 from bag_tools.analysis import load_run, run_result
 from driver_scenarios.manoeuvres import get
 

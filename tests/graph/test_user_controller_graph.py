@@ -20,8 +20,8 @@ import rclpy
 from rclpy.lifecycle import TransitionCallbackReturn
 
 from acm_vehicle_model.params import load
-from acm_vehicle_sim.graph_run import run_graph
-from acm_vehicle_sim.inprocess import simulate
+from acm_vehicle_sim.engine.inprocess import simulate
+from acm_vehicle_sim.graph.run import run_graph
 from yaw_controller.controller_node import YawControllerNode
 from yaw_controller.design import design
 from yaw_controller.user import node_name

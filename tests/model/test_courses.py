@@ -11,9 +11,9 @@ import pytest
 
 from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.params import ParameterError, load
-from acm_vehicle_sim import cli
-from acm_vehicle_sim.course_runs import find_max_speed, run_at
-from acm_vehicle_sim.inprocess import RunConfig
+from acm_vehicle_sim.cli.main import main
+from acm_vehicle_sim.engine.inprocess import RunConfig
+from acm_vehicle_sim.studies.course_runs import find_max_speed, run_at
 from driver_scenarios import manoeuvres
 from driver_scenarios.closed_loop import footprint
 from driver_scenarios.courses import (
@@ -100,7 +100,7 @@ def _closed(tmp_path: Path, course: str) -> manoeuvres.Manoeuvre:
 
 
 def test_driver_follows_a_straight_line_and_a_circle(tmp_path: Path) -> None:
-    from acm_vehicle_sim.inprocess import simulate
+    from acm_vehicle_sim.engine.inprocess import simulate
 
     line = "centre_line: [[-10, 0.5], [300, 0.5]]\n"  # 0.5 m to the left of the start
     r = simulate(RunConfig(_params(), _closed(tmp_path, line), 6.0))
@@ -166,7 +166,7 @@ def test_cli_bad_input_one_line_exit_2(argv: list[str], named: str, tmp_path: Pa
     bad.write_text("gates: [{x: 0, length: 10, y: 0, width: 2}, "
                    "{x: 5, length: 10, y: 3, width: 2}]\n")
     argv = [str(bad) if a == "BAD" else a for a in argv]
-    assert cli.main(["simulate", "iso3888_1", *argv]) == 2
+    assert main(["simulate", "iso3888_1", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0] and "Traceback" not in err[0]
 
@@ -202,7 +202,7 @@ def test_course_and_driver_files_are_read_like_the_vehicle_file(
 def test_find_max_speed_scans_past_a_hit_at_walking_pace(monkeypatch: pytest.MonkeyPatch) -> None:
     """A car that clips a cone at 10 km/h, runs clean from 12 to 51.2 km/h and hits above:
     the scan brackets 50..60 after the first clean speed and the bisection ends at 51.2."""
-    from acm_vehicle_sim import course_runs
+    from acm_vehicle_sim.studies import course_runs
 
     def fake(config: object, v: float, run: object = None) -> course_runs.CourseMetrics:
         hit = int(v < 12.0 or v > 51.2)

@@ -10,7 +10,7 @@ import pytest
 
 from acm_vehicle_model import aero, metrics
 from acm_vehicle_model import params as vp
-from acm_vehicle_sim.inprocess import RunConfig, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
 
 PARAMS = vp.load()

@@ -9,8 +9,8 @@ import pytest
 
 from acm_corner_modules.corner_module import CornerModule, Fault, FaultKind
 from acm_vehicle_model import params as vp
-from acm_vehicle_model.chassis import initial_state, to_wire
 from acm_vehicle_model.corners import Corner
+from acm_vehicle_model.rigid_body import initial_state, to_wire
 
 PARAMS = vp.load()
 STATE = initial_state(PARAMS)

@@ -16,8 +16,8 @@ from acm_corner_modules.corner_module import CornerModule
 from acm_vehicle_model import params as vp
 from acm_vehicle_model import tire
 from acm_vehicle_model.actuator import ActuatorStep
-from acm_vehicle_model.chassis import ChassisModel, State, WheelLoad, to_wire
 from acm_vehicle_model.corners import Corner
+from acm_vehicle_model.rigid_body import ChassisModel, State, WheelLoad, to_wire
 from driver_scenarios import manoeuvres
 from driver_scenarios.closed_loop import is_closed_loop  # no δf(t): steers from the state
 

@@ -9,10 +9,10 @@ import pytest
 from acm_vehicle_model import params as vp
 from acm_vehicle_model import tire
 from acm_vehicle_model.actuator import ActuatorStep
-from acm_vehicle_model.chassis import ChassisModel, WheelLoad, initial_state, to_wire
 from acm_vehicle_model.corners import CORNERS, Corner, corner_forces, corner_geometry
 from acm_vehicle_model.geometry import euler_to_quaternion, quaternion_to_euler
 from acm_vehicle_model.params import Actuator
+from acm_vehicle_model.rigid_body import ChassisModel, WheelLoad, initial_state, to_wire
 
 PARAMS = vp.load()
 

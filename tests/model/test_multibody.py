@@ -17,7 +17,7 @@ from acm_vehicle_model.corners import Corner, corner_geometry, corner_params, wh
 from acm_vehicle_model.metrics import load_transfer_peak, roll_peak_deg
 from acm_vehicle_model.plant import DivergenceError
 from acm_vehicle_model.series import series_digest
-from acm_vehicle_sim.inprocess import RunConfig, Swap, simulate, simulate_cores
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate, simulate_cores
 from driver_scenarios.manoeuvres import get
 
 PARAMS = vp.load()

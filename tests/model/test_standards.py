@@ -16,7 +16,7 @@ from acm_vehicle_model.standards import sine_with_dwell as swd
 from acm_vehicle_model.standards import steady_state_circular as circular
 from acm_vehicle_model.standards import step_response as iso7401
 from acm_vehicle_model.standards.signals import first_crossing, lateral_acceleration
-from acm_vehicle_sim import standard_tests as st
+from acm_vehicle_sim.studies import standard_tests as st
 from driver_scenarios import manoeuvres
 from driver_scenarios.manoeuvres import Chirp, SineWithDwell, SlowlyIncreasingSteer
 

@@ -23,9 +23,10 @@ from rosidl_parser.definition import AbstractSequence, AbstractString, Array, Ba
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
+from acm_ros import codecs, messages
 from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from acm_vehicle_model.geometry import steer_angle_on_wire
-from acm_vehicle_model.protocol import codecs, contract, messages
+from acm_vehicle_model.protocol import contract
 
 DT = 5_000_000
 

@@ -1,6 +1,7 @@
-"""The layers of docs/architecture.md, checked on the source tree: imports (module level and
-inside functions, ``importlib`` calls included) point only downward, no module or package
-cycle, and the pure core imports with rclpy and the ROS message packages unavailable."""
+"""The layers of docs/architecture.md, checked on the source tree: each folder imports only the
+folders its rule names (module level and inside functions, ``importlib`` calls included), only
+the ROS shell imports ROS, no module or package cycle, and the pure core imports with rclpy and
+the ROS message packages unavailable."""
 
 from __future__ import annotations
 
@@ -14,17 +15,39 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {
     "acm_vehicle_model": ROOT / "src/acm_vehicle_model",
+    "acm_ros": ROOT / "src/acm_ros",
     "acm_corner_modules": ROOT / "src/acm_corner_modules",
     "yaw_controller": ROOT / "src/yaw_controller",
     "driver_scenarios": ROOT / "src/driver_scenarios",
     "acm_vehicle_sim": ROOT / "src/acm_vehicle_sim",
     "bag_tools": ROOT / "bag_tools",
 }
-# Bottom to top; a module may import from its own layer and the ones below.
-LAYERS = ("core", "protocol", "bags", "shell", "tools")
-# acm_vehicle_sim is the tools package but for these pure modules (the engine and its users).
-SIM_CORE = {"chassis_sim", "engine", "lockstep", "inprocess", "sweep", "linear_sim",
-            "commonroad_mb", "calibrate"}
+MODEL = ("acm_vehicle_model", "acm_vehicle_model.protocol", "acm_vehicle_model.standards")
+DRIVER = ("driver_scenarios", "driver_scenarios.manoeuvres")
+ROLES = ("acm_corner_modules", "yaw_controller", *DRIVER)
+# Each folder (a package directory) and the folders it may import besides itself, bottom to
+# top: the table of docs/architecture.md. A new folder gets its line here.
+FOLDERS: dict[str, tuple[str, ...]] = {
+    "acm_vehicle_model": (),
+    "acm_vehicle_model.protocol": ("acm_vehicle_model",),
+    "acm_vehicle_model.standards": ("acm_vehicle_model",),
+    "acm_corner_modules": MODEL,
+    "yaw_controller": MODEL,
+    "driver_scenarios": (*MODEL, "driver_scenarios.manoeuvres"),
+    "driver_scenarios.manoeuvres": (*MODEL, "driver_scenarios"),
+    "bag_tools": (*MODEL, *DRIVER),
+    "acm_ros": MODEL,
+    "acm_vehicle_sim.chassis": (*MODEL, *DRIVER),  # the scenario names the side wind
+    "acm_vehicle_sim.engine": (*MODEL, *ROLES, "acm_vehicle_sim.chassis"),
+    "acm_vehicle_sim.graph": (*MODEL, *ROLES, "acm_ros", "bag_tools", "acm_vehicle_sim.engine"),
+    "acm_vehicle_sim.studies": (*MODEL, *ROLES, "bag_tools", "acm_vehicle_sim.engine",
+                                "acm_vehicle_sim.graph"),
+    "acm_vehicle_sim.cli": (*MODEL, *ROLES, "acm_vehicle_sim.engine", "acm_vehicle_sim.graph",
+                            "acm_vehicle_sim.studies"),
+}
+# The ROS shell: these folders, and a node module anywhere (``node.py``, ``*_node.py``), which
+# may also import acm_ros (and what its folder may).
+ROS_FOLDERS = ("acm_ros", "acm_vehicle_sim.graph")
 ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "builtin_interfaces",
                 "std_msgs", "sensor_msgs", "geometry_msgs", "nav_msgs", "rosgraph_msgs",
                 "lifecycle_msgs", "diagnostic_msgs", "rcl_interfaces"}
@@ -43,18 +66,27 @@ def modules() -> dict[str, Path]:
 MODULES = modules()
 
 
-def layer(module: str) -> str:
-    package, _, rest = module.partition(".")
+def folder(module: str) -> str:
+    """The package directory a module is in (a package's ``__init__`` is in its own)."""
+    path = MODULES[module]
+    return module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+
+
+def is_node(module: str) -> bool:
     leaf = module.rsplit(".", 1)[-1]
-    if module.startswith("acm_vehicle_model.protocol"):
-        return "protocol"
-    if module.startswith("acm_vehicle_model.shell") or leaf.endswith("_node"):
-        return "shell"
-    if package == "bag_tools":
-        return "tools" if leaf == "cli" else "bags"
-    if package == "acm_vehicle_sim" and rest and rest.split(".")[0] not in SIM_CORE:
-        return "tools"
-    return "core"
+    return leaf == "node" or leaf.endswith("_node")
+
+
+def may_import(module: str) -> set[str]:
+    own = folder(module)
+    allowed = {own, *FOLDERS[own]}
+    if is_node(module):
+        allowed.add("acm_ros")
+    return allowed
+
+
+def may_import_ros(module: str) -> bool:
+    return folder(module) in ROS_FOLDERS or is_node(module)
 
 
 def imported(module: str, path: Path) -> Iterator[tuple[str, int]]:
@@ -159,23 +191,30 @@ def test_no_package_cycle() -> None:
     assert cycles(graph) == []
 
 
-def test_imports_point_only_downward() -> None:
-    upward = [f"{MODULES[m].relative_to(ROOT)}:{line}: {layer(m)} {m} imports {layer(t)} {t}"
-              for m, targets in edges().items() for t, line in targets.items()
-              if LAYERS.index(layer(t)) > LAYERS.index(layer(m))]
-    assert upward == []
+def test_every_folder_has_its_rule() -> None:
+    assert {folder(m) for m in MODULES} - {"acm_vehicle_sim"} == set(FOLDERS)
+    assert [m for m in MODULES if folder(m) == "acm_vehicle_sim" and m != "acm_vehicle_sim"] == []
 
 
-def test_the_core_names_no_ros_package() -> None:
+def test_each_folder_imports_only_what_its_rule_names() -> None:
+    outside = [f"{MODULES[m].relative_to(ROOT)}:{line}: {m} imports {t} ({folder(t)})"
+               for m, targets in edges().items() if m != "acm_vehicle_sim"
+               for t, line in targets.items() if folder(t) not in may_import(m)]
+    assert outside == []
+
+
+def test_only_the_ros_shell_names_a_ros_package() -> None:
     found = [f"{MODULES[m].relative_to(ROOT)}:{line}: {name}"
-             for m in MODULES if layer(m) in ("core", "bags") or m.endswith("contract")
+             for m in MODULES if not may_import_ros(m)
              for name, line in imported(m, MODULES[m]) if name.split(".")[0] in ROS_PACKAGES]
     assert found == []
 
 
 def test_the_pure_core_imports_without_rclpy() -> None:
-    pure = sorted(m for m in MODULES if layer(m) == "core")
-    assert {"acm_vehicle_sim.lockstep", "acm_vehicle_model.plant"} <= set(pure)
+    pure = sorted(m for m in MODULES if not may_import_ros(m) and not m.startswith(
+        ("acm_vehicle_sim.studies", "acm_vehicle_sim.cli")))
+    assert {"acm_vehicle_sim.engine.lockstep", "acm_vehicle_model.plant",
+            "bag_tools.analysis"} <= set(pure)
     blocked = "; ".join(f"sys.modules[{p!r}] = None" for p in sorted(ROS_PACKAGES))
     code = (f"import importlib, sys; {blocked}\n"
             f"for m in {pure!r}: importlib.import_module(m)\n"

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from acm_vehicle_model.params import ParameterError, load
-from acm_vehicle_sim.run_options import check_run_length
+from acm_vehicle_sim.graph.options import check_run_length
 
 from ..helpers import acm_sim
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from acm_vehicle_model.params import load
-from acm_vehicle_sim.inprocess import RunConfig, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,8 +14,9 @@ from typing import Any
 import pytest
 
 from acm_vehicle_model.params import ParameterError, load
-from acm_vehicle_sim import cli, sweep, sweep_run
-from acm_vehicle_sim.sweep import Axes, Scenario
+from acm_vehicle_sim.cli.main import main
+from acm_vehicle_sim.studies import sweep, sweep_run
+from acm_vehicle_sim.studies.sweep import Axes, Scenario
 
 GRID = ["--mu", "0.07,0.7", "--speed-kmh", "60,90", "--controller", "none,lqg",
         "--vary", "body.mass=1350,1600"]
@@ -23,7 +24,7 @@ GRID = ["--mu", "0.07,0.7", "--speed-kmh", "60,90", "--controller", "none,lqg",
 
 def run_cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
     try:
-        code = cli.main(argv)
+        code = main(argv)
     except SystemExit as exc:  # argparse's refusals
         code = int(exc.code or 0)
     out, err = capsys.readouterr()

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from acm_vehicle_sim import cli
-from acm_vehicle_sim.dask_cluster import LocalCluster, free_port, local_cluster
+from acm_vehicle_sim.cli.main import main
+from acm_vehicle_sim.studies.dask_cluster import LocalCluster, free_port, local_cluster
 
 # Multibody rows (~0.15 s each, through the nodes' cores) make tasks long enough to kill a
 # worker while others are still queued; simple rows and a standard test ride along.
@@ -36,7 +36,7 @@ def _same(a: Path, b: Path, name: str) -> bool:
 def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
         cluster: LocalCluster, tmp_path: Path) -> None:
     embedded, distributed = tmp_path / "embedded", tmp_path / "dask"
-    assert cli.main(["sweep", *GRID, "--out", str(embedded)]) == 0
+    assert main(["sweep", *GRID, "--out", str(embedded)]) == 0
     sweep = subprocess.Popen(["acm-sim", "sweep", *GRID, "--out", str(distributed),
                               "--scheduler", cluster.address],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -291,7 +291,7 @@ class CornerModule:
 def warm_up(params: VehicleParams, plant: str = "simple") -> None:
     """Step a throwaway module (every fault kind) so that its kernels are compiled/loaded;
     on the multibody ``plant`` through ``step_wheel``."""
-    from acm_vehicle_model.chassis import initial_state, to_wire
+    from acm_vehicle_model.rigid_body import initial_state, to_wire
 
     corrected_command(0.01, 0.001)  # the front corners' driver + correction (corner_node)
     state = to_wire(0, initial_state(params))

@@ -28,12 +28,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, MultiDOFJointState
 
+from acm_ros import codecs, guard, messages, runtime
 from acm_vehicle_model.actuator import corrected_command
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
 from acm_vehicle_model.plant import PLANTS
-from acm_vehicle_model.protocol import codecs, contract, messages
-from acm_vehicle_model.shell import guard, runtime
+from acm_vehicle_model.protocol import contract
 
 from .corner_module import CornerModule, CornerStatus, Fault, warm_up
 

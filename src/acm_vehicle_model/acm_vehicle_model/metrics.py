@@ -12,9 +12,9 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .chassis import to_wire
 from .corners import CORNERS, Corner, axle_angle, corner_forces, corner_geometry, corner_params
 from .params import VehicleParams
+from .rigid_body import to_wire
 from .series import COL
 from .tire import cornering_stiffness
 

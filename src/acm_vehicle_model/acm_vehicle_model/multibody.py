@@ -29,13 +29,13 @@ import numpy as np
 import numpy.typing as npt
 
 from .aero import W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswind_params
-from .chassis import N_STATES, corner_inputs
 from .corners import CORNERS, corner_geometry
 from .exchange import ChassisState, WheelState
 from .geometry import Vec3, euler_to_matrix
 from .jit import kernel
 from .params import Multibody, ParameterError, VehicleParams, check_multibody
 from .plant import DivergenceError
+from .rigid_body import N_STATES, corner_inputs
 
 Array = npt.NDArray[np.float64]
 

@@ -3,7 +3,7 @@
 What the lockstep step needs of a plant (``Plant``): out, the state each corner answers for
 (``corner_inputs``); in, the four corners' loads of step k, held over the exchange step
 (zero-order hold); then one exchange step of integration. ``RigidBodyPlant`` is the thesis's
-chapter-5 body on compiled kernels; the compiled engine (``acm_vehicle_sim.engine``) calls the
+chapter-5 body on compiled kernels; the compiled engine (``acm_vehicle_sim.engine.batch``) calls the
 very kernels it calls (``corner_inputs``, ``rk4_into``), so both paths integrate the same bits.
 ``multibody.MultibodyPlant`` is the car in MuJoCo; its corners get a ``WheelState`` each
 (``wheel_states``) instead of computing their contact from the body's state.
@@ -17,11 +17,11 @@ import numpy as np
 import numpy.typing as npt
 
 from .aero import Crosswind
-from .chassis import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
-from .chassis import specific_force as _specific_force
 from .exchange import ChassisState, WheelState
 from .geometry import Vec3
 from .params import VehicleParams
+from .rigid_body import N_STATES, chassis_params, corner_inputs, initial_state, rk4_into
+from .rigid_body import specific_force as _specific_force
 
 Array = npt.NDArray[np.float64]
 

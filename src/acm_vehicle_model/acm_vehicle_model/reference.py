@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .chassis import N_STATES, ChassisModel, WheelLoad, initial_state, to_wire
 from .corners import CORNERS, corner_forces
 from .params import VehicleParams
+from .rigid_body import N_STATES, ChassisModel, WheelLoad, initial_state, to_wire
 
 SteerInput = Callable[[float], float]
 

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .chassis import N_STATES, STATE_NAMES
 from .corners import CORNERS
 from .jit import kernel
+from .rigid_body import N_STATES, STATE_NAMES
 
 CORNER_FIELDS = ("steer_angle", "normal_force", "lateral_force")
 COLUMNS: tuple[str, ...] = (

@@ -16,9 +16,9 @@ from typing import ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from acm_vehicle_model.chassis import corner_inputs
 from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.params import VehicleParams, check_dimensions
+from acm_vehicle_model.rigid_body import corner_inputs
 
 from .courses import Course, Footprint, built_in, load_course
 from .path_driver import PathDriver, load_driver

@@ -16,9 +16,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from acm_ros import codecs, guard, runtime
 from acm_vehicle_model.exchange import ChassisState, SteerCommand
-from acm_vehicle_model.protocol import codecs, contract
-from acm_vehicle_model.shell import guard, runtime
+from acm_vehicle_model.protocol import contract
 
 from . import manoeuvres
 from .closed_loop import ClosedLoop

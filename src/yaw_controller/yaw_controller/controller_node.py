@@ -39,12 +39,12 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
+from acm_ros import codecs, guard, runtime
 from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.exchange import SteerCommand
 from acm_vehicle_model.params import ParameterError
-from acm_vehicle_model.protocol import codecs, contract
+from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.reference_model import ReferenceParams, reference_for
-from acm_vehicle_model.shell import guard, runtime
 
 from . import user
 from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up

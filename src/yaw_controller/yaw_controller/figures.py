@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from acm_vehicle_model.reference_model import ReferenceParams
 
@@ -28,14 +29,17 @@ P_GAINS = (0.7, 0.9, 1.1, 1.3)
 
 
 def _mag(sys: control.LTI, omega: np.ndarray = OMEGA) -> np.ndarray:
-    return np.abs(control.frequency_response(sys, omega).complex).ravel()
+    mag: np.ndarray = np.abs(control.frequency_response(sys, omega).complex).ravel()
+    return mag
 
 
 def _phase(sys: control.LTI, omega: np.ndarray = OMEGA) -> np.ndarray:
-    return np.degrees(np.unwrap(np.angle(control.frequency_response(sys, omega).complex).ravel()))
+    response = control.frequency_response(sys, omega).complex
+    phase: np.ndarray = np.degrees(np.unwrap(np.angle(response).ravel()))
+    return phase
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

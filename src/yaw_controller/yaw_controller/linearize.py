@@ -20,7 +20,6 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from acm_vehicle_model.chassis import N_STATES, STATE_NAMES, ChassisModel, initial_state
 from acm_vehicle_model.corners import (
     CORNERS,
     P_CAMBER,
@@ -33,6 +32,7 @@ from acm_vehicle_model.corners import (
 )
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference import vehicle_derivative
+from acm_vehicle_model.rigid_body import N_STATES, STATE_NAMES, ChassisModel, initial_state
 from acm_vehicle_model.tire import mf_lateral_force_cambered
 
 Array = NDArray[np.float64]

@@ -1,6 +1,6 @@
 """The graph's interface, defined once: topic names, message types, frames and QoS.
 
-Plain values only (no rclpy import); ``acm_vehicle_model.shell.runtime`` turns them into
+Plain values only (no rclpy import); ``acm_ros.runtime`` turns them into
 rclpy objects.
 """
 

@@ -4,7 +4,7 @@ ISO 4138's constant-speed method): a hand-wheel ramp at constant speed.
 Source: FMVSS No. 126 S7.6 (49 CFR 571.126): at 80 ± 2 km/h the steering wheel angle is
 increased at 13.5 °/s until the lateral acceleration reaches about 0.5 g; the test gives
 "A", the hand-wheel angle at 0.3 g (linear regression in the standard; here linear
-interpolation, ``acm_vehicle_sim.standard_tests``).
+interpolation, ``acm_vehicle_sim.studies.standard_tests``).
 
     δ_hw(t) = direction · rate · (t − start)   for start < t, at most ``max_angle``
     δf(t)   = δ_hw(t) / ratio                  (road wheel; ratio = params.steering.ratio)

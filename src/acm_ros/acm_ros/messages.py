@@ -1,0 +1,158 @@
+"""The core's wire values (``acm_vehicle_model.exchange``) <-> standard ROS messages, copied field
+by field (float64 to float64): graph and in-process runs compute the same bits.
+
+The general path: the raw codecs (``codecs``) write the same bytes without building messages,
+and come here for a message that does not fit their template.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Transform, Twist, Wrench
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState, MultiDOFJointState
+
+from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand, WheelState
+from acm_vehicle_model.geometry import Vec3, steer_angle, steer_quaternion
+from acm_vehicle_model.protocol import contract
+
+NS_PER_S = 1_000_000_000
+
+
+def split_ns(ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of a stamp [ns]."""
+    return ns // NS_PER_S, ns % NS_PER_S
+
+
+def join_ns(sec: float | int, nanosec: float | int) -> int:
+    """The stamp [ns] from (sec, nanosec), of a Time or of a codec's slots (inverse of
+    ``split_ns``)."""
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
+def stamp(ns: int) -> Time:
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(t: Time) -> int:
+    return join_ns(t.sec, t.nanosec)
+
+
+def step_of(t: Time, dt_ns: int) -> int:
+    return round(stamp_ns(t) / dt_ns)
+
+
+# --- chassis state <-> nav_msgs/Odometry ------------------------------------------------------
+
+def fill_odometry(msg: Odometry, state: ChassisState, ns: int) -> Odometry:
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = contract.ODOM_FRAME
+    msg.child_frame_id = contract.BASE_FRAME
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z = state.position
+    q.x, q.y, q.z, q.w = state.orientation
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    lin.x, lin.y, lin.z = state.linear_velocity
+    ang.x, ang.y, ang.z = state.angular_velocity
+    return msg
+
+
+def chassis_state(msg: Odometry, dt_ns: int) -> ChassisState:
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    return ChassisState(
+        step=step_of(msg.header.stamp, dt_ns),
+        position=(p.x, p.y, p.z),
+        orientation=(q.x, q.y, q.z, q.w),
+        linear_velocity=(lin.x, lin.y, lin.z),
+        angular_velocity=(ang.x, ang.y, ang.z),
+    )
+
+
+# --- steering commands <-> sensor_msgs/JointState ---------------------------------------------
+
+def command_msg(joint: str, command: SteerCommand, dt_ns: int) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(command.step * dt_ns)
+    msg.name = [joint]
+    msg.position = [command.angle]
+    return msg
+
+
+def steer_command(msg: JointState, dt_ns: int) -> SteerCommand:
+    """The command in a JointState; NaN if it carries no position (rejected downstream)."""
+    angle = float(msg.position[0]) if len(msg.position) > 0 else math.nan
+    return SteerCommand(step_of(msg.header.stamp, dt_ns), angle)
+
+
+# --- corner report <-> sensor_msgs/MultiDOFJointState -----------------------------------------
+
+def corner_msg(corner: str, report: CornerReport, dt_ns: int,
+               contact: Vec3 = (0.0, 0.0, 0.0)) -> MultiDOFJointState:
+    """The corner's steering joint (contact point, δ about z, δ̇) with its tire wrench."""
+    msg = MultiDOFJointState()
+    msg.header.stamp = stamp(report.step * dt_ns)
+    msg.header.frame_id = contract.BASE_FRAME
+    msg.joint_names = [contract.steer_joint(corner)]
+    transform = Transform()
+    transform.translation.x, transform.translation.y, transform.translation.z = contact
+    q = transform.rotation
+    q.x, q.y, q.z, q.w = steer_quaternion(report.steer_angle)
+    twist = Twist()
+    twist.angular.z = report.steer_rate
+    wrench = Wrench()
+    wrench.force.y = report.lateral_force
+    wrench.force.z = report.normal_force
+    msg.transforms, msg.twist, msg.wrench = [transform], [twist], [wrench]
+    return msg
+
+
+def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
+    q, twist, force = msg.transforms[0].rotation, msg.twist[0], msg.wrench[0].force
+    return CornerReport(step_of(msg.header.stamp, dt_ns), steer_angle((q.x, q.y, q.z, q.w)),
+                        twist.angular.z, force.z, force.y)
+
+
+# --- the multibody plant's wheel states <-> sensor_msgs/MultiDOFJointState ----------------------
+
+def wheels_msg(wheels: Sequence[WheelState], ns: int) -> MultiDOFJointState:
+    """The four wheels' contact states (``contract.WHEELS``: one entry per corner, in corner
+    order), every value copied as it is; γ in ``twist[i].angular.x``."""
+    from acm_vehicle_model.corners import CORNERS  # corners -> numba: only when asked
+
+    msg = MultiDOFJointState()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = contract.ODOM_FRAME
+    msg.joint_names = [contract.wheel_joint(c.label) for c in CORNERS]
+    transforms, twists, wrenches = [], [], []
+    for wheel in wheels:
+        transform = Transform()
+        p = transform.translation
+        p.x, p.y, p.z = wheel.contact_point
+        twist = Twist()
+        twist.linear.x, twist.linear.y = wheel.contact_velocity
+        twist.angular.x = wheel.inclination
+        wrench = Wrench()
+        wrench.force.z = wheel.vertical_load
+        transforms.append(transform)
+        twists.append(twist)
+        wrenches.append(wrench)
+    msg.transforms, msg.twist, msg.wrench = transforms, twists, wrenches
+    return msg
+
+
+def wheel_state(msg: MultiDOFJointState, dt_ns: int, index: int) -> WheelState:
+    """Entry ``index`` (the corner's, ``int(corner)``) of a WHEELS message."""
+    p, twist = msg.transforms[index].translation, msg.twist[index]
+    return WheelState(step_of(msg.header.stamp, dt_ns), (p.x, p.y, p.z),
+                      (twist.linear.x, twist.linear.y), msg.wrench[index].force.z,
+                      twist.angular.x)
+
+
+def wheel_states(msg: MultiDOFJointState, dt_ns: int) -> tuple[WheelState, ...]:
+    """Every entry of a WHEELS message, in its order."""
+    return tuple(wheel_state(msg, dt_ns, i) for i in range(len(msg.transforms)))

@@ -1,0 +1,110 @@
+"""The lockstep exchange of one vehicle, compiled: every exchange step k in the graph's order
+(docs/architecture.md, "One exchange step"), with the kernels the nodes call.
+
+Step k: the plant gives the corners its state (``corner_inputs``, as the chassis node
+publishes it); each corner answers (``corner_step``, as each corner node), its angle read as
+it comes off the wire (``steer_angle_on_wire``); each controller hands over where scheduled
+(``take_over``) and steps (``control_step``, as each controller node) on the gyro
+(``gyro_reading``, as the chassis node) and the rear axle's angle (``axle_angle``); the
+commands of step k are accepted for step k+1 (``saturate_command``, as ``CornerModule``);
+the plant integrates with the loads held (``rk4_into``, as ``RigidBodyPlant``).
+
+The phases are calls in one loop rather than a per-step function: a call taking the ~20
+state arrays costs their reference counting every step (+20 % on the engine, measured).
+
+What the graph has and this loop leaves out: the watchdogs. In-process every command arrives
+on time, so the command in force is always the one of the previous step (a rear corner that
+never got one holds 0 rad, which is also the watchdog's neutral).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from acm_corner_modules.corner_module import corner_step
+from acm_vehicle_model.actuator import corrected_command, saturate_command
+from acm_vehicle_model.corners import axle_angle
+from acm_vehicle_model.geometry import steer_angle_on_wire
+from acm_vehicle_model.jit import kernel
+from acm_vehicle_model.rigid_body import N_STATES, corner_inputs, rk4_into
+from acm_vehicle_model.series import record_row
+from acm_vehicle_sim.chassis.core import gyro_reading
+from yaw_controller.controllers import N_MEMORY, control_step, take_over
+
+Array = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf.
+N_CONTROL = 6
+
+
+@kernel
+def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
+                yaw_noise: Array, fault_kind: IntArray, fault_value: Array,
+                fault_step: IntArray, law: IntArray, n_estimate: IntArray, p_gain: Array,
+                ad: Array, bd: Array, lq: Array, beta_row: Array, ffc: Array, ref: Array,
+                handovers: IntArray, dt_ns: int, substeps: int, series: Array,
+                control: Array) -> None:
+    """One vehicle's run (the inputs of ``engine.Vehicle``): ``series`` (steps + 1,
+    N_COLUMNS) and ``control`` (steps + 1, N_CONTROL; NaN where no controller acts)."""
+    steps = front.shape[0] - 1
+    dt = dt_ns * 1e-9
+    x = x0.copy()
+    angles = np.zeros(4)
+    commands = np.zeros(4)
+    stuck = np.full(4, math.nan)
+    loads = np.zeros((4, 3))
+    forces = np.empty((5, 3))
+    scratch = np.empty((5, N_STATES))
+    n_ctrl = law.shape[0]
+    z = np.zeros((n_ctrl, ad.shape[1]))
+    mem = np.zeros((n_ctrl, N_MEMORY))
+    last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
+    last_correction = np.full(n_ctrl, math.nan)  # and its front correction
+    active = -1
+    h = 0
+    for k in range(steps + 1):
+        # Corners: actuator over [t_{k-1}, t_k] with the command in force, then the forces.
+        position, orientation, velocity, omega = corner_inputs(x)
+        for i in range(4):
+            angles[i], stuck[i], fn, fy = corner_step(
+                k, k > 0, angles[i], stuck[i], commands[i], fault_kind[i], fault_value[i],
+                fault_step[i], actuators[i, 0], actuators[i, 1], actuators[i, 2], corners[i],
+                position, orientation, velocity, omega)
+            loads[i, 0], loads[i, 1], loads[i, 2] = steer_angle_on_wire(angles[i]), fn, fy
+        record_row(series[k], (k * dt_ns) * 1e-9, x, loads)
+        # Controllers: hand over where scheduled, then every one steps (hot standby).
+        while h < handovers.shape[0] and handovers[h, 0] == k:
+            new, previous = handovers[h, 1], handovers[h, 2]
+            take_over(mem[new], last[previous] if previous >= 0 else math.nan,
+                      last_correction[previous] if previous >= 0 else math.nan)
+            active = new
+            h += 1
+        rear_angle = axle_angle(loads[2, 0], loads[3, 0])
+        gyro = gyro_reading(x[11], yaw_noise[k])
+        for c in range(n_ctrl):
+            m = n_estimate[c]
+            command, correction, desired, error, beta = control_step(
+                law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
+                ffc[c], z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3],
+                ref[c, 4], gyro, front[k], rear_angle)
+            last[c] = command
+            last_correction[c] = correction
+            if c == active:
+                control[k, 0] = c
+                control[k, 1], control[k, 2], control[k, 3] = command, desired, error
+                control[k, 4], control[k, 5] = beta, correction
+        if k == steps:
+            break
+        # The commands of step k, in force from step k+1.
+        correction = last_correction[active] if active >= 0 else 0.0
+        for i in range(2):
+            commands[i] = saturate_command(corrected_command(front[k], correction),
+                                           actuators[i, 2])
+        if active >= 0:
+            for i in range(2, 4):
+                commands[i] = saturate_command(last[active], actuators[i, 2])
+        # Plant: integrate to k+1 with the loads of step k held.
+        rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
