@@ -102,8 +102,8 @@ demo: setup
 # supervisor: rclpy is untyped), which the graph tests exercise. Folders, not file lists: a new
 # module is checked where it lands (docs/architecture.md).
 ROS_SHELL := src/acm_ros/% %_node.py %/node.py %/graph/supervisor.py %/setup.py
-CORE_MODULES := $(filter-out $(ROS_SHELL),$(sort $(wildcard src/*/*/*.py src/*/*/*/*.py \
-	bag_tools/bag_tools/*.py)))
+CORE_MODULES := $(filter-out $(ROS_SHELL),$(sort $(shell find src/*/*/ bag_tools/bag_tools/ \
+	-name '*.py')))
 
 # Runs both checkers, fails if either does.
 lint: $(VENV_STAMP)

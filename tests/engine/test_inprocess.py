@@ -80,12 +80,13 @@ def test_step_steer_reference_gain() -> None:
 def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
     """Vehicle i of a sweep (other μ, speed and controller beside it, padded arrays) gives
     the digest ``simulate`` gives for its configuration alone."""
-    from acm_vehicle_sim.studies import sweep
+    from acm_vehicle_sim.studies.sweep.rows import sweep
+    from acm_vehicle_sim.studies.sweep.scenarios import grid
 
     m = LaneChange(duration=2.0)
-    scenarios = sweep.grid(20)  # all three controllers at five speeds, two μ
+    scenarios = grid(20)  # all three controllers at five speeds, two μ
     designs: dict[float, object] = {}
-    result = sweep.sweep(PARAMS, m, scenarios, designs=designs)  # type: ignore[arg-type]
+    result = sweep(PARAMS, m, scenarios, designs=designs)  # type: ignore[arg-type]
     assert result.series.shape == (20, 401, len(result.series[0, 0]))
     metrics = result.metrics()
     assert set(metrics) >= {"yaw_rate_error_rms_deg_s", "rear_steer_peak_deg"}
@@ -100,4 +101,4 @@ def test_batch_sweep_vehicles_compute_the_bits_of_single_runs() -> None:
         assert {k: float(v[i]) for k, v in metrics.items()} == {k: summary[k] for k in metrics}
     assert scenarios[0].controller is None and metrics["yaw_rate_error_rms_deg_s"][0] > 0.0
     with pytest.raises(ValueError, match="at least one"):
-        sweep.grid(0)
+        grid(0)

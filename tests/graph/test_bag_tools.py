@@ -218,7 +218,8 @@ def test_sweep_run_and_bag_metrics_agree_bit_for_bit(mcap_run: Recording) -> Non
     """One definition per metric: the graph run's summary, its bag and a sweep row of the
     same scenario give the same floats (no tolerance)."""
     from acm_vehicle_model.metrics import run_metrics
-    from acm_vehicle_sim.studies import sweep
+    from acm_vehicle_sim.studies.sweep.rows import sweep
+    from acm_vehicle_sim.studies.sweep.scenarios import Scenario
     from driver_scenarios.manoeuvres import get
 
     proc = bag_tools("metrics", str(mcap_run.bag), "--json")
@@ -227,7 +228,7 @@ def test_sweep_run_and_bag_metrics_agree_bit_for_bit(mcap_run: Recording) -> Non
     run = mcap_run.result
     summary = run.summarize()
     p = run.params
-    swept = sweep.sweep(p, get("lane_change"), [sweep.Scenario(
+    swept = sweep(p, get("lane_change"), [Scenario(
         p.environment.friction_coefficient, p.simulation.speed, None)], duration=3.0)
     assert swept.digest(0) == run.digest
     rows = swept.metrics()

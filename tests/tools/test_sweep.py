@@ -15,8 +15,10 @@ import pytest
 
 from acm_vehicle_model.params import ParameterError, load
 from acm_vehicle_sim.cli.main import main
-from acm_vehicle_sim.studies import sweep, sweep_run
-from acm_vehicle_sim.studies.sweep import Axes, Scenario
+from acm_vehicle_sim.studies.sweep import execute, tasks
+from acm_vehicle_sim.studies.sweep import rows as sweep_rows
+from acm_vehicle_sim.studies.sweep import scenarios as sweep_scenarios
+from acm_vehicle_sim.studies.sweep.scenarios import Axes, Scenario
 
 GRID = ["--mu", "0.07,0.7", "--speed-kmh", "60,90", "--controller", "none,lqg",
         "--vary", "body.mass=1350,1600"]
@@ -40,7 +42,7 @@ def test_grid_expands_every_combination_in_order() -> None:
     axes = Axes(mu=(0.07, 0.7), speed_kmh=(60.0, 90.0), controller=(None, "lqg"),
                 manoeuvre=("lane_change", "step_steer:amplitude=0.01"),
                 perturbations={"body.mass": (1350.0, 1600.0), "cg_shift": (0.1,)})
-    scenarios = sweep.expand(axes)
+    scenarios = sweep_scenarios.expand(axes)
     assert len(scenarios) == axes.size() == 32
     assert scenarios[0] == Scenario(0.07, 60.0 / 3.6, None, "lane_change", "simple",
                                     (("body.mass", 1350.0), ("cg_shift", 0.1)))
@@ -48,12 +50,12 @@ def test_grid_expands_every_combination_in_order() -> None:
     assert {s.manoeuvre for s in scenarios} == {"lane_change", "step_steer:amplitude=0.01"}
     assert len(set(scenarios)) == 32
     # the CG shift is the two axle distances, the wheelbase kept
-    sets = dict(sweep.perturbed(load(), scenarios[0].overrides))
+    sets = dict(sweep_scenarios.perturbed(load(), scenarios[0].overrides))
     b = load().body
     assert sets["body.cg_to_front_axle"] == b.cg_to_front_axle - 0.1
     assert sets["body.cg_to_front_axle"] + sets["body.cg_to_rear_axle"] == pytest.approx(
         b.wheelbase, abs=1e-12)
-    with_amp = sweep.expand(Axes(manoeuvre=("step_steer",), amplitude=(0.01, 0.02)))
+    with_amp = sweep_scenarios.expand(Axes(manoeuvre=("step_steer",), amplitude=(0.01, 0.02)))
     assert [s.manoeuvre for s in with_amp] == ["step_steer:amplitude=0.01",
                                                "step_steer:amplitude=0.02"]
 
@@ -65,10 +67,10 @@ SPEC = {"n": 6, "seed": 11, "mu": {"uniform": [0.07, 1.0]}, "speed_kmh": [60, 90
 
 
 def test_spec_sample_is_reproducible_by_seed_and_per_index() -> None:
-    a, b = sweep.sample(SPEC), sweep.sample(SPEC)
+    a, b = sweep_scenarios.sample(SPEC), sweep_scenarios.sample(SPEC)
     assert a == b and len(a) == 6
-    assert sweep.sample({**SPEC, "n": 3}) == a[:3]  # row i does not depend on N
-    other = sweep.sample({**SPEC, "seed": 12})
+    assert sweep_scenarios.sample({**SPEC, "n": 3}) == a[:3]  # row i does not depend on N
+    other = sweep_scenarios.sample({**SPEC, "seed": 12})
     assert [s.mu for s in other] != [s.mu for s in a]
     assert all(0.07 <= s.mu <= 1.0 and s.controller in (None, "p", "lqg") for s in a)
     assert [k for k, _ in a[0].overrides] == ["body.mass", "cg_shift",
@@ -76,7 +78,7 @@ def test_spec_sample_is_reproducible_by_seed_and_per_index() -> None:
     assert len({s.overrides for s in a}) == 6
     reordered = {**dict(reversed(list(SPEC.items()))),
                  "set": dict(reversed(list(SPEC["set"].items())))}
-    assert [(s.mu, dict(s.overrides)) for s in sweep.sample(reordered)] == [
+    assert [(s.mu, dict(s.overrides)) for s in sweep_scenarios.sample(reordered)] == [
         (s.mu, dict(s.overrides)) for s in a]  # the keys' order does not matter
 
 
@@ -92,7 +94,7 @@ def test_spec_sample_is_reproducible_by_seed_and_per_index() -> None:
 ])
 def test_spec_refuses_bad_ranges_naming_the_field(spec: dict[str, Any], field: str) -> None:
     with pytest.raises(ParameterError, match=field):
-        sweep.sample(spec)
+        sweep_scenarios.sample(spec)
 
 
 @pytest.mark.parametrize("argv", [
@@ -132,21 +134,21 @@ def test_resume_after_ctrl_c_equals_an_uninterrupted_sweep(
     code, out, _ = run_cli(["sweep", *GRID, "--chunk", "5", "--out", str(whole), "--json"],
                            capsys)
     assert code == 0 and json.loads(out)["rows"] == 16
-    real, calls = sweep_run.run_task, []
+    real, calls = execute.run_task, []
 
-    def interrupted(*args: Any) -> sweep_run.Done:
+    def interrupted(*args: Any) -> tasks.Done:
         calls.append(args[0])
         if len(calls) == 3:
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(sweep_run, "run_task", interrupted)
+    monkeypatch.setattr(execute, "run_task", interrupted)
     code, _, err = run_cli(["sweep", *GRID, "--chunk", "5", "--out", str(broken)], capsys)
     assert code == 130
     assert f"acm-sim sweep --resume {broken}" in err and "10 of 16 rows" in err
     assert sorted(p.name for p in (broken / "chunks").iterdir()) == ["rows-000000",
                                                                      "rows-000001"]
-    monkeypatch.setattr(sweep_run, "run_task", real)
+    monkeypatch.setattr(execute, "run_task", real)
     code, _, err = run_cli(["sweep", *GRID, "--out", str(broken)], capsys)
     assert code == 2 and "--resume" in err  # a second sweep into the same directory
     code, _, err = run_cli(["sweep", "--resume", str(broken), "--mu", "0.3"], capsys)
@@ -174,9 +176,9 @@ def test_every_figure_and_digest_is_the_replay_commands(
     assert argv[:2] == ["acm-sim", "simulate"] and "--set" in argv and "--design" in argv
     code, out, err = run_cli([*argv[1:], "--json"], capsys)
     assert code == 0, err
-    summary = sweep.flat(json.loads(out))
+    summary = sweep_rows.flat(json.loads(out))
     assert summary["digest"] == row["digest"]
-    for key in sweep.METRIC_COLUMNS:  # the same floats (repr in the CSV)
+    for key in sweep_rows.METRIC_COLUMNS:  # the same floats (repr in the CSV)
         value = summary[key]
         assert (repr(float(value)) if value == value else "nan") == row[key], key
     assert len({r["digest"] for r in table}) == len(table)  # every input matters
@@ -205,11 +207,11 @@ def test_standard_tests_give_one_row_per_case_and_a_table_of_runs(
 
 
 def test_chunks_bound_the_batch_and_keep_the_rows(tmp_path: Path) -> None:
-    scenarios = sweep.expand(Axes(mu=(0.07, 0.3, 0.7), controller=(None, "p")))
-    plan = sweep_run.Plan(scenarios, [], None, chunk=4)
+    scenarios = sweep_scenarios.expand(Axes(mu=(0.07, 0.3, 0.7), controller=(None, "p")))
+    plan = tasks.Plan(scenarios, [], None, chunk=4)
     assert [len(p[1]) for n, p in plan.tasks()] == [4, 2]
-    sweep_run.start(tmp_path, plan)
-    outcome = sweep_run.execute(tmp_path, plan, quiet=True)
+    execute.start(tmp_path, plan)
+    outcome = execute.execute(tmp_path, plan, quiet=True)
     assert outcome.rows == 6
     assert [int(r["index"]) for r in rows(tmp_path / "sweep.csv")] == list(range(6))
 
@@ -221,8 +223,8 @@ def test_local_worker_processes_give_the_same_rows(tmp_path: Path,
         code, _, err = run_cli(["sweep", *GRID, "--chunk", "3", "--workers", workers,
                                 "--out", str(out)], capsys)
         assert code == 0, err
-    assert sweep_run.local_workers(1, None) == 0  # a short sweep: not worth the start
-    assert sweep_run.local_workers(1000, None) == ((os.cpu_count() or 1) if
+    assert execute.local_workers(1, None) == 0  # a short sweep: not worth the start
+    assert execute.local_workers(1000, None) == ((os.cpu_count() or 1) if
                                                    (os.cpu_count() or 1) > 1 else 0)
     assert ((one / "sweep.csv").read_text().replace(str(one.resolve()), "DIR")
             == (two / "sweep.csv").read_text().replace(str(two.resolve()), "DIR"))
@@ -245,4 +247,4 @@ def test_the_documented_spec_file_runs(tmp_path: Path,
     assert len(table) == 6 == json.loads(out)["rows"]
     assert all(r["manoeuvre"].startswith("lane_change:amplitude=") for r in table)
     assert [float(r["body.mass"]) for r in table] == [
-        dict(s.overrides)["body.mass"] for s in sweep.sample(spec)]
+        dict(s.overrides)["body.mass"] for s in sweep_scenarios.sample(spec)]

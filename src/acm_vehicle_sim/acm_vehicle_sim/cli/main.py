@@ -68,7 +68,7 @@ def _command(args: argparse.Namespace) -> int:
 
         return swap_controller(args.name, args.domain_id)
     if args.command == "sweep":
-        from acm_vehicle_sim.studies.sweep_run import sweep_command
+        from .sweep import sweep_command
 
         return sweep_command(args)
     if args.command in ("demo", "evaluate", "soak", "bench", "design", "report-card"):

@@ -61,8 +61,9 @@ from yaw_controller.controllers import CONTROLLERS, ControllerInput, create
 from yaw_controller.design import design
 from yaw_controller.gains import Design
 
-from . import sweep
 from .dask_cluster import local_cluster
+from .sweep.rows import sweep
+from .sweep.scenarios import grid
 
 ICE = 0.07
 SWEEP_SIZES = (1000, 3000, 10_000)
@@ -128,10 +129,10 @@ def commonroad(duration: float) -> dict[str, Any]:
 def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> list[dict[str, Any]]:
     manoeuvre = get("lane_change")
     designs: dict[float, Design] = {}
-    sweep.sweep(params, manoeuvre, sweep.grid(15), duration=duration, designs=designs)  # warm
+    sweep(params, manoeuvre, grid(15), duration=duration, designs=designs)  # warm
     rows = []
     for n in sizes:
-        result = sweep.sweep(params, manoeuvre, sweep.grid(n), duration=duration,
+        result = sweep(params, manoeuvre, grid(n), duration=duration,
                              designs=designs)
         wall = result.pack_time_s + result.run_time_s
         rows.append({"scenarios": n, "wall_time_s": wall, "engine_time_s": result.run_time_s,
@@ -142,23 +143,23 @@ def batch(params: VehicleParams, sizes: tuple[int, ...], duration: float) -> lis
 
 def sweep_once(out: Path, n: int, scheduler: str | None = None,
                workers: int | None = None) -> dict[str, Any]:
-    """One `acm-sim sweep` of ``sweep.grid(n)`` lane changes into a scratch directory
+    """One `acm-sim sweep` of ``sweep.scenarios.grid(n)`` lane changes into a scratch directory
     (``workers``: local processes, 0 this one, None the command's default)."""
     import shutil
     import tempfile
 
-    from . import sweep_run
+    from .sweep import execute, tasks
 
-    plan = sweep_run.Plan(sweep.grid(n), [], None, sweep_run.DEFAULT_CHUNK)
+    plan = tasks.Plan(grid(n), [], None, tasks.DEFAULT_CHUNK)
     out.mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=f"sweep-{n}-", dir=out))
     try:
-        sweep_run.start(scratch, plan)
-        o = sweep_run.execute(scratch, plan, scheduler=scheduler, workers=workers,
+        execute.start(scratch, plan)
+        o = execute.execute(scratch, plan, scheduler=scheduler, workers=workers,
                               quiet=True)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    local = 0 if scheduler else sweep_run.local_workers(len(plan.tasks()), workers)
+    local = 0 if scheduler else execute.local_workers(len(plan.tasks()), workers)
     return {"scenarios": n, "scheduler": scheduler, "local_workers": local,
             "wall_time_s": o.wall_time_s,
             "runs_time_s": o.tasks_time_s, "sim_time_s": o.sim_time_s,
