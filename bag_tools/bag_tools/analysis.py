@@ -23,9 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from acm_vehicle_model.corners import CORNERS, corner_forces, corner_geometry, corner_params
+from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.exchange import ChassisState
 from acm_vehicle_model.geometry import quaternion_to_euler, steer_angle
+from acm_vehicle_model.metrics import corner_slip_angles
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.reference_model import desired_yaw_rate, reference_for
@@ -271,17 +272,12 @@ def slip_angles(run: BagRun) -> np.ndarray:
     steps = run.steps()
     odom = run.signals[ODOM]
     o = odom.values[np.searchsorted(odom.steps, steps)].tolist()
-    geoms = [corner_geometry(run.params, c) for c in CORNERS]
-    packs = [corner_params(run.params, g) for g in geoms]
-    angles = [run.signals[corner_topic(c.label)].at(steps, CORNER_ANGLE) for c in CORNERS]
-    out = np.empty((len(steps), len(CORNERS)))
-    for row, (k, v) in enumerate(zip(steps.tolist(), o, strict=True)):
-        state = ChassisState(k, (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6]),
-                             (v[7], v[8], v[9]), (v[10], v[11], v[12]))
-        for i, g in enumerate(geoms):
-            out[row, i] = corner_forces(run.params, g, state, float(angles[i][row]),
-                                        packs[i]).slip_angle
-    return out
+    states = [ChassisState(k, (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6]),
+                           (v[7], v[8], v[9]), (v[10], v[11], v[12]))
+              for k, v in zip(steps.tolist(), o, strict=True)]
+    angles = np.column_stack([run.signals[corner_topic(c.label)].at(steps, CORNER_ANGLE)
+                              for c in CORNERS])
+    return corner_slip_angles(run.params, states, angles)
 
 
 # --- export ----------------------------------------------------------------------------------

@@ -86,3 +86,21 @@ def test_scheduled_controllers_on_ice_at_60_and_130_kmh() -> None:
         assert cut >= 0.5, controller
     cut, friction = rms_cut(130.0, "4ws")
     assert min(friction.values()) > 0.99 and cut >= 0.5
+
+
+def test_one_design_rule_with_or_without_a_user_controller() -> None:
+    """Off the grid (75 km/h), a run with a user controller designs as every other run does
+    (``run_design``: the scheduled design), so P's digest does not depend on whether a user
+    class stands by beside it (it did when the user's check designed unscheduled)."""
+    from acm_vehicle_sim.cli.parser import build_parser
+    from acm_vehicle_sim.cli.run import configure
+    from yaw_controller.schedule import run_design
+
+    argv = ["simulate", "lane_change", "--speed-kmh", "75", "--controller", "p",
+            "--duration", "1.5"]
+    alone = configure(build_parser().parse_args(argv))
+    beside = configure(build_parser().parse_args(
+        [*argv, "--standby", "tests.user_toys:Misbehaving"]))
+    assert beside.design == run_design(alone.params, ["p"])
+    assert beside.design != design(alone.params)  # off the grid: not the unscheduled one
+    assert simulate(alone).digest == simulate(beside).digest

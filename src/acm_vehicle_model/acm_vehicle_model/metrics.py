@@ -8,11 +8,13 @@ step recorded, step 0 included.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from .corners import CORNERS, Corner, axle_angle, corner_forces, corner_geometry, corner_params
+from .exchange import ChassisState
 from .params import VehicleParams
 from .rigid_body import to_wire
 from .series import COL
@@ -133,18 +135,26 @@ def load_transfer_peak(series: Array) -> dict[str, float]:
     return out
 
 
-def slip_angles(series: Array, params: VehicleParams) -> Array:
-    """α per step and corner (FL..RR) [rad], recomputed with the corner modules' own code."""
+def corner_slip_angles(params: VehicleParams, states: Sequence[ChassisState],
+                       angles: Array) -> Array:
+    """α per state and corner (FL..RR) [rad] with the corner modules' own ``corner_forces``:
+    ``states`` as the corners received them, ``angles`` (len(states), 4) their steer angles."""
     geoms = [corner_geometry(params, c) for c in CORNERS]
     packs = [corner_params(params, g) for g in geoms]
-    x = series[:, COL["X"]:COL["r"] + 1]
-    out = np.empty((len(x), len(CORNERS)))
-    for k, row in enumerate(x):
-        state = to_wire(k, tuple(row.tolist()))
-        for i, (c, g) in enumerate(zip(CORNERS, geoms, strict=True)):
-            delta = float(series[k, COL[f"{c.label}_steer_angle"]])
-            out[k, i] = corner_forces(params, g, state, delta, packs[i]).slip_angle
+    out = np.empty((len(states), len(CORNERS)))
+    for row, state in enumerate(states):
+        for i, g in enumerate(geoms):
+            out[row, i] = corner_forces(params, g, state, float(angles[row, i]),
+                                        packs[i]).slip_angle
     return out
+
+
+def slip_angles(series: Array, params: VehicleParams) -> Array:
+    """α per step and corner (FL..RR) [rad] of a recorded series."""
+    x = series[:, COL["X"]:COL["r"] + 1]
+    states = [to_wire(k, tuple(row.tolist())) for k, row in enumerate(x)]
+    angles = series[:, [COL[f"{c.label}_steer_angle"] for c in CORNERS]]
+    return corner_slip_angles(params, states, angles)
 
 
 def linear_demand_peak(series: Array, params: VehicleParams, mu: float) -> dict[str, float]:

@@ -58,7 +58,8 @@ N_WHEEL = 7
 # What ``applied_forces`` holds per corner: (δ, F_y) of the corners' last report.
 L_STEER, L_LATERAL = 0, 2  # columns of the (4, 3) loads rows (δ, F_N, F_y)
 
-# A state beyond these is a numerical blow-up, not a manoeuvre (docs/multibody.md#bounds).
+# A state beyond these is a numerical blow-up, not a manoeuvre
+# (docs/multibody.md#bounds-a-blow-up-stops-the-run).
 MAX_ANGLE = 1.0  # roll and pitch [rad]
 MAX_TRAVEL = 0.25  # suspension travel [m]
 

@@ -43,7 +43,7 @@ Array = NDArray[np.float64]
 __all__ = ["Design", "LqgWeights", "design", "error_system", "feedforward", "hinf", "lqg_gains",
            "lqry", "zoh"]
 
-# The 4WS law's design values (docs/control.md#four-wheel-steering): the yaw-rate feedback to
+# The 4WS law's design values (docs/control.md#four-wheel-steering-4ws): the yaw-rate feedback to
 # the front [s]; the cornering stiffnesses its inverse uses, × the nominal (static-load)
 # ones — the tires' secant stiffness over the lane change is lower (load transfer on the
 # degressive tire, saturation on ice), tuned on the in-process lane change, dry and ice;

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Hashable, Iterable
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,25 @@ from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 from .gains import Design, Feedforward, HinfGains, LqgWeights
 
 GRID_KMH: tuple[float, ...] = (60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.0)
+
+
+def run_design(params: VehicleParams, controllers: Iterable[str | None]) -> Design:
+    """The design a run uses when it is given none — the one rule every path follows
+    (docs/control.md#the-design-a-run-uses): the speed-scheduled design for the vehicle the
+    controllers know (``params``: the vehicle file at the run's μ and speed, without ``--set``
+    perturbations), with the H∞ synthesis only when one of ``controllers`` is hinf."""
+    return scheduled_design(params, with_hinf="hinf" in set(controllers))
+
+
+def cached_run_design(cache: dict[Any, Design], key: Hashable, params: VehicleParams,
+                      controllers: Iterable[str | None]) -> Design:
+    """``run_design``, kept in ``cache`` under ``key`` (a speed, a μ); made again with the H∞
+    synthesis once a controller needs it (every other gain is the same bits either way)."""
+    names = set(controllers)
+    held = cache.get(key)
+    if held is None or ("hinf" in names and held.hinf is None):
+        cache[key] = held = run_design(params, names)
+    return held
 
 
 def scheduled_design(params: VehicleParams, *, ref: ReferenceParams | None = None,

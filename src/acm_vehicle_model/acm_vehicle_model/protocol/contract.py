@@ -167,7 +167,7 @@ READY_QOS = QosSpec(reliable=True, transient_local=True, depth=100)
 # ``shell.guard.FallbackLog``): the launcher exports the run directory in EVENTS_ENV.
 EVENTS_ENV = "ACM_SIM_EVENTS"
 
-# Exit codes of every node and of `acm-sim` (README "Exit codes"; lowest non-zero wins).
+# Exit codes of every node and of `acm-sim` (docs/graph.md#exit-codes; lowest non-zero wins).
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_STOPPED = 3  # a silent or dead node stopped the run, or the plant diverged

@@ -38,7 +38,7 @@ from yaw_controller import user
 from yaw_controller.controllers import CONTROLLERS
 
 # Ranges of the options the vehicle schema does not check (it checks --mu, --speed-kmh,
-# --rate). Documented in README "Options and their ranges".
+# --rate). Documented in docs/usage.md#options-and-their-ranges.
 GYRO_NOISE_MAX = 1.0  # rad/s
 TIMEOUT_MAX = 1e6  # s wall
 RTF_MAX = 1e4
@@ -110,7 +110,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", type=_controller("--controller", none=True), default="none",
                    metavar="none|" + "|".join(CONTROLLERS) + "|MODULE:CLASS",
                    help="yaw controller active from the start; MODULE:CLASS: your own "
-                        "(README 'Write your own controller')")
+                        "(docs/user_controllers.md)")
     p.add_argument("--swap-at", type=_event("--swap-at", need_name=True), action="append",
                    default=[], metavar="T:NAME",
                    help="hot-standby swap to controller NAME at sim time T (repeatable)")

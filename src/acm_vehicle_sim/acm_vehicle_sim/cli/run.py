@@ -41,9 +41,9 @@ def check_user_controllers(config: RunConfig) -> RunConfig:
     2); the design they are given is then the run's (computed once)."""
     if not any(user.is_user_spec(n) for n in config.controllers):
         return config
-    from yaw_controller.design import design as compute_design
+    from yaw_controller.schedule import run_design
 
-    gains = config.design or compute_design(config.params)
+    gains = config.design or run_design(config.params, config.controllers)
     for name in config.controllers:
         if user.is_user_spec(name):
             user.host(name, gains, config.params,
@@ -76,10 +76,9 @@ def configure(args: argparse.Namespace) -> RunConfig:
     if gains is None and args.set and (args.controller != "none" or args.swap_at
                                        or args.standby):
         # Robustness: the controllers know the vehicle file, not the perturbation.
-        from yaw_controller.design import needs_hinf
-        from yaw_controller.schedule import scheduled_design
-        names = [args.controller, *(n for _, n in args.swap_at), *args.standby]
-        gains = scheduled_design(nominal, with_hinf=needs_hinf(names))
+        from yaw_controller.schedule import run_design
+        gains = run_design(nominal, [args.controller, *(n for _, n in args.swap_at),
+                                     *args.standby])
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:
@@ -141,6 +140,7 @@ def run_command(args: argparse.Namespace) -> int:
     """`run` (or `simulate`): the summary, the fallbacks on stderr, exit 5 if degraded."""
     if args.command == "run":
         options = run_options(args)
+        config = options.config
         result = run_graph(options)
         if options.noop:  # nothing was simulated: only the exchange rate
             print_noop(options.config.steps, result.wall_time_s, args.json)
@@ -151,8 +151,8 @@ def run_command(args: argparse.Namespace) -> int:
         config = configure(args)
         result = simulate(config)
     summary = result.summarize()
-    if isinstance(manoeuvres.get(args.scenario), ClosedLoop):
-        summary["course"] = course_summary(args, result)
+    if isinstance(config.manoeuvre, ClosedLoop):
+        summary["course"] = course_summary(config, result, as_json=args.json)
     print_summary(summary, args.json)
     for line in fallback_counts(result):
         print(f"acm-sim: {line}", file=sys.stderr)
@@ -187,12 +187,12 @@ def _find_max_speed(args: argparse.Namespace) -> int:
     return 0
 
 
-def course_summary(args: argparse.Namespace, result: Any) -> dict[str, Any]:
+def course_summary(config: RunConfig, result: Any, *, as_json: bool) -> dict[str, Any]:
     """A closed-loop run's cones hit, gates missed and peak |a_y| (``course_runs.metrics``)."""
     from acm_vehicle_sim.studies.course_runs import metrics
 
-    m = metrics(configure(args), result).summary()
-    if not args.json:
+    m = metrics(config, result).summary()
+    if not as_json:
         print(f"course: {m['cones_hit']} cones hit, {m['gates_missed']} gates missed, "
               f"peak |a_y| {m['peak_lateral_acceleration']:.2f} m/s^2")
     return m

@@ -92,9 +92,8 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
         return {}
     design = config.design
     if design is None:
-        from yaw_controller.design import needs_hinf
-        from yaw_controller.schedule import scheduled_design
-        design = scheduled_design(config.params, with_hinf=needs_hinf(config.controllers))
+        from yaw_controller.schedule import run_design
+        design = run_design(config.params, config.controllers)
     limit = config.params.actuator_rear.max_angle
     return {name: user.host(name, design, config.params, max_angle=limit,
                             handover_time=config.handover_time, budget=config.step_budget,

@@ -89,11 +89,10 @@ def run_graph(options: RunOptions,
         if design_file is None and (config.controllers or options.start_at):
             # Designed once here, so every controller process starts without python-control
             # (imported here only: a run without a controller does not load it either).
-            from yaw_controller.design import needs_hinf
-            from yaw_controller.schedule import scheduled_design
+            from yaw_controller.schedule import run_design
             design_file = run_dir / "design.json"
             names = [*config.controllers, *(n for _, n in options.start_at)]
-            (config.design or scheduled_design(config.params, with_hinf=needs_hinf(names))
+            (config.design or run_design(config.params, names)
              ).save(design_file)
         options = dataclasses.replace(options, design_file=design_file)
         specs = node_specs(options, result_file.resolve())

@@ -37,14 +37,16 @@ def local_cluster(workers: int = 2, logs: Path | None = None) -> Iterator[LocalC
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    # The scheduler without the project on its path: it needs nothing of it (execute._Task).
+    bare = {k: v for k, v in env.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
     dask = str(Path(sys.executable).with_name("dask"))  # this environment's, whatever PATH says
 
-    def start(argv: list[str], name: str) -> subprocess.Popen[bytes]:
+    def start(argv: list[str], name: str, env: dict[str, str] = env) -> subprocess.Popen[bytes]:
         out = subprocess.DEVNULL if logs is None else (logs / f"{name}.log").open("wb")
         return subprocess.Popen([dask, *argv], stdout=out, stderr=subprocess.STDOUT, env=env)
 
     scheduler = start(["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                       "--no-dashboard"], "scheduler")
+                       "--no-dashboard"], "scheduler", bare)
     cluster = LocalCluster(address, scheduler, [
         start(["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
                "--no-dashboard", "--death-timeout", "60"], f"worker{i}")

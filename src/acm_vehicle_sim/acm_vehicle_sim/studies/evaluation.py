@@ -142,7 +142,8 @@ COMPARISON_COLUMNS = (("yaw_rate_peak_deg_s", "peak Ψ̇ °/s"), ("beta_peak_deg
 
 
 def plant_comparison(results: dict[str, list[Any]]) -> list[dict[str, Any]]:
-    """The uncontrolled dry and ice lane changes of each plant (README's comparison table)."""
+    """The uncontrolled dry and ice lane changes of each plant (the plants table of
+    docs/results.md#the-multibody-plant)."""
     rows = []
     for plant, runs in results.items():
         for result in runs[:2]:  # μ 0.7 and μ 0.07, no controller

@@ -88,11 +88,8 @@ class Runner:
         params = self.at(mu)
         design = None
         if controller is not None:
-            if mu not in self._designs or (controller == "hinf"
-                                           and self._designs[mu].hinf is None):
-                from yaw_controller.schedule import scheduled_design
-                self._designs[mu] = scheduled_design(params, with_hinf=controller == "hinf")
-            design = self._designs[mu]
+            from yaw_controller.schedule import cached_run_design
+            design = cached_run_design(self._designs, mu, params, [controller])
         return self._run(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
                                    controller=controller, design=design, plant=self.plant))
 

@@ -15,6 +15,7 @@ import csv
 import json
 import math
 import os
+import pickle
 import time
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
@@ -167,6 +168,18 @@ def local_workers(tasks: int, workers: int | None) -> int:
     return cores if cores > 1 and tasks >= 4 * cores else 0
 
 
+class _Task:
+    """``run_task(*args)`` as the bytes of a pickle: the scheduler, which unpickles every
+    task graph it is sent, then holds only ``pickle.loads`` and bytes, so it needs nothing of
+    this project; the worker's ``pickle.loads`` imports ``run_task`` and calls it."""
+
+    def __init__(self, *args: Any) -> None:
+        self.args = args
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return run_task, self.args
+
+
 def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
           out: str) -> Iterator[Done]:
     """Every pending task on the cluster at ``address``, results as they come (a task lost
@@ -176,8 +189,8 @@ def _dask(address: str, pending: Sequence[tuple[str, Any]], vehicle: str | None,
         client.run(warm, vehicle)  # once per worker, before any task
         run = uuid.uuid4().hex[:12]  # keys unique per sweep: a key the scheduler still
         # holds from an earlier sweep of this process would return that sweep's result
-        futures = [client.submit(run_task, n, p, vehicle, out, key=f"acm-sweep-{run}-{n}",
-                                 pure=False, retries=2)
+        futures = [client.submit(pickle.loads, pickle.dumps(_Task(n, p, vehicle, out)),
+                                 key=f"acm-sweep-{run}-{n}", pure=False, retries=2)
                    for n, p in pending]
         from distributed import as_completed
 

@@ -30,9 +30,8 @@ from acm_vehicle_sim.engine.batch import Batch
 from acm_vehicle_sim.engine.inprocess import RunConfig, make_controllers, simulate, vehicle
 from driver_scenarios.closed_loop import is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre
-from yaw_controller.design import needs_hinf
 from yaw_controller.gains import Design
-from yaw_controller.schedule import scheduled_design
+from yaw_controller.schedule import cached_run_design
 
 from .scenarios import Scenario, config_of, speed_kmh_text
 
@@ -194,11 +193,11 @@ def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scena
     duration = duration or manoeuvre.duration
     designs = {} if designs is None else designs
     t0 = time.perf_counter()
-    hinf = needs_hinf(s.controller or "" for s in scenarios)
+    controllers = {s.controller for s in scenarios}
     for s in scenarios:
-        if s.controller is not None and s.speed not in designs:
-            designs[s.speed] = scheduled_design(params.with_overrides(speed=s.speed),
-                                                with_hinf=hinf)
+        if s.controller is not None:
+            cached_run_design(designs, s.speed, params.with_overrides(speed=s.speed),
+                              controllers)
     t1 = time.perf_counter()
     configs = [RunConfig(params.with_overrides(mu=s.mu, speed=s.speed), manoeuvre, duration,
                          controller=s.controller, design=designs.get(s.speed))

@@ -25,9 +25,8 @@ from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_sim.engine.inprocess import RunConfig
 from driver_scenarios import manoeuvres
 from yaw_controller.controllers import CONTROLLERS as CONTROLLER_LAWS
-from yaw_controller.design import needs_hinf
 from yaw_controller.gains import Design
-from yaw_controller.schedule import scheduled_design
+from yaw_controller.schedule import cached_run_design
 
 CONTROLLERS: tuple[str | None, ...] = (None, "p", "lqg")
 
@@ -314,12 +313,7 @@ def config_of(nominal: VehicleParams, s: Scenario, designs: dict[float, Design])
         params = params.with_values(dict(sets))
     gains = None
     if s.controller is not None:
-        # One design per speed; with the H∞ controller in it once a hinf row needs it (the
-        # other gains are the same bits either way).
-        hinf = needs_hinf([s.controller])
-        if s.speed not in designs or (hinf and designs[s.speed].hinf is None):
-            designs[s.speed] = scheduled_design(at_speed, with_hinf=hinf)
-        gains = designs[s.speed]
+        gains = cached_run_design(designs, s.speed, at_speed, [s.controller])
     m = manoeuvres.get(s.manoeuvre)
     return RunConfig(params, m, m.duration, controller=s.controller, design=gains,
                      plant=s.plant)

@@ -24,9 +24,8 @@ from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
-from yaw_controller.design import needs_hinf
 from yaw_controller.gains import Design
-from yaw_controller.schedule import scheduled_design
+from yaw_controller.schedule import cached_run_design, run_design
 
 from .rows import columns, run_rows
 from .scenarios import Scenario, design_file, perturbed, speed_kmh_text
@@ -131,7 +130,7 @@ def warm(vehicle_file: str | None = None) -> str:
     """Load the vehicle file and the engine's compiled kernels (numba's cache) once: run by
     ``client.run`` on every worker before the first task, so no task pays it."""
     params = nominal(None if vehicle_file is None else Path(vehicle_file))
-    gains = scheduled_design(params)
+    gains = run_design(params, ["lqg"])
     simulate(RunConfig(params, manoeuvres.get("lane_change"), 0.05, controller="lqg",
                        design=gains))
     return f"pid {os.getpid()}"
@@ -191,11 +190,9 @@ def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
     def run(config: RunConfig) -> RunResult:
         speed = config.params.simulation.speed
         if config.controller is not None:
-            hinf = needs_hinf(config.controllers)
-            if speed not in designs or (hinf and designs[speed].hinf is None):
-                designs[speed] = scheduled_design(params.with_overrides(speed=speed),
-                                                  with_hinf=hinf)
-            config = dataclasses.replace(config, design=designs[speed])
+            design = cached_run_design(designs, speed, params.with_overrides(speed=speed),
+                                       config.controllers)
+            config = dataclasses.replace(config, design=design)
             speeds.add(speed)
         result = simulate(config)
         mu = config.params.environment.friction_coefficient
