@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Generator, Iterator
 from pathlib import Path
@@ -17,10 +18,27 @@ from typing import Any
 import pytest
 import rclpy
 
-from acm_vehicle_sim.graph.launcher import Graph, domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.dds import domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import Graph
 
 GRAPH_TESTS = Path(__file__).parent / "graph"
 COMMANDS = {p.name for p in (Path(__file__).parents[1] / "bin").iterdir()}  # acm-sim, bag-tools
+
+
+_CACHE: list[str] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """One design cache for the whole suite, in its own directory (never the user's): the
+    tests that design the same share one design, and nothing outlives the session."""
+    if "ACM_SIM_CACHE" not in os.environ:
+        _CACHE.append(tempfile.mkdtemp(prefix="acm-design-cache-"))
+        os.environ["ACM_SIM_CACHE"] = _CACHE[0]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _CACHE:
+        shutil.rmtree(_CACHE.pop(), ignore_errors=True)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -87,7 +105,7 @@ def no_fast_dds_files_left() -> Iterator[None]:
     launcher does after a run, what it created that no process uses any more, and names it
     (a run's own clean-up is checked by
     graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
-    from acm_vehicle_sim.graph.launcher import remove_orphan_shm
+    from acm_vehicle_sim.graph.dds import remove_orphan_shm
 
     start = time.time()
     yield

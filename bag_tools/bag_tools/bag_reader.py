@@ -24,7 +24,8 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 
 from . import completeness
 from .completeness import Completeness
-from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
+from .recovered import Recovered
+from .scan import BagError, scan_mcap, scan_sqlite3
 from .typestore import typestore
 
 __all__ = ["BagError", "bag_completeness", "custom_data", "metadata", "open_reader",

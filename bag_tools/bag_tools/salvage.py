@@ -23,7 +23,8 @@ from typing import Any
 from . import completeness
 from .completeness import Completeness
 from .recorder import BagRecorder, BagWriteError
-from .scan import BagError, Recovered, scan_mcap, scan_sqlite3
+from .recovered import Recovered
+from .scan import BagError, scan_mcap, scan_sqlite3
 from .typestore import typestore
 
 # --- the whole bag --------------------------------------------------------------------------

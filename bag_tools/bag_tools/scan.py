@@ -16,6 +16,8 @@ which costs more than decoding a whole 10-s run; here QoS parsing is optional).
   directory and opened there, so SQLite rolls the hot journal back (or replays the WAL) on
   the copy and the original stays as it was; complete bags are opened read-only in place.
   Messages come in insertion order (= receive order).
+
+The MCAP record layouts and their readers: ``mcap_records``; what a scan gives: ``recovered``.
 """
 
 from __future__ import annotations
@@ -28,15 +30,14 @@ import tempfile
 from binascii import crc32
 from collections import Counter
 from collections.abc import Collection
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rosbags.interfaces import Qos
-from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 from ruamel.yaml import YAML
 
+from . import mcap_records as mcap
+from .recovered import Damage, Recovered, Topic
 from .storage import CUSTOM_DATA_RECORD
 
 
@@ -44,146 +45,7 @@ class BagError(Exception):
     """A bag that cannot be used as asked; the message is one line for the user."""
 
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
-_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
-
-
-@dataclass
-class Topic:
-    name: str
-    msgtype: str
-    msgdef: str = ""
-    type_hash: str = ""
-    qos_yaml: str = ""  # offered QoS profiles as stored (rosbag2 YAML)
-
-    def offered(self) -> list[Qos]:
-        return parse_qos(self.qos_yaml) if self.qos_yaml else []
-
-
-@dataclass
-class Recovered:
-    """What a storage file still holds."""
-
-    storage: str
-    topics: dict[int, Topic] = field(default_factory=dict)  # by channel / topic id
-    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # id, time, data
-    custom_data: dict[str, str] = field(default_factory=dict)
-    complete: bool = False  # the storage was closed properly (footer / final metadata)
-    dropped_bytes: int = 0  # MCAP: bytes after the last readable record
-    note: str = ""
-    damaged: list[Damage] = field(default_factory=list)  # MCAP: regions skipped
-    lost_chunks: int | None = None  # in the damaged regions (None: unknown or none)
-    lost_messages: int | None = None
-
-    @property
-    def intact(self) -> bool:
-        """Everything the storage file should hold is here (closed, nothing damaged)."""
-        return self.complete and not self.damaged
-
-    def counts(self) -> dict[str, int]:
-        out = {t.name: 0 for t in self.topics.values()}
-        for topic_id, _, _ in self.messages:
-            out[self.topics[topic_id].name] += 1
-        return dict(sorted(out.items()))
-
-
 # --- MCAP -----------------------------------------------------------------------------------
-
-_REC_HEAD = struct.Struct("<BQ")  # opcode, body length
-_MSG_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-_CHUNK_HEAD = struct.Struct("<QQQII")  # start / end time, size, CRC, compression length
-_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, summary offsets, CRC
-_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
-_OP_MESSAGE_INDEX, _OP_CHUNK_INDEX, _OP_ATTACHMENT, _OP_STATISTICS = 7, 8, 9, 0x0B
-# What the data section may hold (the summary's own records come after Data End).
-_DATA_OPS = frozenset({_OP_HEADER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK,
-                       _OP_MESSAGE_INDEX, _OP_ATTACHMENT, _OP_METADATA, _OP_DATA_END,
-                       _OP_FOOTER})
-_CHUNK_OPS = frozenset({_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE})  # a chunk holds only these
-_MAX_CHUNK = 2**30  # a larger "uncompressed size" is a damaged header, not a chunk
-_MAX_COMPRESSION = 16  # '', 'lz4', 'zstd'
-
-
-class _CorruptError(Exception):
-    """A record that does not parse (or fails its CRC)."""
-
-
-class _TruncatedError(_CorruptError):
-    """A record that runs past the end of the file (or section)."""
-
-
-class _BadChunkError(_CorruptError):
-    """A chunk whose header is consistent but whose content is damaged: exactly it is lost."""
-
-
-def _u32(data: bytes, p: int) -> int:
-    return int(_U32.unpack_from(data, p)[0])
-
-
-def _str_at(data: bytes, p: int, end: int) -> tuple[str, int]:
-    n = _u32(data, p)
-    if p + 4 + n > end:
-        raise _CorruptError("string past its record")
-    return data[p + 4:p + 4 + n].decode(), p + 4 + n
-
-
-def _map_at(data: bytes, p: int, end: int) -> tuple[dict[str, str], int]:
-    n = _u32(data, p)
-    stop = p + 4 + n
-    if stop > end:
-        raise _CorruptError("map past its record")
-    p += 4
-    out: dict[str, str] = {}
-    while p < stop:
-        key, p = _str_at(data, p, stop)
-        out[key], p = _str_at(data, p, stop)
-    return out, stop
-
-
-def _head(data: bytes, pos: int, end: int) -> tuple[int, int, int]:
-    """(opcode, body start, body end) of the record at ``pos``."""
-    if pos + 9 > end:
-        raise _TruncatedError("record header past the end")
-    op, n = _REC_HEAD.unpack_from(data, pos)
-    if pos + 9 + n > end:
-        raise _TruncatedError(f"record of {n} bytes past the end")
-    return int(op), pos + 9, pos + 9 + int(n)
-
-
-def _chunk_header(data: bytes, a: int, b: int) -> tuple[int, int, str, int]:
-    """(uncompressed size, CRC, compression, compressed data start) of a chunk body [a, b);
-    ``_CorruptError`` unless every field is consistent with the record's length."""
-    if b - a < _CHUNK_HEAD.size + 8:
-        raise _CorruptError("chunk too short")
-    _t0, _t1, size, crc, clen = _CHUNK_HEAD.unpack_from(data, a)
-    p = a + _CHUNK_HEAD.size
-    if clen > _MAX_COMPRESSION or size > _MAX_CHUNK or p + clen + 8 > b:
-        raise _CorruptError("chunk header out of range")
-    try:
-        compression = data[p:p + clen].decode()
-    except UnicodeDecodeError:
-        raise _CorruptError("chunk compression name") from None
-    (csize,) = _U64.unpack_from(data, p + clen)
-    if compression not in DECOMPRESSORS or p + clen + 8 + csize != b:
-        raise _CorruptError("chunk sizes inconsistent")
-    return int(size), int(crc), compression, p + clen + 8
-
-
-@dataclass
-class Damage:
-    """A damaged region of an MCAP file that was skipped: [start, end) bytes; ``chunks`` /
-    ``messages`` lost in it (None: not known)."""
-
-    start: int
-    end: int
-    chunks: int | None
-    messages: int | None
-
-    def as_dict(self) -> dict[str, int | None]:
-        return {"start": self.start, "end": self.end, "chunks": self.chunks,
-                "messages": self.messages}
-
 
 class _McapScan:
     """One pass over an MCAP file held in memory. The data section is read record by record;
@@ -220,40 +82,40 @@ class _McapScan:
         """The footer's summary start (= end of the data section) of a closed file, None if
         it has no valid footer; reads the summary's records (best effort: a damaged summary
         only costs the loss figures)."""
-        foot = size - 8 - _FOOTER.size
-        if foot < 8 or self.data[size - 8:] != MCAP_MAGIC:
+        foot = size - 8 - mcap.FOOTER.size
+        if foot < 8 or self.data[size - 8:] != mcap.MCAP_MAGIC:
             return None
-        op, length, start, _offsets, _crc = _FOOTER.unpack_from(self.data, foot)
-        if op != _OP_FOOTER or length != _FOOTER.size - 9:
+        op, length, start, _offsets, _crc = mcap.FOOTER.unpack_from(self.data, foot)
+        if op != mcap.OP_FOOTER or length != mcap.FOOTER.size - 9:
             return None
         if not 8 < start <= foot:
             return foot  # no summary (0) or a damaged offset: the data run to the footer
         pos = start
-        with contextlib.suppress(_CorruptError, struct.error, UnicodeDecodeError):
+        with contextlib.suppress(mcap.CorruptError, struct.error, UnicodeDecodeError):
             while pos < foot:
-                op, a, b = _head(self.data, pos, foot)
+                op, a, b = mcap.head(self.data, pos, foot)
                 self.summary_record(op, a, b)
                 pos = b
         return int(start)
 
     def summary_record(self, op: int, a: int, b: int) -> None:
         data = self.data
-        if op == _OP_SCHEMA:
+        if op == mcap.OP_SCHEMA:
             sid, name, _enc, text = self.schema(a, b)
             self.summary_schemas[sid] = (name, text)
-        elif op == _OP_CHANNEL:
+        elif op == mcap.OP_CHANNEL:
             cid, channel = self.channel(a, b)
             self.summary_channels[cid] = channel
-        elif op == _OP_STATISTICS:
+        elif op == mcap.OP_STATISTICS:
             p = a + 8 + 2 + 4 * 4 + 8 + 8  # message/schema/channel/attachment/... counts, times
-            n = _u32(data, p)
+            n = mcap.u32(data, p)
             if p + 4 + n > b or n % 10:
-                raise _CorruptError("statistics")
-            self.statistics = {int(_U16.unpack_from(data, q)[0]):
-                               int(_U64.unpack_from(data, q + 2)[0])
+                raise mcap.CorruptError("statistics")
+            self.statistics = {int(mcap.U16.unpack_from(data, q)[0]):
+                               int(mcap.U64.unpack_from(data, q + 2)[0])
                                for q in range(p + 4, p + 4 + n, 10)}
-        elif op == _OP_CHUNK_INDEX:
-            self.chunk_starts.append(int(_U64.unpack_from(data, a + 16)[0]))
+        elif op == mcap.OP_CHUNK_INDEX:
+            self.chunk_starts.append(int(mcap.U64.unpack_from(data, a + 16)[0]))
 
     def section(self, pos: int, end: int) -> None:
         """The data section [pos, end): records until Data End, skipping damage."""
@@ -261,23 +123,23 @@ class _McapScan:
         while pos < end:
             try:
                 try:
-                    op, a, b = _head(data, pos, end)
-                    if op not in _DATA_OPS or (op == _OP_HEADER and pos != 8):
-                        raise _CorruptError(f"opcode {op:#x} in the data section")
+                    op, a, b = mcap.head(data, pos, end)
+                    if op not in mcap.DATA_OPS or (op == mcap.OP_HEADER and pos != 8):
+                        raise mcap.CorruptError(f"opcode {op:#x} in the data section")
                     if not self.record(op, a, b):
                         self.out.complete = True  # Data End / Footer
                         return
                 except (struct.error, UnicodeDecodeError, ValueError) as exc:
-                    raise _CorruptError(str(exc)) from None
-            except _BadChunkError:
+                    raise mcap.CorruptError(str(exc)) from None
+            except mcap.BadChunkError:
                 self.bad_chunk = self.damage(pos, b, 1, 0)
                 pos = b
                 continue
-            except _CorruptError as exc:
+            except mcap.CorruptError as exc:
                 self.bad_chunk = None
                 nxt = self.next_chunk(pos + 1, end)
                 if nxt is None:
-                    if isinstance(exc, _TruncatedError) and not self.out.complete:
+                    if isinstance(exc, mcap.TruncatedError) and not self.out.complete:
                         self.out.note = "file ends inside a record (writer killed)"
                         self.out.dropped_bytes = len(data) - pos
                     else:
@@ -310,59 +172,59 @@ class _McapScan:
             if pos < 0:
                 return None
             try:
-                _op, a, b = _head(data, pos, end)
-                _chunk_header(data, a, b)
+                _op, a, b = mcap.head(data, pos, end)
+                mcap.chunk_header(data, a, b)
                 return pos
-            except (_CorruptError, struct.error):
+            except (mcap.CorruptError, struct.error):
                 pos += 1
 
     # --- records -------------------------------------------------------------------------
     def record(self, op: int, a: int, b: int) -> bool:
         """Handle one record of the data section; False at its end."""
         data = self.data
-        if op == _OP_CHUNK:
+        if op == mcap.OP_CHUNK:
             self.chunk(a, b)
             self.bad_chunk = None
-        elif op == _OP_MESSAGE_INDEX:
+        elif op == mcap.OP_MESSAGE_INDEX:
             _cid, n = struct.unpack_from("<HI", data, a)
             if a + 6 + n != b or n % 16:
-                raise _CorruptError("message index")
+                raise mcap.CorruptError("message index")
             if self.bad_chunk is not None and self.bad_chunk.messages is not None:
                 self.bad_chunk.messages += n // 16  # the damaged chunk's messages
-        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
+        elif op in (mcap.OP_SCHEMA, mcap.OP_CHANNEL, mcap.OP_MESSAGE):
             self.commit([(op, a, b)], data)
-        elif op == _OP_METADATA:
-            name, p = _str_at(data, a, b)
-            meta, _ = _map_at(data, p, b)
+        elif op == mcap.OP_METADATA:
+            name, p = mcap.str_at(data, a, b)
+            meta, _ = mcap.map_at(data, p, b)
             if name == CUSTOM_DATA_RECORD:
                 self.out.custom_data.update(meta)
             elif name == "rosbag2" and "serialized_metadata" in meta:
                 self.metadata_yaml = YAML(typ="safe").load(meta["serialized_metadata"])
-        elif op in (_OP_DATA_END, _OP_FOOTER):
+        elif op in (mcap.OP_DATA_END, mcap.OP_FOOTER):
             return False
         return True
 
     def chunk(self, a: int, b: int) -> None:
-        """A chunk's records, all or none (``_BadChunkError`` if any is damaged)."""
-        size, crc, compression, p = _chunk_header(self.data, a, b)
+        """A chunk's records, all or none (``mcap.BadChunkError`` if any is damaged)."""
+        size, crc, compression, p = mcap.chunk_header(self.data, a, b)
         try:
             raw = DECOMPRESSORS[compression](self.data[p:b], size)
         except Exception:  # any decompressor's error: the compressed bytes are damaged
-            raise _BadChunkError("chunk does not decompress") from None
+            raise mcap.BadChunkError("chunk does not decompress") from None
         if len(raw) != size or (crc and crc32(raw) != crc):
-            raise _BadChunkError("chunk size or CRC mismatch")
+            raise mcap.BadChunkError("chunk size or CRC mismatch")
         records = []
         pos = 0
         try:
             while pos < size:
-                op, ra, rb = _head(raw, pos, size)
-                if op not in _CHUNK_OPS:
-                    raise _CorruptError(f"opcode {op:#x} in a chunk")
+                op, ra, rb = mcap.head(raw, pos, size)
+                if op not in mcap.CHUNK_OPS:
+                    raise mcap.CorruptError(f"opcode {op:#x} in a chunk")
                 records.append((op, ra, rb))
                 pos = rb
             self.commit(records, raw)
-        except (_CorruptError, struct.error, UnicodeDecodeError, ValueError):
-            raise _BadChunkError("chunk records do not parse") from None
+        except (mcap.CorruptError, struct.error, UnicodeDecodeError, ValueError):
+            raise mcap.BadChunkError("chunk records do not parse") from None
 
     def commit(self, records: list[tuple[int, int, int]], data: bytes) -> None:
         """Schemas, channels and messages of one chunk (parsed first, kept if all parse)."""
@@ -370,15 +232,15 @@ class _McapScan:
         channels: list[tuple[int, tuple[str, int, dict[str, str]]]] = []
         messages: list[tuple[int, int, bytes]] = []
         skip = self.skip
-        unpack = _MSG_HEAD.unpack_from
+        unpack = mcap.MSG_HEAD.unpack_from
         for op, a, b in records:
-            if op == _OP_MESSAGE:
-                if b - a < _MSG_HEAD.size:
-                    raise _CorruptError("message too short")
+            if op == mcap.OP_MESSAGE:
+                if b - a < mcap.MSG_HEAD.size:
+                    raise mcap.CorruptError("message too short")
                 cid, _seq, log_time, _pub = unpack(data, a)
                 if cid not in skip:
-                    messages.append((cid, log_time, data[a + _MSG_HEAD.size:b]))
-            elif op == _OP_SCHEMA:
+                    messages.append((cid, log_time, data[a + mcap.MSG_HEAD.size:b]))
+            elif op == mcap.OP_SCHEMA:
                 sid, name, _enc, text = self.schema(a, b, data)
                 schemas.append((sid, name, text))
             else:
@@ -395,19 +257,19 @@ class _McapScan:
 
     def schema(self, a: int, b: int, data: bytes | None = None) -> tuple[int, str, str, str]:
         data = self.data if data is None else data
-        (sid,) = _U16.unpack_from(data, a)
-        name, p = _str_at(data, a + 2, b)
-        encoding, p = _str_at(data, p, b)
-        text, _ = _str_at(data, p, b)
+        (sid,) = mcap.U16.unpack_from(data, a)
+        name, p = mcap.str_at(data, a + 2, b)
+        encoding, p = mcap.str_at(data, p, b)
+        text, _ = mcap.str_at(data, p, b)
         return int(sid), name, encoding, text
 
     def channel(self, a: int, b: int, data: bytes | None = None
                 ) -> tuple[int, tuple[str, int, dict[str, str]]]:
         data = self.data if data is None else data
         cid, sid = struct.unpack_from("<HH", data, a)
-        topic, p = _str_at(data, a + 4, b)
-        _encoding, p = _str_at(data, p, b)
-        meta, _ = _map_at(data, p, b)
+        topic, p = mcap.str_at(data, a + 4, b)
+        _encoding, p = mcap.str_at(data, p, b)
+        meta, _ = mcap.map_at(data, p, b)
         return int(cid), (topic, int(sid), meta)
 
     # --- the result ------------------------------------------------------------------------
@@ -458,7 +320,7 @@ def scan_mcap(path: Path, topics: Collection[str] | None = None) -> Recovered:
         data = path.read_bytes()
     except OSError as exc:
         raise BagError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if data[:8] != MCAP_MAGIC:
+    if data[:8] != mcap.MCAP_MAGIC:
         raise BagError(f"{path}: not an MCAP file (bad magic)")
     _McapScan(out, topics, data).run()
     return out

@@ -17,10 +17,17 @@ import pytest
 from acm_vehicle_model import params as vp
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate_cores
 from acm_vehicle_sim.studies import frequency as fq
+from acm_vehicle_sim.studies import robustness as rb
+from acm_vehicle_sim.studies.frequency_report import multibody_report
 from driver_scenarios.manoeuvres import get
 from yaw_controller.design import design
 from yaw_controller.gains import Design
-from yaw_controller.linearize import LinearModel, MultibodyDerivative, linearize_multibody
+from yaw_controller.linearize import (
+    LinearModel,
+    MultibodyDerivative,
+    linearize,
+    linearize_multibody,
+)
 
 PARAMS = vp.load()
 LANE_CHANGE = get("lane_change")
@@ -49,7 +56,7 @@ def gains() -> Design:
 
 @pytest.fixture(scope="module")
 def robust(gains: Design, multibody: LinearModel) -> dict[str, object]:
-    return fq.robustness_data(PARAMS, gains, multibody=multibody).summary
+    return rb.robustness_data(PARAMS, gains, multibody=multibody).summary
 
 
 def test_the_operating_point_is_an_equilibrium_and_minreal_keeps_the_lateral_modes(
@@ -99,7 +106,7 @@ def test_the_identified_response_matches_the_linearised_multibody_plant(
     omega = 2.0 * math.pi * identified.frequencies
     for axle in ("front", "rear"):
         measured = np.asarray(identified.actuators[axle].complex).ravel()
-        assert np.allclose(measured, fq.rear_actuator(PARAMS, omega), rtol=1e-9)
+        assert np.allclose(measured, rb.rear_actuator(PARAMS, omega), rtol=1e-9)
 
 
 def test_without_relaxation_the_force_hold_shows_as_half_a_step() -> None:
@@ -116,7 +123,7 @@ def test_the_simple_plant_in_the_lockstep_is_its_linear_model_half_a_step_late()
     """What ``lockstep_plant`` assumes for the simple plant (no relaxation), up to 20 Hz."""
     ident = fq.identify(PARAMS, signal=fq.Multisine(lines=(20, 50, 100, 200)), plant="simple")
     omega = 2.0 * math.pi * ident.frequencies
-    predicted = fq.lockstep_plant(PARAMS, fq.linearize(PARAMS), omega, relaxed=False)
+    predicted = rb.lockstep_plant(PARAMS, linearize(PARAMS), omega, relaxed=False)
     ratio = ident.complex("dr_yaw_rate") / predicted
     assert np.all(np.abs(20 * np.log10(np.abs(ratio))) < 0.5)  # measured ≤ 0.3 dB
     assert np.all(np.abs(np.degrees(np.angle(ratio))) < 0.5)  # measured ≤ 0.1°
@@ -168,7 +175,7 @@ def test_the_lockstep_confirms_the_predicted_stability_limits(robust: dict[str, 
 
 
 def test_multibody_report_writes_figures_and_summary(tmp_path: Path, gains: Design) -> None:
-    lines = fq.multibody_report(PARAMS, gains, tmp_path)
+    lines = multibody_report(PARAMS, gains, tmp_path)
     for name in ("multibody_bode.png", "multibody_robustness.png", "multibody_summary.json"):
         assert (tmp_path / name).stat().st_size > 1000
         assert f"wrote {tmp_path / name}" in lines

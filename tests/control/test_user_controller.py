@@ -22,16 +22,8 @@ from driver_scenarios.manoeuvres import get
 from yaw_controller.controllers import ControllerInput, PController
 from yaw_controller.design import design
 from yaw_controller.gains import Design
-from yaw_controller.user import (
-    BLOCK_LIMIT,
-    HOLD_TIME,
-    RERAISE_PERIOD,
-    UserController,
-    UserControllerError,
-    Watchdog,
-    host,
-    node_name,
-)
+from yaw_controller.step_watchdog import BLOCK_LIMIT, RERAISE_PERIOD, Watchdog
+from yaw_controller.user import HOLD_TIME, UserController, UserControllerError, host, node_name
 
 from .. import user_toys
 from ..helpers import acm_sim

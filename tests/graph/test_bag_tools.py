@@ -23,16 +23,8 @@ from rosbags.typesys import Stores, get_typestore
 from acm_vehicle_model.corners import CORNERS
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.engine.inprocess import RunConfig
-from acm_vehicle_sim.graph.launcher import (
-    Graph,
-    NodeSpec,
-    Process,
-    domain_id,
-    resolve_executable,
-    ros_environment,
-    shm_cleaned,
-    wait_for,
-)
+from acm_vehicle_sim.graph.dds import domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import Graph, NodeSpec, Process, resolve_executable, wait_for
 from acm_vehicle_sim.graph.node_specs import node_specs
 from bag_tools.bag_reader import decode
 

@@ -15,14 +15,9 @@ import pytest
 from acm_vehicle_model.reference import simulate_reference
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.engine.inprocess import simulate
-from acm_vehicle_sim.graph.launcher import (
-    SHM_DIR,
-    Graph,
-    LaunchError,
-    _shm_in_use,
-    descendants,
-    wait_for,
-)
+from acm_vehicle_sim.graph.dds import SHM_DIR, _shm_in_use
+from acm_vehicle_sim.graph.errors import LaunchError
+from acm_vehicle_sim.graph.launcher import Graph, descendants, wait_for
 from acm_vehicle_sim.graph.node_specs import node_specs, recorder_spec
 from acm_vehicle_sim.graph.run import run_graph
 

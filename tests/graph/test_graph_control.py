@@ -53,14 +53,13 @@ def test_actuator_fault_injected_at_runtime_and_reported(tmp_path: Path) -> None
     the run is recorded and its bag is sane."""
     import os
 
-    from acm_vehicle_sim.graph.launcher import (
+    from acm_vehicle_sim.graph.dds import (
         SAFE_DDS_ENV,
-        Graph,
         domain_id,
         remove_orphan_shm,
         ros_environment,
-        wait_for,
     )
+    from acm_vehicle_sim.graph.launcher import Graph, wait_for
     from acm_vehicle_sim.graph.supervisor import Supervisor
 
     options = run_options("lane_change", "--mu", "0.07", "--controller", "lqg", "--rtf", "2",

@@ -15,12 +15,8 @@ import rclpy
 
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_sim.graph.launcher import (
-    domain_id,
-    resolve_executable,
-    ros_environment,
-    shm_cleaned,
-)
+from acm_vehicle_sim.graph.dds import domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import resolve_executable
 
 EXECUTABLES = [
     ("acm_corner_modules", "corner_module", ["-p", "corner:=xx"], "corner: 'xx' is not one of"),

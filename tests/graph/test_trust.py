@@ -22,7 +22,7 @@ import pytest
 
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.engine.inprocess import simulate
-from acm_vehicle_sim.graph.launcher import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
+from acm_vehicle_sim.graph.dds import DOMAIN_LOCK_DIR, SAFE_DDS_ENV, domain_id, shm_cleaned
 from acm_vehicle_sim.graph.run import run_graph
 
 from ..helpers import acm_sim, assert_bag_sane, run_options

@@ -42,7 +42,7 @@ FOLDERS: dict[str, tuple[str, ...]] = {
     "acm_vehicle_sim.graph": (*MODEL, *ROLES, "acm_ros", "bag_tools", "acm_vehicle_sim.engine"),
     "acm_vehicle_sim.studies": (*MODEL, *ROLES, "bag_tools", "acm_vehicle_sim.engine",
                                 "acm_vehicle_sim.graph", "acm_vehicle_sim.studies.sweep"),
-    # a sweep's standard-test tasks are the report card's (studies.report_card)
+    # a sweep's standard-test tasks are the report card's (studies.card_tests)
     "acm_vehicle_sim.studies.sweep": (*MODEL, *ROLES, "acm_vehicle_sim.engine",
                                       "acm_vehicle_sim.studies"),
     "acm_vehicle_sim.cli": (*MODEL, *ROLES, "acm_vehicle_sim.engine", "acm_vehicle_sim.graph",

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from acm_vehicle_model.protocol.contract import FASTDDS_PROFILE
-from acm_vehicle_sim.graph.launcher import ros_environment
+from acm_vehicle_sim.graph.dds import ros_environment
 
 
 def test_tuning_defaults_yield_to_the_callers_choice() -> None:

@@ -22,14 +22,15 @@ Handovers, all bumpless (the command starts from the one in force and fades to t
 - cold join (``join``: a process started into a running graph): it lets the topics' history
   arrive, replays it through the core (the estimator and Ψ̇des start from what happened,
   not from zero) and takes over from the rear angle the corners report.
+
+The node's pure logic — its controller core from the parameters, the schedule, the lockstep
+bookkeeping of the step inputs, what a handover takes over from — is ``node_core``'s.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import time
-from pathlib import Path
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.clock import Clock, ClockType
@@ -40,42 +41,18 @@ from sensor_msgs.msg import Imu, JointState, MultiDOFJointState
 from std_msgs.msg import String
 
 from acm_ros import codecs, guard, runtime
-from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.exchange import SteerCommand
 from acm_vehicle_model.params import ParameterError
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 
-from . import user
-from .controllers import ControllerInput, ControllerOutput, YawController, create, warm_up
-from .gains import Design
+from . import node_core, step_watchdog, user
+from .controllers import ControllerOutput, YawController
+from .node_core import PREVIOUS, PREVIOUS_CORRECTION
 
 INITIAL_STATES = ("unconfigured", "inactive", "active")
 # s wall: a joining controller lets the topics' history arrive once its subscriptions
 # have all matched (the history comes right after matching: a few ms of SHM transfers).
 JOIN_SETTLE_TIME = 0.1
-STEP_INPUTS = ("r", "front", "rl", "rr")
-_STEP_KEYS = frozenset(STEP_INPUTS)  # a subset test per message: the hot path
-PREVIOUS = "previous"  # input key: the previous controller's command of the step before
-PREVIOUS_CORRECTION = "previous_correction"  # and its front correction (front_correction)
-
-
-def parse_schedule(items: list[str]) -> dict[int, tuple[str, bool]]:
-    """``["STEP:active[:from]", "STEP:inactive", ...]`` -> {step: (state, takes over)}:
-    ``:from`` = another controller was active before, its command is taken over."""
-    out: dict[int, tuple[str, bool]] = {}
-    for item in items:
-        parts = item.split(":")
-        try:
-            step = int(parts[0])
-        except ValueError:
-            step = -1
-        if step < 0 or len(parts) not in (2, 3) or parts[1] not in ("active", "inactive") \
-                or (len(parts) == 3 and (parts[1] != "active" or parts[2] != "from")):
-            raise ValueError(f"schedule: expected 'STEP:active[:from]' or 'STEP:inactive' "
-                             f"with STEP >= 0, got {item!r}")
-        out[step] = (parts[1], len(parts) == 3)
-    return out
 
 
 class YawControllerNode(LifecycleNode):
@@ -93,9 +70,10 @@ class YawControllerNode(LifecycleNode):
         self.handover_time = runtime.float_parameter(self, "handover_time", 0.1)
         # A user controller's CPU time per step [s] and where its module is looked up first
         # (directories separated by os.pathsep; acm-sim passes its working directory).
-        self.step_budget = runtime.float_parameter(self, "step_budget", user.DEFAULT_BUDGET)
+        self.step_budget = runtime.float_parameter(self, "step_budget",
+                                                   step_watchdog.DEFAULT_BUDGET)
         self.controller_path = str(self.declare_parameter("controller_path", "").value)
-        self.schedule = parse_schedule(
+        self.schedule = node_core.parse_schedule(
             [s for s in self.declare_parameter("schedule", [""]).value if s])
         self.join = bool(self.declare_parameter("join", False).value)
         # A graph with a four-wheel-steering controller: the active one, whatever its law,
@@ -188,25 +166,10 @@ class YawControllerNode(LifecycleNode):
                 self.correction_sub = None
 
     def make_core(self) -> YawController:
-        if self.design_file:
-            gains = Design.load(Path(self.design_file))
-            if abs(gains.dt - self.params.simulation.dt) > 1e-12:
-                raise ValueError(f"design_file: designed for dt = {gains.dt:g} s, the graph "
-                                 f"runs at {self.params.simulation.dt:g} s")
-        else:  # design from the vehicle file (imports python-control: slower start)
-            from .schedule import scheduled_design
-            ref = (ReferenceParams(self.kr, self.tau_r) if self.kr != 0.0
-                   else reference_for(self.params, self.tau_r))
-            gains = scheduled_design(self.params, ref=ref, p_gain=self.p_gain,
-                                     with_hinf=self.kind == "hinf")
-        limit = self.params.actuator_rear.max_angle
-        if user.is_user_spec(self.kind):  # imported and constructed now (configure fails else)
-            return user.host(self.kind, gains, self.params, max_angle=limit,
-                             handover_time=self.handover_time, budget=self.step_budget,
-                             path=[d for d in self.controller_path.split(os.pathsep) if d])
-        core = create(self.kind, gains, max_angle=limit, handover_time=self.handover_time)
-        warm_up(self.kind, gains, self.params)  # kernel loaded now, not at the first step
-        return core
+        return node_core.make_core(
+            self.kind, self.params, design_file=self.design_file, p_gain=self.p_gain,
+            kr=self.kr, tau_r=self.tau_r, handover_time=self.handover_time,
+            step_budget=self.step_budget, controller_path=self.controller_path)
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None
@@ -269,22 +232,19 @@ class YawControllerNode(LifecycleNode):
         cmd = self.rear_io.decode(data, self.dt_ns)
         if self.last_command_seen is None or cmd.step >= self.last_command_seen.step:
             self.last_command_seen = cmd
-        if self.schedule.get(cmd.step + 1) == ("active", True):
+        if node_core.takes_over(self.schedule, cmd.step + 1):
             self.store(cmd.step + 1, PREVIOUS, cmd.angle)  # what a scheduled takeover needs
 
     def on_front_correction(self, data: bytes) -> None:
         cmd = self.correction_io.decode(data, self.dt_ns)
         if self.last_correction_seen is None or cmd.step >= self.last_correction_seen.step:
             self.last_correction_seen = cmd
-        if self.schedule.get(cmd.step + 1) == ("active", True):
+        if node_core.takes_over(self.schedule, cmd.step + 1):
             self.store(cmd.step + 1, PREVIOUS_CORRECTION, cmd.angle)
 
-    def complete(self, step: int, values: dict[str, float]) -> bool:
-        if not values.keys() >= _STEP_KEYS:
-            return False
-        takes_over = not self.active and self.schedule.get(step) == ("active", True)
-        return not takes_over or (PREVIOUS in values and (
-            not self.front_correction or PREVIOUS_CORRECTION in values))
+    def complete_steps(self) -> list[int]:
+        return node_core.complete_steps(self.inputs, self.schedule, self.active,
+                                        self.front_correction)
 
     def try_step(self) -> None:
         if self.guard.refused is not None or self.core is None:
@@ -295,24 +255,21 @@ class YawControllerNode(LifecycleNode):
             elif not self.join_lockstep():
                 return
         while True:
-            complete = [s for s, v in self.inputs.items() if self.complete(s, v)]
+            complete = self.complete_steps()
             if not complete:
                 return
-            # Each topic arrives in order (reliable), so once a later step is complete, the
-            # inputs still missing for the steps before it will never come (lost, or sent
-            # while nobody answered): go on from it rather than wait for them forever.
+            # The earliest complete step, not one still waiting for inputs that will never
+            # come (node_core.pop_step says why): go on from it rather than wait forever.
             step = min(complete)
             if step > self.next_step:
                 self.fallbacks.record(self.next_step, "passed_over",
                                       f"inputs of steps {self.next_step}..{step - 1} "
                                       f"incomplete while step {step} is complete; resuming")
-            values = self.inputs.pop(step)
-            for old in [s for s in self.inputs if s < step]:
-                del self.inputs[old]
+            values = node_core.pop_step(self.inputs, step)
             self.run_schedule(step, values)
-            if self.stale(step):
+            if node_core.stale(self.inputs, step, self.catching_up):
                 assert self.core is not None
-                self.last_output = self.core.step(self.core_input(step, values))
+                self.last_output = self.core.step(node_core.core_input(step, values))
                 self.replayed += 1
             else:
                 if self.catching_up:
@@ -332,7 +289,7 @@ class YawControllerNode(LifecycleNode):
             self.first_input = time.monotonic()
         if time.monotonic() - self.first_input < JOIN_SETTLE_TIME:
             return False
-        complete = sorted(s for s, v in self.inputs.items() if self.complete(s, v))
+        complete = sorted(self.complete_steps())
         if not complete:
             self.report_waiting()
             return False
@@ -340,21 +297,12 @@ class YawControllerNode(LifecycleNode):
         self.catching_up = True
         return True
 
-    def stale(self, step: int) -> bool:
-        """While catching up: the chassis has already published a later state, so a command
-        for ``step`` would come too late for the corners."""
-        return self.catching_up and any(s > step and "r" in v for s, v in self.inputs.items())
-
     def take_over(self, step: int, v: dict[str, float]) -> None:
         """The first step a joining controller answers live: fade from the command in force
         (a live controller's, else the corners' angle on its way to neutral)."""
         assert self.core is not None
         self.catching_up = False
-        seen = self.last_command_seen
-        if seen is not None and seen.step >= step - 1:
-            in_force = seen.angle
-        else:
-            in_force = axle_angle(v["rl"], v["rr"])
+        in_force = node_core.in_force(self.last_command_seen, step, v)
         correction = self.last_correction_seen
         if self.active:
             self.core.handover(in_force, correction.angle if correction is not None
@@ -369,11 +317,8 @@ class YawControllerNode(LifecycleNode):
         for due in sorted(s for s in self.schedule if s <= step):
             state, takes_over = self.schedule.pop(due)
             if state == "active" and not self.active:
-                seen = self.last_command_seen
-                previous = values.get(PREVIOUS, math.nan if seen is None else seen.angle)
-                correction = values.get(PREVIOUS_CORRECTION, math.nan)
-                self.scheduled_handover = previous if takes_over else math.nan
-                self.scheduled_correction = correction if takes_over else math.nan
+                self.scheduled_handover, self.scheduled_correction = \
+                    node_core.scheduled_handover(values, self.last_command_seen, takes_over)
                 self.trigger_activate()
                 self.scheduled_handover = None
             elif state == "inactive" and self.active:
@@ -385,20 +330,15 @@ class YawControllerNode(LifecycleNode):
         if self.first_input is None or now - max(self.first_input, self.last_report) < 2.0:
             return
         self.last_report = now
-        newest = {key: max((s for s, v in self.inputs.items() if key in v), default=None)
-                  for key in STEP_INPUTS}
+        newest = node_core.newest_inputs(self.inputs)
         self.get_logger().warning(f"no step with all four inputs yet; newest step per input: "
                                   f"{newest}")
-
-    @staticmethod
-    def core_input(step: int, v: dict[str, float]) -> ControllerInput:
-        return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]))
 
     def answer(self, step: int, v: dict[str, float]) -> None:
         assert self.core is not None
         rejected = self.core.rejected_inputs
         out = (ControllerOutput(step, 0.0, 0.0, 0.0, None) if self.noop else
-               self.core.step(self.core_input(step, v)))
+               self.core.step(node_core.core_input(step, v)))
         if self.core.rejected_inputs != rejected:  # the core holds its state and command
             self.get_logger().error(f"non-finite input at step {step}: {v}; holding")
         if isinstance(self.core, user.UserController):

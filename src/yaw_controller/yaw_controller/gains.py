@@ -134,11 +134,20 @@ class Design:
     @classmethod
     def load(cls, path: Path) -> Design:
         try:
-            doc: dict[str, Any] = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
+            text = path.read_text()
+        except OSError as exc:
             raise ValueError(f"design file {path}: cannot read ({exc})") from None
-        if doc.pop("format", None) != DESIGN_FORMAT:
-            raise ValueError(f"design file {path}: not an {DESIGN_FORMAT} file")
+        return cls.loads(text, f"design file {path}")
+
+    @classmethod
+    def loads(cls, text: str, name: str = "design") -> Design:
+        """The design of ``dumps``'s text (the same bits)."""
+        try:
+            doc: dict[str, Any] = json.loads(text)
+        except ValueError as exc:
+            raise ValueError(f"{name}: cannot read ({exc})") from None
+        if not isinstance(doc, dict) or doc.pop("format", None) != DESIGN_FORMAT:
+            raise ValueError(f"{name}: not an {DESIGN_FORMAT} file")
         doc["reference"] = ReferenceParams(**doc["reference"])
         doc["weights"] = LqgWeights(**doc["weights"])
         if doc.get("feedforward") is not None:

@@ -16,31 +16,19 @@ actuator's limit, the bumpless handover — and isolates the user's code:
   the command in force and fades to the user's (bumpless, like a swap);
 - every failed step is an event (``take_events``) that the node records as a wall-clock
   fallback (the run exits 5, "degraded") and the in-process run puts in its result;
-- the budget (default ``DEFAULT_BUDGET`` = 1 ms a step) is the step's CPU time in its
-  thread: time the OS gives other processes, or another thread holding the GIL, does not
-  count. A step that waits — sleeps, I/O, a lock: its wall time less the time its thread
-  waited for a CPU (``/proc/thread-self/schedstat``) less its CPU time — is cut off after
-  ``BLOCK_LIMIT`` (50 ms) of waiting, and any step after ``WALL_LIMIT`` (0.5 s) of wall
-  time. All three are enforced while the step runs (``signal.setitimer``: ITIMER_PROF for
-  the CPU budget, ITIMER_REAL for the others; the handler raises ``StepOverrun`` inside the
-  user's code) in the main thread — Python runs signal handlers there; called from another
-  thread a step is judged once it returns. Garbage collection is off during the call.
+- the budget (default ``DEFAULT_BUDGET`` = 1 ms a step of CPU time), the waiting and the
+  wall-time limits are enforced while the step runs: ``step_watchdog`` cuts it off (it says
+  what counts and how).
 """
 
 from __future__ import annotations
 
-import gc
 import importlib
 import math
-import os
 import re
-import signal
 import sys
-import threading
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from types import FrameType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -49,17 +37,9 @@ from acm_vehicle_model.params import VehicleParams
 
 from .controllers import ControllerInput, ControllerOutput, YawController
 from .gains import Design
+from .step_watchdog import DEFAULT_BUDGET, StepOverrun, Watchdog
 
-DEFAULT_BUDGET = 1e-3  # s of a step's CPU time (module docstring)
-MAX_BUDGET = 0.05  # s
-# s a step may wait (sleep, I/O, a lock, the GIL: its own time less its CPU time), and s of
-# wall time after which it is cut off whatever the OS did meanwhile: half the rear corners'
-# command_timeout (1 s), so they never give up on a hung controller first.
-BLOCK_LIMIT = 0.05
-WALL_LIMIT = 0.5
 HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command is held
-# s between further StepOverrun raises, should the user's code swallow the first.
-RERAISE_PERIOD = 0.01
 KINDS = ("raised", "non_finite", "bad_output", "overrun")
 
 # ASCII identifiers: the node's name is made from it, and ROS names are ASCII.
@@ -68,11 +48,6 @@ _SPEC = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$", re.ASCII)
 
 class UserControllerError(ValueError):
     """A user controller that cannot be named, imported or constructed (one line)."""
-
-
-class StepOverrun(BaseException):
-    """Raised inside a user step that overran its budget. A BaseException, so that the
-    user's ``except Exception`` does not swallow it."""
 
 
 @dataclass(frozen=True)
@@ -85,7 +60,7 @@ class UserContext:
     dt: float  # exchange period [s]
     speed: float  # forward speed [m/s]
     max_angle: float  # rear actuator's limit [rad]: the host saturates the command there
-    budget: float  # CPU time a step may take [s] (the module docstring says what else counts)
+    budget: float  # CPU time a step may take [s] (step_watchdog says what else counts)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,12 +104,6 @@ def check_spec(name: str) -> str:
 def node_name(name: str) -> str:
     """The controller node's name: ``yaw_<name>``, a user spec's '.' and ':' as '_'."""
     return "yaw_" + re.sub(r"\W", "_", name)
-
-
-def check_budget(budget: float) -> float:
-    if not (math.isfinite(budget) and 0.0 < budget <= MAX_BUDGET):
-        raise ValueError(f"step_budget: must be in (0, {MAX_BUDGET:g}] s, got {budget!r}")
-    return budget
 
 
 def _one_line(text: str, limit: int = 200) -> str:
@@ -188,152 +157,6 @@ def command_of(value: object) -> tuple[float, float] | str:
     if isinstance(value, np.generic) and value.dtype.kind in "fiu":  # np.float32, np.int64
         return float(value), 0.0
     return f"returned {_one_line(repr(value), 80)} ({type(value).__name__}), not a command"
-
-
-# signal.getsignal without its conversion to an enum (3 µs a call, a tenth of a step).
-_getsignal: Callable[[int], Any] = getattr(
-    importlib.import_module("_signal"), "getsignal", signal.getsignal)
-_current: Watchdog | None = None  # the watchdog of the step in progress (main thread)
-_previous: dict[int, Any] = {}  # the handlers ours replaced: they get every signal not ours
-
-
-def _on_signal(signum: int, frame: FrameType | None) -> None:
-    w = _current
-    if w is not None and w.armed:
-        w.alarm(signum)
-    elif callable(previous := _previous.get(signum)):  # pytest-timeout's, say: its timer
-        previous(signum, frame)  # we suspended during the call and resumed
-
-
-def _schedstat() -> int | None:
-    """A descriptor of this thread's /proc schedstat (None where there is none)."""
-    try:
-        fd = os.open("/proc/thread-self/schedstat", os.O_RDONLY)
-    except OSError:
-        return None
-    try:
-        int(os.pread(fd, 64, 0).split()[1])
-    except (OSError, ValueError, IndexError):
-        os.close(fd)
-        return None
-    return fd
-
-
-_main_schedstat: int | None = -1  # the main thread's schedstat fd; -1: not opened yet
-
-
-# Our two timers: process CPU time (ITIMER_PROF: fires only once the CPU budget can be
-# used up, so a step that waits costs no alarms) and wall time (ITIMER_REAL: the waiting and
-# wall limits, and a raise again after a swallowed cut-off).
-_TIMERS = ((signal.ITIMER_PROF, signal.SIGPROF), (signal.ITIMER_REAL, signal.SIGALRM))
-
-
-class Watchdog:
-    """Runs one call under the budget: cut off (StepOverrun raised inside it) once it has
-    used ``budget`` of CPU time, waited BLOCK_LIMIT or lasted WALL_LIMIT (module docstring).
-    One handler per signal serves every watchdog and hands other signals to the handler it
-    replaced; timers armed before (pytest-timeout's) are suspended during the call and
-    resumed, less the call's time, after it."""
-
-    def __init__(self, budget: float) -> None:
-        self.budget_ns = int(check_budget(budget) * 1e9)
-        self.block_ns = int(BLOCK_LIMIT * 1e9)
-        self.wall_ns = int(WALL_LIMIT * 1e9)
-        self.fd: int | None = None  # schedstat of the calling thread (main thread only)
-        self.wall0 = 0
-        self.cpu0 = 0
-        self.wait0 = 0
-        self.overhead = 0  # CPU time [ns] of our own signal handling inside the call
-        self.running = False  # inside the call: a signal raises there
-        self.armed = False  # our timers may fire: a signal is ours
-        self.cut = False
-        self.used = (0, 0, 0)  # CPU, own and wall time [ns] of the last call (or at its cut)
-
-    def measure(self) -> tuple[int, int, int]:
-        """CPU, own (wall less the wait for a CPU; CPU time without schedstat) and wall time
-        [ns] since the call began."""
-        wall = time.perf_counter_ns() - self.wall0
-        # A thread's CPU time cannot exceed its wall time: a larger reading is the clocks'
-        # artefact (seen on a loaded VM: 1.263 ms CPU within 0.009 ms wall), not the user's.
-        cpu = min(time.thread_time_ns() - self.cpu0 - self.overhead, wall)
-        if self.fd is None:
-            return cpu, cpu, wall
-        waited_for_cpu = int(os.pread(self.fd, 64, 0).split()[1]) - self.wait0
-        return cpu, wall - waited_for_cpu - self.overhead, wall
-
-    def over(self, used: tuple[int, int, int]) -> bool:
-        cpu, own, wall = used
-        return cpu > self.budget_ns or own - cpu > self.block_ns or wall > self.wall_ns
-
-    def alarm(self, signum: int) -> None:
-        if not self.running:
-            return  # fired as the call returned: it is judged on its own
-        entered = time.thread_time_ns()
-        used = self.measure()
-        if self.cut or self.over(used):
-            if not self.cut:
-                self.used = used
-            self.cut = True
-            signal.setitimer(signal.ITIMER_REAL, RERAISE_PERIOD)
-            raise StepOverrun
-        cpu, own, wall = used
-        if signum == signal.SIGPROF:  # other threads' CPU counted too: the rest of ours
-            signal.setitimer(signal.ITIMER_PROF, max(self.budget_ns - cpu, 100_000) * 1e-9)
-        else:  # kept waiting for a CPU so far: when the rest of either limit could be used
-            left = min(self.block_ns - (own - cpu), self.wall_ns - wall)
-            signal.setitimer(signal.ITIMER_REAL, max(left, 1_000_000) * 1e-9)
-        self.overhead += time.thread_time_ns() - entered
-
-    def call(self, fn: Callable[[Any], object], arg: object) -> object:
-        """``fn(arg)``; raises what it raises (StepOverrun when cut off). ``used``: what it
-        took."""
-        global _current, _main_schedstat
-        timed = threading.current_thread() is threading.main_thread()
-        self.cut = False
-        self.overhead = 0
-        outer = [(0.0, 0.0), (0.0, 0.0)]
-        # No garbage collection inside the call: a full collection of a node's heap (rclpy,
-        # numpy, numba loaded) takes milliseconds that are not the user's; it runs after.
-        collecting = gc.isenabled()
-        gc.disable()
-        if timed:
-            for _, signum in _TIMERS:
-                if _getsignal(signum) is not _on_signal:
-                    _previous[signum] = signal.signal(signum, _on_signal)
-            _current = self
-            if _main_schedstat == -1:
-                _main_schedstat = _schedstat()
-            self.fd = _main_schedstat
-            if self.fd is not None:
-                self.wait0 = int(os.pread(self.fd, 64, 0).split()[1])
-        else:
-            self.fd = None
-        self.wall0 = time.perf_counter_ns()
-        self.cpu0 = time.thread_time_ns()
-        try:
-            self.running = True
-            if timed:
-                self.armed = True
-                outer[0] = signal.setitimer(signal.ITIMER_PROF, self.budget_ns * 1e-9)
-                outer[1] = signal.setitimer(signal.ITIMER_REAL, self.block_ns * 1e-9)
-            result = fn(arg)
-            self.running = False
-        finally:
-            self.running = False
-            if not self.cut:
-                self.used = self.measure()
-            if timed:
-                signal.setitimer(signal.ITIMER_PROF, 0.0)
-                signal.setitimer(signal.ITIMER_REAL, 0.0)
-                self.armed = False
-            if collecting:
-                gc.enable()
-            if timed:
-                for (which, _), (left, interval) in zip(_TIMERS, outer, strict=True):
-                    if left > 0.0:  # an outer timer, less the time the call took
-                        spent = self.used[0 if which == signal.ITIMER_PROF else 2] * 1e-9
-                        signal.setitimer(which, max(left - spent, 1e-6), interval)
-        return result
 
 
 class UserController(YawController):

@@ -12,7 +12,7 @@ from acm_vehicle_model.params import ParameterError, load
 from acm_vehicle_model.plant import DivergenceError
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_sim.engine.inprocess import RunConfig
-from acm_vehicle_sim.graph.launcher import LaunchError
+from acm_vehicle_sim.graph.errors import LaunchError
 from acm_vehicle_sim.graph.run import writable_dir
 from acm_vehicle_sim.studies.soak import soak
 from driver_scenarios import manoeuvres

@@ -31,10 +31,10 @@ from acm_corner_modules.corner_module import Fault
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import ParameterError, parse_override
 from acm_vehicle_model.plant import PLANTS
-from acm_vehicle_sim.graph.launcher import DOMAIN_ID_RANGE
+from acm_vehicle_sim.graph.dds import DOMAIN_ID_RANGE
 from acm_vehicle_sim.graph.options import DEFAULT_OUT
 from driver_scenarios import manoeuvres
-from yaw_controller import user
+from yaw_controller import step_watchdog, user
 from yaw_controller.controllers import CONTROLLERS
 
 # Ranges of the options the vehicle schema does not check (it checks --mu, --speed-kmh,
@@ -118,11 +118,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    metavar="NAME",
                    help="run controller NAME as a hot standby (inactive; `acm-sim "
                         "swap-controller NAME` activates it) (repeatable)")
-    p.add_argument("--step-budget", type=_number("--step-budget", 0.0, user.MAX_BUDGET),
-                   default=user.DEFAULT_BUDGET, metavar="S",
+    p.add_argument("--step-budget",
+                   type=_number("--step-budget", 0.0, step_watchdog.MAX_BUDGET),
+                   default=step_watchdog.DEFAULT_BUDGET, metavar="S",
                    help="user controllers: CPU time a step may take [s] (default "
-                        f"{user.DEFAULT_BUDGET:g}); a step over it, or waiting 50 ms, is cut "
-                        "off and its command held")
+                        f"{step_watchdog.DEFAULT_BUDGET:g}); a step over it, or waiting 50 ms, "
+                        "is cut off and its command held")
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--fault", type=_fault, action="append", default=[],
                    metavar="T:CORNER:KIND[:VALUE]",

@@ -41,9 +41,9 @@ def check_user_controllers(config: RunConfig) -> RunConfig:
     2); the design they are given is then the run's (computed once)."""
     if not any(user.is_user_spec(n) for n in config.controllers):
         return config
-    from yaw_controller.schedule import run_design
+    from yaw_controller.design_cache import stored_run_design
 
-    gains = config.design or run_design(config.params, config.controllers)
+    gains = config.design or stored_run_design(config.params, config.controllers)
     for name in config.controllers:
         if user.is_user_spec(name):
             user.host(name, gains, config.params,
@@ -76,9 +76,9 @@ def configure(args: argparse.Namespace) -> RunConfig:
     if gains is None and args.set and (args.controller != "none" or args.swap_at
                                        or args.standby):
         # Robustness: the controllers know the vehicle file, not the perturbation.
-        from yaw_controller.schedule import run_design
-        gains = run_design(nominal, [args.controller, *(n for _, n in args.swap_at),
-                                     *args.standby])
+        from yaw_controller.design_cache import stored_run_design
+        gains = stored_run_design(nominal, [args.controller, *(n for _, n in args.swap_at),
+                                            *args.standby])
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:
@@ -149,6 +149,10 @@ def run_command(args: argparse.Namespace) -> int:
         return _find_max_speed(args)
     else:
         config = configure(args)
+        if config.controllers and config.design is None:
+            from yaw_controller.design_cache import stored_run_design
+            config = dataclasses.replace(
+                config, design=stored_run_design(config.params, config.controllers))
         result = simulate(config)
     summary = result.summarize()
     if isinstance(config.manoeuvre, ClosedLoop):

@@ -30,7 +30,7 @@ from acm_vehicle_model.series import series_digest
 from acm_vehicle_sim.chassis.core import ChassisSim, GyroNoise
 from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
-from yaw_controller import user
+from yaw_controller import step_watchdog, user
 from yaw_controller.controllers import ControllerInput, YawController, create
 from yaw_controller.gains import N_FEEDFORWARD, Design
 
@@ -62,9 +62,9 @@ class RunConfig:
     standby: Sequence[str] = field(default_factory=tuple)  # inactive unless swapped in
     plant: str = "simple"  # acm_vehicle_model.plant.PLANTS
     # User controllers ("package.module:Class", yaw_controller.user): the CPU time a step
-    # may take [s] (what else counts: yaw_controller.user), and where their modules are
+    # may take [s] (what else counts: yaw_controller.step_watchdog), and where their modules are
     # looked up first.
-    step_budget: float = user.DEFAULT_BUDGET
+    step_budget: float = step_watchdog.DEFAULT_BUDGET
     controller_path: tuple[str, ...] = ()
 
     @property

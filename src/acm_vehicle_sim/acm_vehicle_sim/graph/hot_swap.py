@@ -7,7 +7,8 @@ import os
 
 from acm_vehicle_model.params import load
 
-from .launcher import SAFE_DDS_ENV, LaunchError, ros_environment, shm_cleaned
+from .dds import SAFE_DDS_ENV, ros_environment, shm_cleaned
+from .errors import LaunchError
 from .node_specs import controller_node_name
 from .supervisor import Supervisor
 

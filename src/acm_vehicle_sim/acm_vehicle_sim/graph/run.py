@@ -23,19 +23,15 @@ from acm_vehicle_sim.engine.inprocess import RunConfig
 from driver_scenarios.closed_loop import closed_loop_driver, front_from_states
 from driver_scenarios.manoeuvres import spec
 
+from .dds import SAFE_DDS_ENV, domain_id, new_run_id, remove_orphan_shm, ros_environment
+from .errors import LaunchError
 from .launcher import (
-    SAFE_DDS_ENV,
     Graph,
-    LaunchError,
     Process,
-    domain_id,
     last_error,
-    new_run_id,
     parse_progress,
     progress_line,
     read_fallbacks,
-    remove_orphan_shm,
-    ros_environment,
     wait_for,
 )
 from .node_specs import node_specs, recorder_spec
@@ -89,10 +85,10 @@ def run_graph(options: RunOptions,
         if design_file is None and (config.controllers or options.start_at):
             # Designed once here, so every controller process starts without python-control
             # (imported here only: a run without a controller does not load it either).
-            from yaw_controller.schedule import run_design
+            from yaw_controller.design_cache import stored_run_design
             design_file = run_dir / "design.json"
             names = [*config.controllers, *(n for _, n in options.start_at)]
-            (config.design or run_design(config.params, names)
+            (config.design or stored_run_design(config.params, names)
              ).save(design_file)
         options = dataclasses.replace(options, design_file=design_file)
         specs = node_specs(options, result_file.resolve())

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 from acm_vehicle_sim.engine.inprocess import RunConfig, activations
 
-from .launcher import Graph, LaunchError
+from .errors import LaunchError
+from .launcher import Graph
 from .node_specs import controller_node_name, controller_spec
 from .options import RunOptions
 

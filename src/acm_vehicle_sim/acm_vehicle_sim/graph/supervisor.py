@@ -28,7 +28,7 @@ from std_msgs.msg import String
 from acm_ros import codecs, messages, runtime
 from acm_vehicle_model.protocol import contract
 
-from .launcher import LaunchError
+from .errors import LaunchError
 
 
 class SupervisorError(LaunchError):

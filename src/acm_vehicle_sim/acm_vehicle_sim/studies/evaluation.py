@@ -98,7 +98,7 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
                                           / _by_plant(nonlinear)[name][1][
                                               "yaw_rate_error_rms_deg_s"])
         report["plants"] = plant_comparison(results)
-        from .frequency import robustness
+        from .robustness import robustness
 
         report["robustness"] = {"thesis": robustness(params, gains),
                                 "retuned": robustness(params, retuned)}
@@ -202,7 +202,7 @@ def write_design(params: VehicleParams, out: Path, *, plant: str = "simple") -> 
     lines.append(json.dumps({k: v for k, v in summary.items()
                              if k not in ("kalman_gain", "lq_gain", "minimal_poles")}))
     if plant == "multibody":
-        from .frequency import multibody_report
+        from .frequency_report import multibody_report
 
         lines += multibody_report(params, gains, out)
         # The LQG re-tuned for the multibody plant (RETUNED_LQG_WEIGHTS): `--design` file.

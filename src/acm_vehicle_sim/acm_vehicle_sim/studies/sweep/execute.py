@@ -61,7 +61,8 @@ def execute(out: Path, plan: Plan, *, scheduler: str | None = None,
             workers: int | None = None, quiet: bool = False) -> Outcome:
     """Run every task of ``plan`` not yet in ``out/chunks``, then write the results. Ctrl-C
     keeps every finished chunk (KeyboardInterrupt reaches the caller)."""
-    from ..report_card import TESTS, Progress
+    from ..card_tests import TESTS
+    from ..report_card import Progress
 
     begin, cpu = time.perf_counter(), time.process_time()
     chunks = out / "chunks"

@@ -1,6 +1,6 @@
 """A sweep's plan and its tasks. A task is one chunk: scenario rows (``rows.run_rows``, each
 with the ``acm-sim simulate`` command that replays it) or one standard-test case (the report
-card's judge, ``report_card.TESTS``). The same task function runs embedded and on a worker,
+card's judge, ``card_tests.TESTS``). The same task function runs embedded and on a worker,
 and every row depends only on its scenario, so both give the same files.
 """
 
@@ -93,7 +93,7 @@ class Plan:
 
     def runs(self) -> int:
         """Runs in total (for the progress bar): a test case counts its report-card runs."""
-        from ..report_card import TESTS
+        from ..card_tests import TESTS
 
         return len(self.scenarios) + sum(TESTS[t.test].runs(t.quick) for t in self.tests)
 
@@ -101,7 +101,7 @@ class Plan:
 def test_cases(scenarios: Sequence[Scenario], tests: Sequence[str], *, quick: bool
                ) -> list[TestCase]:
     """Each test once per distinct (μ, controller, plant, perturbations) of ``scenarios``."""
-    from ..report_card import TESTS
+    from ..card_tests import TESTS
 
     for name in tests:
         if name not in TESTS:
@@ -178,7 +178,7 @@ def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
     """The report card's judge of ``case.test`` on the perturbed vehicle, every controller
     designed on the nominal vehicle at the run's speed; each run's scenario and digest kept
     (the table of runs, each replayable)."""
-    from .. import report_card
+    from .. import card_tests
 
     sets = perturbed(params, case.overrides)
     vehicle = params.with_overrides(mu=case.mu)
@@ -206,8 +206,8 @@ def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
         return result
 
     case_out = out / "figures" / f"test-{case.index:06d}"
-    verdict = report_card.TESTS[case.test].judge(
-        report_card.Case(vehicle, case.plant, case.controller, case.quick, case_out), run)
+    verdict = card_tests.TESTS[case.test].judge(
+        card_tests.Case(vehicle, case.plant, case.controller, case.quick, case_out), run)
     by_scenario = {r["scenario"]: r for r in verdict.runs}
     for r in runs:  # a multi-run test's own per-run verdict, where it gives one
         r.update({k: v for k, v in by_scenario.get(r["scenario"], {}).items()

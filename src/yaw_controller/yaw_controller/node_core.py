@@ -1,0 +1,136 @@
+"""The controller node's functional core (``controller_node`` is its ROS shell): the controller
+core its parameters make, its swap schedule, and the lockstep bookkeeping of the inputs it
+collects per exchange step — which steps are complete, which one comes next, which are only
+replayed after a cold join, and what a handover takes over from. Plain values in and out.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from acm_vehicle_model.corners import axle_angle
+from acm_vehicle_model.exchange import SteerCommand
+from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import ReferenceParams, reference_for
+
+from . import user
+from .controllers import ControllerInput, YawController, create, warm_up
+from .gains import Design
+
+STEP_INPUTS = ("r", "front", "rl", "rr")
+_STEP_KEYS = frozenset(STEP_INPUTS)  # a subset test per message: the hot path
+PREVIOUS = "previous"  # input key: the previous controller's command of the step before
+PREVIOUS_CORRECTION = "previous_correction"  # and its front correction (front_correction)
+
+Inputs = dict[int, dict[str, float]]  # exchange step -> input key -> value
+Schedule = dict[int, tuple[str, bool]]  # exchange step -> (lifecycle state, takes over)
+
+
+def parse_schedule(items: list[str]) -> Schedule:
+    """``["STEP:active[:from]", "STEP:inactive", ...]`` -> {step: (state, takes over)}:
+    ``:from`` = another controller was active before, its command is taken over."""
+    out: Schedule = {}
+    for item in items:
+        parts = item.split(":")
+        try:
+            step = int(parts[0])
+        except ValueError:
+            step = -1
+        if step < 0 or len(parts) not in (2, 3) or parts[1] not in ("active", "inactive") \
+                or (len(parts) == 3 and (parts[1] != "active" or parts[2] != "from")):
+            raise ValueError(f"schedule: expected 'STEP:active[:from]' or 'STEP:inactive' "
+                             f"with STEP >= 0, got {item!r}")
+        out[step] = (parts[1], len(parts) == 3)
+    return out
+
+
+def make_core(kind: str, params: VehicleParams, *, design_file: str, p_gain: float, kr: float,
+              tau_r: float, handover_time: float, step_budget: float,
+              controller_path: str) -> YawController:
+    """The controller core of the node's parameters (ParameterError, ValueError if there is
+    none): its design from ``design_file``, else from the vehicle (``kr`` 0: its Kr(v))."""
+    if design_file:
+        gains = Design.load(Path(design_file))
+        if abs(gains.dt - params.simulation.dt) > 1e-12:
+            raise ValueError(f"design_file: designed for dt = {gains.dt:g} s, the graph "
+                             f"runs at {params.simulation.dt:g} s")
+    else:  # design from the vehicle file (imports python-control: slower start)
+        from .schedule import scheduled_design
+        ref = ReferenceParams(kr, tau_r) if kr != 0.0 else reference_for(params, tau_r)
+        gains = scheduled_design(params, ref=ref, p_gain=p_gain, with_hinf=kind == "hinf")
+    limit = params.actuator_rear.max_angle
+    if user.is_user_spec(kind):  # imported and constructed now (configure fails else)
+        return user.host(kind, gains, params, max_angle=limit, handover_time=handover_time,
+                         budget=step_budget,
+                         path=[d for d in controller_path.split(os.pathsep) if d])
+    core = create(kind, gains, max_angle=limit, handover_time=handover_time)
+    warm_up(kind, gains, params)  # kernel loaded now, not at the first step
+    return core
+
+
+def takes_over(schedule: Schedule, step: int) -> bool:
+    """Whether a scheduled activation at ``step`` takes over another controller's command."""
+    return schedule.get(step) == ("active", True)
+
+
+def complete(step: int, values: dict[str, float], schedule: Schedule, active: bool,
+             front_correction: bool) -> bool:
+    """Whether ``step`` can be answered: all of STEP_INPUTS there, and for a scheduled
+    takeover by an inactive controller the previous one's command (and correction)."""
+    if not values.keys() >= _STEP_KEYS:
+        return False
+    takes = not active and takes_over(schedule, step)
+    return not takes or (PREVIOUS in values and (
+        not front_correction or PREVIOUS_CORRECTION in values))
+
+
+def complete_steps(inputs: Inputs, schedule: Schedule, active: bool,
+                   front_correction: bool) -> list[int]:
+    """The steps of ``inputs`` that can be answered (``complete``)."""
+    return [s for s, v in inputs.items() if complete(s, v, schedule, active, front_correction)]
+
+
+def pop_step(inputs: Inputs, step: int) -> dict[str, float]:
+    """The inputs of complete ``step``, removed with those of every step before it: each topic
+    arrives in order (reliable), so once a later step is complete, the inputs still missing
+    for the steps before it will never come (lost, or sent while nobody answered)."""
+    values = inputs.pop(step)
+    for old in [s for s in inputs if s < step]:
+        del inputs[old]
+    return values
+
+
+def stale(inputs: Inputs, step: int, catching_up: bool) -> bool:
+    """While catching up: the chassis has already published a later state, so a command for
+    ``step`` would come too late for the corners."""
+    return catching_up and any(s > step and "r" in v for s, v in inputs.items())
+
+
+def newest_inputs(inputs: Inputs) -> dict[str, int | None]:
+    """The newest step each of STEP_INPUTS arrived for (None: not yet)."""
+    return {key: max((s for s, v in inputs.items() if key in v), default=None)
+            for key in STEP_INPUTS}
+
+
+def core_input(step: int, v: dict[str, float]) -> ControllerInput:
+    return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]))
+
+
+def scheduled_handover(values: dict[str, float], seen: SteerCommand | None,
+                       takes: bool) -> tuple[float, float]:
+    """(command, front correction) a scheduled activation hands the core: the previous
+    controller's of the step before (else the last command seen) if it ``takes`` over, NaN
+    (none: start from the law) if not."""
+    previous = values.get(PREVIOUS, math.nan if seen is None else seen.angle)
+    correction = values.get(PREVIOUS_CORRECTION, math.nan)
+    return (previous if takes else math.nan), (correction if takes else math.nan)
+
+
+def in_force(seen: SteerCommand | None, step: int, v: dict[str, float]) -> float:
+    """The rear command a joiner's first live ``step`` fades from: a live controller's (of
+    the step before or later), else the corners' angle on its way to neutral."""
+    if seen is not None and seen.step >= step - 1:
+        return seen.angle
+    return axle_angle(v["rl"], v["rr"])
