@@ -56,7 +56,7 @@ COLCON_BUILD_FLAGS := --base-paths src bag_tools --build-base build --install-ba
 	--event-handlers console_direct- console_start_end- desktop_notification- status- \
 	terminal_title-
 
-.PHONY: setup venv build test demo lint clean distclean FORCE
+.PHONY: setup venv build test check demo lint clean distclean FORCE
 
 setup: venv build
 
@@ -94,6 +94,11 @@ build: $(VENV_STAMP)
 
 test: setup lint
 	$(PY_ENV) python -m pytest tests -q
+
+# Work in progress: the same set-up and lint, then the tests that start no node and take no
+# seconds each (markers graph and slow: tests/README.md).
+check: setup lint
+	$(PY_ENV) python -m pytest tests -q -m "not graph and not slow"
 
 demo: setup
 	$(PY_ENV) acm-sim demo

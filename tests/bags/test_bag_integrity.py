@@ -200,6 +200,7 @@ def _header_of_the_middle_chunk(chunks: list[Any], size: int) -> int:
                                               (_middle_of_the_middle_chunk, True),
                                               (_header_of_the_middle_chunk, False)],
                          ids=["inside-a-chunk", "inside-a-chunk-without-crc", "chunk-header"])
+@pytest.mark.slow
 def test_damaged_mcap_is_refused_by_info_and_export_and_salvaged_around_the_chunk(
     run_bag: Path, tmp_path: Path, where: Callable[[list[Any], int], int], no_crc: bool,
 ) -> None:
@@ -268,6 +269,7 @@ def test_damaged_mcap_of_a_killed_writer_counts_the_lost_chunk_from_its_index(
 
 # --- (A) completeness -------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_info_and_metrics_warn_about_an_incomplete_bag(run_bag: Path, tmp_path: Path) -> None:
     """The issue's bag: the last 91 steps of /clock, /vehicle/odom, /vehicle/imu missing."""
     short, full = tmp_path / "short", tmp_path / "full"
@@ -300,6 +302,7 @@ def test_info_and_metrics_warn_about_an_incomplete_bag(run_bag: Path, tmp_path: 
     assert "complete   no: /clock 1910 of 2001" in proc.stdout
 
 
+@pytest.mark.slow
 def test_bag_recorder_records_the_expectation_at_open_and_the_verdict_at_close(
     tmp_path: Path,
 ) -> None:

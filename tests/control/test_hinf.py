@@ -49,6 +49,7 @@ def test_weights_are_validated() -> None:
         HinfWeights(bandwidth=0.0)
 
 
+@pytest.mark.slow
 def test_the_scheduled_hinf_is_close_to_the_exact_design() -> None:
     q = PARAMS.with_overrides(speed=85.0 / 3.6)
     f = np.logspace(-1, 1.3, 30)

@@ -272,6 +272,7 @@ def test_the_example_pi_and_swaps_to_and_from_it_in_process(gains: Design) -> No
     assert int(cmd[599, 1]) != int(cmd[600, 1]) and int(cmd[1199, 1]) != int(cmd[1200, 1])
 
 
+@pytest.mark.slow
 def test_a_controller_that_cannot_be_loaded_is_refused_in_one_line() -> None:
     for spec, words in ((f"{TOYS}:BrokenInit", "raised KeyError"),
                         (f"{TOYS}:NoStep", "no method step"),
@@ -286,6 +287,7 @@ def test_a_controller_that_cannot_be_loaded_is_refused_in_one_line() -> None:
         host("not a spec:", design(ICE), ICE, max_angle=0.1)
 
 
+@pytest.mark.slow
 def test_simulate_with_a_failing_controller_exits_5_and_counts_per_kind() -> None:
     proc = acm_sim("simulate", "lane_change", "--duration", "3", "--controller",
                    f"{TOYS}:Fails", "--json", timeout=120)

@@ -109,6 +109,7 @@ def test_actuator_stays_in_range_and_rate_limit(a: vp.Actuator, dt: float, where
 
 # --- corner module ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 @fuzz(150)
 @given(corner_runs())
 def test_corner_module_reports_finite_and_validates_commands(

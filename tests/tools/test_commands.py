@@ -6,10 +6,13 @@ import json
 import subprocess
 from pathlib import Path
 
+import pytest
+
 RUNS = ((0.7, "none"), (0.07, "none"), (0.07, "p"), (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"),
         (0.07, "hinf"))
 
 
+@pytest.mark.slow
 def test_evaluate_prints_the_thesis_runs_and_the_new_controllers(tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "evaluate", "--inprocess", "--json", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300, check=True)
@@ -25,6 +28,7 @@ def test_evaluate_prints_the_thesis_runs_and_the_new_controllers(tmp_path: Path)
     assert linear["4ws"]["beta_peak_deg"] < 0.25 * linear["none"]["beta_peak_deg"]
 
 
+@pytest.mark.slow
 def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "design", "--out", str(tmp_path)], capture_output=True,
                           text=True, timeout=300, check=True)
@@ -38,6 +42,7 @@ def test_design_writes_the_figures_and_the_gains(tmp_path: Path) -> None:
     assert summary["minimal_states"] == 4 and summary["all_poles_stable"]
 
 
+@pytest.mark.slow
 def test_evaluate_on_the_multibody_plant_shows_both_plants_and_the_retuned_lqg(
         tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "evaluate", "--inprocess", "--plant", "multibody",
@@ -59,6 +64,7 @@ def test_evaluate_on_the_multibody_plant_shows_both_plants_and_the_retuned_lqg(
     assert {row["plant"] for row in report["plants"]} == {"simple", "multibody"}
 
 
+@pytest.mark.slow
 def test_design_on_the_multibody_plant_writes_bode_robustness_and_the_retuned_gains(
         tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "design", "--plant", "multibody", "--out", str(tmp_path)],

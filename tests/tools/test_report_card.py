@@ -36,6 +36,7 @@ def test_report_card_values_are_the_runs_metrics(tmp_path: Path) -> None:
     assert "4/4 runs" in proc.stderr  # the progress line's last state
 
 
+@pytest.mark.slow
 def test_a_user_controller_gets_a_report_card(tmp_path: Path,
                                               monkeypatch: pytest.MonkeyPatch) -> None:
     """`--controller MODULE:CLASS` (looked up from the current directory, as for `simulate`):
@@ -57,6 +58,7 @@ def test_a_user_controller_gets_a_report_card(tmp_path: Path,
     assert f"| simple | 0.07 | {PI} |" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(ROOT)
@@ -69,6 +71,7 @@ def test_report_card_refuses_bad_input_in_one_line(tmp_path: Path,
         assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> None:
     proc = subprocess.run(["acm-sim", "report-card", "--controller", "p", "--mu", "0.9",
                            "--quick", "--json", "--out", str(tmp_path)],

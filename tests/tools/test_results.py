@@ -195,6 +195,7 @@ def card(tmp_path_factory: pytest.TempPathFactory) -> Any:
     return get
 
 
+@pytest.mark.slow
 def test_report_card_row_dry_without_control(card: Any) -> None:
     """`acm-sim report-card --mu 0.9,0.07`, μ 0.9 without control: every test (~4 s)."""
     verdicts, _ = card("simple", 0.9, None)
@@ -223,6 +224,7 @@ def test_report_card_row_dry_without_control(card: Any) -> None:
     ("multibody", 0.9, None, "Multibody plant, μ 0.9:"),
     ("multibody", 0.07, "p", "Multibody plant, μ 0.07:"),
 ])
+@pytest.mark.slow
 def test_leaderboard_row(card: Any, plant: str, mu: float, controller: str | None,
                          caption: str) -> None:
     tests = None if (plant, mu, controller) == ("simple", 0.9, None) else BOARD_TESTS

@@ -216,6 +216,7 @@ def test_chunks_bound_the_batch_and_keep_the_rows(tmp_path: Path) -> None:
     assert [int(r["index"]) for r in rows(tmp_path / "sweep.csv")] == list(range(6))
 
 
+@pytest.mark.slow
 def test_local_worker_processes_give_the_same_rows(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
@@ -230,6 +231,7 @@ def test_local_worker_processes_give_the_same_rows(tmp_path: Path,
             == (two / "sweep.csv").read_text().replace(str(two.resolve()), "DIR"))
 
 
+@pytest.mark.slow
 def test_the_documented_spec_file_runs(tmp_path: Path,
                                        capsys: pytest.CaptureFixture[str]) -> None:
     import yaml

@@ -33,6 +33,7 @@ def _same(a: Path, b: Path, name: str) -> bool:
             == (b / name).read_text().replace(str(b.resolve()), "DIR"))
 
 
+@pytest.mark.slow
 def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
         cluster: LocalCluster, tmp_path: Path) -> None:
     embedded, distributed = tmp_path / "embedded", tmp_path / "dask"
@@ -56,6 +57,7 @@ def test_dask_sweep_equals_embedded_and_survives_a_killed_worker(
     assert len((distributed / "sweep.csv").read_text().splitlines()) == 1 + 16  # no row lost
 
 
+@pytest.mark.slow
 def test_a_scheduler_that_does_not_answer_is_refused_within_10_s(tmp_path: Path) -> None:
     start = time.monotonic()
     proc = subprocess.run(["acm-sim", "sweep", "--scheduler", f"tcp://127.0.0.1:{free_port()}",

@@ -24,6 +24,8 @@ import pytest
 
 from ..helpers import bag_tools
 
+pytestmark = pytest.mark.slow  # a venv of its own, and bag-tools in it (~15 s)
+
 REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / "tests" / "data" / "bags" / "lane_change_short"
 PACKAGES = (REPO / "src" / "acm_vehicle_model", REPO / "src" / "driver_scenarios",

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Generic, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
@@ -38,6 +39,43 @@ from acm_vehicle_model.protocol import contract
 from .corner_module import CornerModule, CornerStatus, Fault, warm_up
 
 DIAGNOSTICS_PERIOD_STEPS = 200  # also on every change
+
+Item = TypeVar("Item")
+
+
+class Inbox(Generic[Item]):
+    """One input the answer to a state may wait for (the steering commands; a front corner's
+    corrections): what came in, by step; whether anything has; and whether the node stopped
+    waiting for it after a timeout (``lost``, until the next one comes in)."""
+
+    def __init__(self, what: str, waits: bool, first_step: int) -> None:
+        self.what = what  # for the log, e.g. "steering commands from the driver"
+        self.waits = waits
+        self.first_step = first_step  # -1: from the first that comes in
+        self.by_step: dict[int, Item] = {}
+        self.seen = False
+        self.lost = False
+
+    def expects(self, step: int) -> bool:
+        """Whether the answer to the state of ``step`` waits for this input (see
+        ``first_step``)."""
+        if not self.waits:
+            return False
+        return step >= self.first_step if self.first_step >= 0 else self.seen
+
+    def put(self, step: int, item: Item) -> bool:
+        """Keep ``item`` of ``step``; True if the node had stopped waiting (it is back)."""
+        self.by_step[step] = item
+        self.seen = True
+        back, self.lost = self.lost, False
+        return back
+
+    def take(self, step: int) -> Item | None:
+        """The item of ``step`` (None if none came), dropped with every older one."""
+        item = self.by_step.pop(step, None)
+        for old in [s for s in self.by_step if s < step]:
+            del self.by_step[old]
+        return item
 
 
 class CornerNode(Node):
@@ -68,10 +106,8 @@ class CornerNode(Node):
         self.waits_for_correction = self.corner.is_front and bool(
             self.declare_parameter("wait_for_front_correction", False).value)
         self.correction_from = int(self.declare_parameter("front_correction_from_step", 1).value)
-        self.corrections: dict[int, float] = {}
-        self.corrections_seen = False
-        self.correction_lost = False
-        self.commands_seen = False
+        self.corrections: Inbox[float] = Inbox("front corrections from the yaw controller",
+                                               self.waits_for_correction, self.correction_from)
         self.dt_ns = params.simulation.dt_ns
         self.module = CornerModule(
             params, self.corner,
@@ -82,7 +118,6 @@ class CornerNode(Node):
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.add_on_set_parameters_callback(self.on_parameters)
-        self.command_lost = False
         self.finished = False
         self.exit_code = 0
 
@@ -93,6 +128,9 @@ class CornerNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name, 10)
         cmd_topic = contract.FRONT_STEER_CMD if self.corner.is_front else contract.REAR_STEER_CMD
         self.command_source = cmd_topic.publisher
+        self.commands: Inbox[SteerCommand] = Inbox(
+            f"steering commands from the {self.command_source}", self.waits_for_command,
+            self.command_from)
         # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
         self.odom_io = codecs.OdometryIO()
         self.wheels_io = codecs.WheelsIO()
@@ -119,7 +157,6 @@ class CornerNode(Node):
         self.ready = guard.ReadyAnnouncer(
             self, [state_sub, command_sub] if commanded_from_start else [state_sub],
             on_ready=self.idle.touch)
-        self.commands: dict[int, SteerCommand] = {}
         self.pending: ChassisState | WheelState | None = None
         self.pending_since = 0.0
         self.last_status: tuple[str, str, int, int, int] | None = None
@@ -138,30 +175,17 @@ class CornerNode(Node):
     def on_command(self, data: bytes) -> None:
         self.idle.touch()
         command = self.command_io.decode(data, self.dt_ns)
-        self.commands[command.step] = command
-        self.commands_seen = True
-        if self.command_lost:
-            self.command_lost = False
-            self.get_logger().info(f"steering commands from the {self.command_source} again "
-                                   f"(step {command.step})")
-        self.try_answer()
+        self.heard(self.commands, command.step, command)
 
     def on_correction(self, data: bytes) -> None:
         self.idle.touch()
         correction = self.correction_io.decode(data, self.dt_ns)
-        self.corrections[correction.step] = correction.angle
-        self.corrections_seen = True
-        if self.correction_lost:
-            self.correction_lost = False
-            self.get_logger().info(f"front corrections from the yaw controller again "
-                                   f"(step {correction.step})")
-        self.try_answer()
+        self.heard(self.corrections, correction.step, correction.angle)
 
-    def expects_correction(self, step: int) -> bool:
-        if not self.waits_for_correction:
-            return False
-        return step >= self.correction_from if self.correction_from >= 0 else \
-            self.corrections_seen
+    def heard(self, inbox: Inbox[Item], step: int, item: Item) -> None:
+        if inbox.put(step, item):
+            self.get_logger().info(f"{inbox.what} again (step {step})")
+        self.try_answer()
 
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()
@@ -181,38 +205,35 @@ class CornerNode(Node):
             return
         if state.step > 0:
             previous = state.step - 1
-            if previous not in self.commands and self.expects_command(state.step) \
-                    and not self.command_lost and not timed_out:
+            commands, corrections = self.commands, self.corrections
+            if previous not in commands.by_step and commands.expects(state.step) \
+                    and not commands.lost and not timed_out:
                 return  # wait for the command of the previous step
-            if previous not in self.corrections and self.expects_correction(state.step):
-                if not self.correction_lost and not timed_out:
+            if previous not in corrections.by_step and corrections.expects(state.step):
+                if not corrections.lost and not timed_out:
                     return  # and for the controller's correction of it
-                if not self.correction_lost:
-                    self.correction_lost = True
+                if not corrections.lost:
+                    corrections.lost = True
                     self.fallbacks.record(
                         previous, "correction_timeout",
                         f"no front correction from the yaw controller within "
                         f"{self.command_timeout:g} s wall; steering the driver's command "
                         "alone until corrections return")
-            correction = self.corrections.pop(previous, 0.0)
-            for old in [s for s in self.corrections if s < previous]:
-                del self.corrections[old]
-            command = self.commands.pop(previous, None)
+            correction = corrections.take(previous)
+            command = commands.take(previous)
             if command is not None:
-                self.module.set_command(corrected_command(command.angle, correction),
-                                        command.step)
-            elif self.expects_command(state.step):
+                self.module.set_command(corrected_command(
+                    command.angle, 0.0 if correction is None else correction), command.step)
+            elif commands.expects(state.step):
                 self.module.missed_commands += 1
-                if not self.command_lost:
-                    self.command_lost = True
+                if not commands.lost:
+                    commands.lost = True
                     self.fallbacks.record(
                         state.step - 1, "command_timeout",
                         f"no steering command from the {self.command_source} within "
                         f"{self.command_timeout:g} s wall; not waiting until commands return "
                         "(watchdog: "
                         f"{'hold, then neutral' if self.corner.is_front else 'rear to neutral'})")
-            for old in [s for s in self.commands if s < state.step - 1]:
-                del self.commands[old]
         self.pending = None
         if self.noop:
             report = CornerReport(state.step, 0.0, 0.0, 0.0, 0.0)
@@ -222,13 +243,6 @@ class CornerNode(Node):
             report = self.module.step(state)
         self.state_pub.publish(self.report_io.encode(report, self.dt_ns))
         self.report_status(state.step)
-
-    def expects_command(self, step: int) -> bool:
-        """Whether the answer to the state of ``step`` waits for a command (see
-        ``command_from``)."""
-        if not self.waits_for_command:
-            return False
-        return step >= self.command_from if self.command_from >= 0 else self.commands_seen
 
     def report_status(self, step: int) -> None:
         status = self.module.status(step)
@@ -250,7 +264,7 @@ class CornerNode(Node):
         message = "ok"
         if s.fault != "none":
             level, message = DiagnosticStatus.ERROR, f"actuator fault: {s.fault}"
-        elif s.fallback and not self.expects_command(step):
+        elif s.fallback and not self.commands.expects(step):
             message = "no controller active: neutral"  # the nominal rear state
         elif s.fallback:
             level = DiagnosticStatus.ERROR if s.fallback == "neutral" else DiagnosticStatus.WARN

@@ -15,12 +15,16 @@ from acm_vehicle_model.aero import Crosswind
 
 
 @dataclass(frozen=True)
-class SideWind:
+class WindSection:
+    """The keys of a side-wind manoeuvre's crosswind section, with their defaults, checked when
+    the manoeuvre is made (``check_wind``), and the ``Crosswind`` they describe: ``side_wind``
+    and ``side_wind_driven`` derive from it (named first among the bases, so its keys follow a
+    closed-loop base's). ``name`` is the manoeuvre's own (each sets it)."""
+
     wind_speed: float = 10.0
     start: float = 70.0
     length: float = 50.0
-    name: str = "side_wind"
-    duration: float = 8.0
+    name: str = ""
 
     def __post_init__(self) -> None:
         check_wind(self.name, self.wind_speed, self.start, self.length)
@@ -28,6 +32,12 @@ class SideWind:
     @property
     def crosswind(self) -> Crosswind:
         return Crosswind(self.wind_speed, self.start, self.length)
+
+
+@dataclass(frozen=True)
+class SideWind(WindSection):
+    name: str = "side_wind"
+    duration: float = 8.0
 
     def front_steer(self, t: float) -> float:
         return 0.0

@@ -11,24 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acm_vehicle_model.aero import Crosswind
-
 from ..closed_loop import ClosedLoop
-from .side_wind import check_wind
+from .side_wind import WindSection
 
 
 @dataclass(frozen=True)
-class SideWindDriven(ClosedLoop):
+class SideWindDriven(WindSection, ClosedLoop):
+    """The gust of ``side_wind`` on the closed-loop run: ``ClosedLoop``'s keys, then the wind
+    section's (``WindSection``)."""
+
     name: str = "side_wind_driven"
     course: str = "straight"
     duration: float = 8.0
-    wind_speed: float = 10.0
-    start: float = 70.0
-    length: float = 50.0
-
-    def __post_init__(self) -> None:
-        check_wind(self.name, self.wind_speed, self.start, self.length)
-
-    @property
-    def crosswind(self) -> Crosswind:
-        return Crosswind(self.wind_speed, self.start, self.length)
