@@ -1,7 +1,8 @@
 """The recorder as a process: it drains until every expected step is in (else exit 5), and a
 bag path it cannot write or a disk that fills ends it with one line and a salvageable bag
-(exit 2). Real recorder processes fed by a small rclpy publisher, the full-disk ones on a
-small tmpfs (root) or else under RLIMIT_FSIZE."""
+(exit 2); a recorder that lags at the end of a run still gets every step (the chassis waits
+for it). Real recorder processes fed by a small rclpy publisher or by a real graph, the
+full-disk ones on a small tmpfs (root) or else under RLIMIT_FSIZE."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import resource
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,9 +23,11 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from acm_vehicle_sim.graph.launcher import NodeSpec, domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.dds import domain_id, ros_environment, shm_cleaned
+from acm_vehicle_sim.graph.launcher import Graph, NodeSpec
+from acm_vehicle_sim.graph.run import run_graph
 
-from ..helpers import acm_sim, bag_custom, bag_tools, one_error_line, small_fs
+from ..helpers import acm_sim, bag_custom, bag_tools, one_error_line, run_options, small_fs
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 DT_NS = 5_000_000  # 200 Hz
@@ -276,3 +280,57 @@ def test_a_disk_that_fills_during_a_run_ends_it_with_one_line_and_a_salvageable_
         assert "No space left on device" in lines[-1] and "Traceback" not in proc.stderr
         report = salvage(bag, out=tmp_path / "salvaged")
         assert sum(report.counts.values()) > 1000  # what it had flushed
+
+
+def test_a_recorder_that_lags_at_the_end_of_a_run_still_gets_every_step(tmp_path: Path) -> None:
+    """The recorder's process is stopped (SIGSTOP: a loaded machine that does not schedule it)
+    from 0.4 s of sim time before the end of a paced run until 1 s after the chassis has
+    finished. The chassis, the first node to exit, waits until the recorder has acknowledged
+    everything it published, and the other nodes are stopped only after it: the bag holds
+    every step. (Before, the chassis exited ~0.2 s after its last step and the recorder lost
+    the last steps of /clock and /vehicle/*, which no writer was left to repair.)"""
+    duration = 2.0
+    options = run_options(f"lane_change:duration={duration}", "--rtf", "1", out=tmp_path)
+    stopped: list[int] = []  # the recorder's process group, once stopped
+    resumed = threading.Event()
+
+    def text(graph: Graph, name: str) -> str:
+        return graph.find(name).log_path.read_text(encoding="utf-8", errors="replace")
+
+    def resume_after_done(graph: Graph, pgid: int) -> None:
+        deadline = time.monotonic() + 60
+        while "\ndone steps=" not in text(graph, "chassis") and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(1.0)  # the chassis exits within ~0.2 s if it does not wait
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(pgid, signal.SIGCONT)
+        resumed.set()
+
+    started_at: list[float] = []
+
+    def monitor(graph: Graph) -> None:
+        if stopped:
+            return
+        if not started_at:
+            if "started:" in text(graph, "chassis"):
+                started_at.append(time.monotonic())
+            return
+        if time.monotonic() - started_at[0] >= duration - 0.4:  # --rtf 1: wall = sim time
+            pgid = graph.find("recorder").popen.pid  # its own session: pid = group id
+            os.killpg(pgid, signal.SIGSTOP)
+            stopped.append(pgid)
+            threading.Thread(target=resume_after_done, args=(graph, pgid), daemon=True).start()
+
+    try:
+        result = run_graph(options, monitor=monitor)
+    finally:
+        for pgid in stopped:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pgid, signal.SIGCONT)
+    assert stopped and resumed.wait(10)
+    assert result.bag is not None
+    assert result.fallbacks == [], result.fallbacks
+    custom = bag_custom(result.bag)
+    assert custom["acm.complete"] == "true", custom.get("acm.missing")
+    steps = round(duration * options.config.params.simulation.exchange_rate)
+    assert clock_steps(result.bag) == list(range(steps + 1))

@@ -35,7 +35,6 @@ from acm_vehicle_model.actuator import ActuatorStep, advance, corrected_command,
 from acm_vehicle_model.corners import (
     Corner,
     contact_forces,
-    corner_geometry,
     corner_params,
     wheel_forces,
 )
@@ -43,6 +42,7 @@ from acm_vehicle_model.exchange import ChassisState, CornerReport, WheelState
 from acm_vehicle_model.geometry import Quat, Vec3
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.vehicle import constants
 
 
 class FaultKind(Enum):
@@ -179,7 +179,7 @@ class CornerModule:
                 raise ValueError(f"{name}: must be >= 0 s, got {value!r}")
         self.params = params
         self.corner = corner
-        self.geometry = corner_geometry(params, corner)
+        self.geometry = constants(params).corner(corner)
         self.packed = corner_params(params, self.geometry)
         actuator = params.actuator_front if corner.is_front else params.actuator_rear
         self._dt = params.simulation.dt

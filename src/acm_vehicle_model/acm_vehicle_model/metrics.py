@@ -13,12 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from .corners import CORNERS, Corner, axle_angle, corner_forces, corner_geometry, corner_params
+from .corners import CORNERS, Corner, axle_angle, corner_forces, corner_params
 from .exchange import ChassisState
 from .params import VehicleParams
 from .rigid_body import to_wire
 from .series import COL
 from .tire import cornering_stiffness
+from .vehicle import constants
 
 Array = npt.NDArray[np.float64]
 
@@ -139,7 +140,7 @@ def corner_slip_angles(params: VehicleParams, states: Sequence[ChassisState],
                        angles: Array) -> Array:
     """α per state and corner (FL..RR) [rad] with the corner modules' own ``corner_forces``:
     ``states`` as the corners received them, ``angles`` (len(states), 4) their steer angles."""
-    geoms = [corner_geometry(params, c) for c in CORNERS]
+    geoms = constants(params).corners
     packs = [corner_params(params, g) for g in geoms]
     out = np.empty((len(states), len(CORNERS)))
     for row, state in enumerate(states):

@@ -29,13 +29,14 @@ import numpy as np
 import numpy.typing as npt
 
 from .aero import W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswind_params
-from .corners import CORNERS, corner_geometry
+from .corners import CORNERS
 from .exchange import ChassisState, WheelState
 from .geometry import Vec3, euler_to_matrix
 from .jit import kernel
 from .params import Multibody, ParameterError, VehicleParams, check_multibody
 from .plant import DivergenceError
 from .rigid_body import N_STATES, corner_inputs
+from .vehicle import constants
 
 Array = npt.NDArray[np.float64]
 
@@ -90,8 +91,7 @@ def layout(params: VehicleParams) -> Layout:
     mb = _multibody(params)
     body, g = params.body, params.environment.gravity
     centres, loads, preloads, masses, radii = [], [], [], [], []
-    for c in CORNERS:
-        geom = corner_geometry(params, c)
+    for c, geom in zip(CORNERS, constants(params).corners, strict=True):
         x, y, _ = geom.position
         m_u = mb.unsprung_mass_front if c.is_front else mb.unsprung_mass_rear
         centres.append((x, y, mb.wheel_radius - body.cg_height))

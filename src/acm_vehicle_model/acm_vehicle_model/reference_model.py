@@ -13,10 +13,9 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from .corners import Corner, corner_geometry
 from .jit import kernel
 from .params import VehicleParams
-from .tire import cornering_stiffness
+from .vehicle import constants
 
 THESIS_KR = 7.9963  # 1/s, thesis eq. 7.2
 THESIS_TAU_R = 0.1  # s
@@ -42,20 +41,16 @@ class ReferenceParams:
 def axle_cornering_stiffnesses(params: VehicleParams) -> tuple[float, float]:
     """(C_f, C_r) [N/rad]: each axle's two tires' cornering stiffness at their static loads
     (the linear single-track model's)."""
-    c_f = 2.0 * cornering_stiffness(params.tire, corner_geometry(params, Corner.FL).static_load)
-    c_r = 2.0 * cornering_stiffness(params.tire, corner_geometry(params, Corner.RL).static_load)
-    return c_f, c_r
+    k = constants(params)
+    return k.front_cornering_stiffness, k.rear_cornering_stiffness
 
 
 def single_track_yaw_gain(params: VehicleParams, speed: float) -> float:
     """Steady-state r/δf [1/s] of the linear single-track model of ``params`` at ``speed``:
     v / (L + K_us·v²), K_us = m (b/C_f − a/C_r) / L [rad·s²/m], C_f, C_r the axles' cornering
     stiffnesses at their static loads (a, b: CG to the front and rear axle)."""
-    body = params.body
-    c_f, c_r = axle_cornering_stiffnesses(params)
-    length = body.wheelbase
-    k_us = body.mass * (body.cg_to_rear_axle / c_f - body.cg_to_front_axle / c_r) / length
-    return speed / (length + k_us * speed * speed)
+    k_us = constants(params).understeer_gradient
+    return speed / (params.body.wheelbase + k_us * speed * speed)
 
 
 def reference_for(params: VehicleParams, tau_r: float = THESIS_TAU_R) -> ReferenceParams:

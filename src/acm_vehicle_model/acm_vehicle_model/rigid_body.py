@@ -25,11 +25,12 @@ import numpy as np
 import numpy.typing as npt
 
 from .aero import N_WIND, W_ARM, W_HEIGHT, W_SPEED, Crosswind, crosswind_force, crosswind_params
-from .corners import CORNERS, CornerGeometry, corner_geometry, corner_params
+from .corners import CornerGeometry, corner_params
 from .exchange import ChassisState
 from .geometry import Quat, Vec3, euler_to_quaternion
 from .jit import kernel
 from .params import VehicleParams
+from .vehicle import constants
 
 STATE_NAMES: tuple[str, ...] = (
     "X", "Y", "Z", "roll", "pitch", "yaw", "vx", "vy", "vz", "p", "q", "r",
@@ -215,9 +216,10 @@ def specific_force(cp: Array, x: Array, loads: Array) -> tuple[float, float, flo
 
 def chassis_params(params: VehicleParams, wind: Crosswind | None = None) -> Array:
     body = params.body
-    contacts = [v for c in CORNERS for v in corner_geometry(params, c).position]
-    return np.array([body.mass, body.inertia_xx, body.inertia_yy, body.inertia_zz,
-                     body.mass * params.environment.gravity, params.environment.gravity,
+    k = constants(params)
+    contacts = [v for geom in k.corners for v in geom.position]
+    return np.array([body.mass, body.inertia_xx, body.inertia_yy, body.inertia_zz, k.weight,
+                     params.environment.gravity,
                      *contacts, *crosswind_params(params, wind)])
 
 
@@ -233,9 +235,7 @@ class ChassisModel:
 
     def __init__(self, params: VehicleParams) -> None:
         self.params = params
-        self.geometry: tuple[CornerGeometry, ...] = tuple(
-            corner_geometry(params, c) for c in CORNERS
-        )
+        self.geometry: tuple[CornerGeometry, ...] = constants(params).corners
         self.packed = chassis_params(params)
         # The corners' constants too, for callers that evaluate their forces per step.
         self.corner_packs = tuple(corner_params(params, g) for g in self.geometry)

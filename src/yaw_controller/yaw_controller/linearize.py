@@ -26,7 +26,6 @@ from acm_vehicle_model.corners import (
     P_MU,
     P_RELAXATION,
     P_TIRE,
-    corner_geometry,
     corner_params,
     wheel_forces,
 )
@@ -34,6 +33,7 @@ from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference import vehicle_derivative
 from acm_vehicle_model.rigid_body import N_STATES, STATE_NAMES, ChassisModel, initial_state
 from acm_vehicle_model.tire import mf_lateral_force_cambered
+from acm_vehicle_model.vehicle import constants
 
 Array = NDArray[np.float64]
 INPUTS = ("delta_f", "delta_r")  # front pair, rear pair [rad]
@@ -110,7 +110,7 @@ class MultibodyDerivative:
         self.model = mujoco.MjModel.from_xml_string(mb.mjcf(params))
         self.data = mujoco.MjData(self.model)
         self.geo, self.veh = mb.geometry_table(params)
-        self.corners = [corner_params(params, corner_geometry(params, c)) for c in CORNERS]
+        self.corners = [corner_params(params, geom) for geom in constants(params).corners]
         self.sigma = float(self.corners[0][P_RELAXATION])
         self.nq = mb.NQ
         self.relaxed = self.sigma > 0.0

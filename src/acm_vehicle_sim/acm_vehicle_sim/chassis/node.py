@@ -7,6 +7,11 @@ error naming the corner), integrates to step k+1 and repeats. At the end it writ
 recorded time series and the digest to ``result_file`` and exits. A plant that diverges
 (``plant.DivergenceError``) stops the run: one error line naming the step and the quantity,
 exit code 3, and the state that diverged is never published.
+
+Before its publishers go away the node waits (at most ``ACK_TIMEOUT_S``) until every reliable
+reader has acknowledged everything it published: the chassis is the first node of a run to
+exit, and a reader that is behind (the bag recorder on a loaded machine) loses for good
+whatever it had not yet received from a writer that no longer exists.
 """
 
 from __future__ import annotations
@@ -17,7 +22,9 @@ import time
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, MultiDOFJointState
 from std_msgs.msg import String
@@ -33,6 +40,10 @@ from driver_scenarios import manoeuvres
 from .core import ChassisSim, warm_up
 
 PACE_SLACK_S = 0.05  # --rtf: how far behind its schedule the graph may run to catch up
+# At exit: how long to wait for every reliable reader to acknowledge what was published (a
+# reader that is gone for good, e.g. a SIGKILLed controller still matched, costs this once).
+ACK_TIMEOUT_S = 3.0
+ACK_SLICE_S = 0.05  # waited in slices, so that a signal is handled between them
 
 
 class ChassisNode(Node):
@@ -270,6 +281,45 @@ class ChassisNode(Node):
                 return
         print(f"done steps={self.steps} wall_t={wall:.3f} digest={self.sim.digest}", flush=True)
         self.finished = True
+
+    # --- exit: the readers get everything before the writers go ----------------------------
+    def step_publishers(self) -> list[tuple[str, Publisher]]:
+        pubs = [(contract.CLOCK.name, self.clock_pub), (contract.ODOM.name, self.odom_pub),
+                (contract.IMU.name, self.imu_pub)]
+        if self.wheels_pub is not None:
+            pubs.append((contract.WHEELS.name, self.wheels_pub))
+        return pubs
+
+    def wait_for_acks(self, timeout: float = ACK_TIMEOUT_S) -> list[str]:
+        """Wait (at most ``timeout`` s in all) until every reliable reader has acknowledged
+        every message of each publisher; returns the topics still unacknowledged then. What
+        a lagging reader (the recorder) has not received when the writer goes is lost: a
+        sample dropped on the way (a full shared-memory port) is repaired only from the
+        writer's history, and the reader discards what it still has queued from a writer
+        that is gone."""
+        deadline = time.monotonic() + timeout
+        pending = self.step_publishers()
+        try:
+            while pending:
+                left = deadline - time.monotonic()
+                slice_ns = int(min(ACK_SLICE_S, max(left, 0.0)) * 1e9)
+                pending = [(t, p) for t, p in pending
+                           if not p.wait_for_all_acked(Duration(nanoseconds=slice_ns))]
+                if left <= 0.0:
+                    break
+        except KeyboardInterrupt:  # SIGINT while exiting: do not wait any longer
+            pass
+        return [t for t, _ in pending]
+
+    def destroy_node(self) -> None:
+        t0 = time.monotonic()
+        unacked = self.wait_for_acks() if self.started else []
+        if unacked:
+            self.get_logger().warning(
+                f"{', '.join(unacked)}: not acknowledged by every reader within "
+                f"{time.monotonic() - t0:.1f} s (a reader that died, or one that lags: a bag "
+                "may then miss the last steps)")
+        super().destroy_node()
 
     def save_result(self, wall: float) -> None:
         RunResult(
