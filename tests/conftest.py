@@ -1,6 +1,6 @@
 """Fixtures shared by the test folders (helpers are in helpers.py), and the ``graph`` marker:
-every test under tests/graph/ has it, and a test elsewhere that starts a node or a DDS
-participant fails (see tests/README.md)."""
+a test module that starts a node or a DDS participant declares ``pytestmark =
+pytest.mark.graph``, and one that does so without it fails (see tests/README.md)."""
 
 from __future__ import annotations
 
@@ -18,10 +18,12 @@ from typing import Any
 import pytest
 import rclpy
 
+from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.graph.dds import domain_id, ros_environment, shm_cleaned
 from acm_vehicle_sim.graph.launcher import Graph
+from acm_vehicle_sim.graph.run import run_graph
+from tests.helpers import run_options
 
-GRAPH_TESTS = Path(__file__).parent / "graph"
 COMMANDS = {p.name for p in (Path(__file__).parents[1] / "bin").iterdir()}  # acm-sim, bag-tools
 
 
@@ -41,12 +43,6 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         shutil.rmtree(_CACHE.pop(), ignore_errors=True)
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    for item in items:
-        if GRAPH_TESTS in item.path.parents:
-            item.add_marker(pytest.mark.graph)
-
-
 def _node_executable(argv: Any) -> bool:
     """Whether ``argv`` starts a ROS node: an executable in <prefix>/lib/<package>/ of an
     AMENT_PREFIX_PATH prefix (what `ros2 run` and the launcher start) other than the
@@ -63,14 +59,15 @@ def _node_executable(argv: Any) -> bool:
 
 @contextlib.contextmanager
 def _graph_refused(item: pytest.Item) -> Iterator[None]:
-    """Outside tests/graph/: rclpy.init and a node executable raise instead of starting."""
+    """Without the graph marker: rclpy.init and a node executable raise instead of starting."""
     if item.get_closest_marker("graph"):
         yield
         return
 
     def refuse(what: str) -> AssertionError:
         return AssertionError(f"{item.nodeid} {what}; a test that starts ROS nodes or DDS "
-                              "participants belongs in tests/graph/ (marker graph)")
+                              "participants declares pytestmark = pytest.mark.graph "
+                              "(tests/README.md)")
 
     def init(*_args: Any, **_kwargs: Any) -> None:
         raise refuse("calls rclpy.init")
@@ -104,7 +101,7 @@ def no_fast_dds_files_left() -> Iterator[None]:
     """The suite leaves no Fast DDS shared-memory file behind: at the end it removes, as the
     launcher does after a run, what it created that no process uses any more, and names it
     (a run's own clean-up is checked by
-    graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
+    acm_vehicle_sim/graph/test_graph.py::test_scripted_runs_leave_no_fast_dds_files_in_dev_shm)."""
     from acm_vehicle_sim.graph.dds import remove_orphan_shm
 
     start = time.time()
@@ -135,3 +132,13 @@ def ros_context(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
             if key.startswith(("FASTDDS_", "ROS_")):
                 monkeypatch.setenv(key, value)
         yield
+
+
+@pytest.fixture(scope="session")
+def ice(tmp_path_factory: pytest.TempPathFactory) -> dict[str, RunResult]:
+    """The 10 s ice lane change (μ 0.07) through the graph, uncontrolled, under P and LQG (one
+    session's runs for the graph tests that read them: a graph run costs seconds)."""
+    out = tmp_path_factory.mktemp("ice")
+    return {name: run_graph(run_options("lane_change", "--mu", "0.07", "--controller", name,
+                                        out=out))
+            for name in ("none", "p", "lqg")}
