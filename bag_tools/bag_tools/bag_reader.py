@@ -96,7 +96,8 @@ def bag_completeness(path: Path) -> Completeness:
 
 
 # Every message the graph publishes is canonical CDR (codecs.canonical_bytes; checked by
-# tests/graph/test_canonical_cdr.py), so decode() allows after a message only what rosbags allows.
+# tests/acm_ros/test_canonical_cdr.py), so decode() allows after a message only what rosbags
+# allows.
 
 
 def decode(raw: bytes | memoryview, msgtype: str) -> Any:

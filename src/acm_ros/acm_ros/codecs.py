@@ -12,8 +12,8 @@ ids, joint names, array lengths — or a longer buffer) is deserialised in full 
 and per process by codec name (``fallback_counts``); the first one of each codec is reported
 with the reason (``report_fallbacks_to``: the node's logger in a node process, this module's
 ``logging`` logger otherwise). As it ends, every node process logs ``codec fallbacks: N``
-(``fallback_summary``, from ``shell.runtime.run_node``) into its log, ``<run dir>/<node>.log``;
-a graph test (tests/graph/test_canonical_cdr.py) reads it and requires N = 0.
+(``fallback_summary``, from ``acm_ros.runtime.run_node``) into its log, ``<run dir>/<node>.log``;
+a graph test (tests/acm_ros/test_canonical_cdr.py) reads it and requires N = 0.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ every sample, and what makes a sweep over random speeds cost eight designs, not 
 
 Interpolating the LQG's matrices entry by entry presumes that neighbouring designs share a
 state basis: ``minreal`` of the linearisation gives one that varies smoothly with the speed
-(tests/control/test_schedule.py compares the interpolated controller's frequency response
+(tests/yaw_controller/test_schedule.py compares the interpolated controller's frequency response
 with a design at the exact speed).
 """
 

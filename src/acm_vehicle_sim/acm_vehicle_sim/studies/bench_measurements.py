@@ -147,7 +147,7 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
     alternating ``pairs`` times (the machine's other load drifts; medians compared)."""
     # --smoke (``processes`` and ``dask`` False): this process only, the figures' shape
     # without the local processes' and the cluster's start-up (seconds each; the cluster's
-    # sweep is tests/tools/test_sweep_dask.py's)
+    # sweep is tests/acm_vehicle_sim/studies/test_sweep_dask.py's)
     cores = (os.cpu_count() or 1) if processes else 0
     sweep_once(out, 30)  # loads the kernels and the designs once, as any long sweep has
     embedded = [sweep_once(out, n, workers=cores) for n in sizes]
