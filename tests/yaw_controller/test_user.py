@@ -147,7 +147,9 @@ def test_a_step_that_never_returns_is_cut_off_within_its_budget(gains: Design) -
     start = time.perf_counter()
     out = core.step(ControllerInput(user_toys.HANG_AT, 0.0, 0.0, 0.0))
     took = time.perf_counter() - start
-    assert took < 0.05, took  # 2 ms of CPU, then cut
+    # 2 ms of CPU, then cut; on a loaded machine the 50 ms of waiting may come first (the
+    # full suite once took 50.06 ms): either bound, and a timer tick
+    assert took < 2e-3 + BLOCK_LIMIT + 0.02, took
     assert (out.rear_command, out.front_correction) == (last.rear_command,
                                                         last.front_correction)
     (event,) = core.take_events()

@@ -12,7 +12,7 @@ from acm_vehicle_model.params import load
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PI = "examples.pi_yaw:PiYawRate"
 
 

@@ -236,7 +236,7 @@ def test_the_documented_spec_file_runs(tmp_path: Path,
                                        capsys: pytest.CaptureFixture[str]) -> None:
     import yaml
 
-    text = (Path(__file__).parents[2] / "docs" / "sweeps.md").read_text()
+    text = (Path(__file__).parents[3] / "docs" / "sweeps.md").read_text()
     block = text.split("## The spec file")[1].split("```yaml\n")[1].split("```")[0]
     spec = yaml.safe_load(block)
     assert spec["n"] == 10000 and set(spec["set"]) >= {"body.mass", "cg_shift"}
