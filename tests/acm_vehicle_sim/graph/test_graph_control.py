@@ -145,8 +145,10 @@ def test_4ws_on_the_multibody_plant_through_the_graph(tmp_path: Path) -> None:
 def test_killed_4ws_controller_leaves_the_driver_steering(tmp_path: Path) -> None:
     """The 4WS process killed at 2 s: the front corners stop waiting for its correction after
     one command timeout and steer the driver's δf alone (recorded), the run goes on."""
+    # paced, as every kill test: flat out the 6 s ran in 0.5 s of wall time and ended before
+    # the launcher's kill at sim time 2 s could land (a clean-clone suite once)
     options = run_options("lane_change", "--mu", "0.7", "--controller", "4ws", "--kill-at",
-                          "2", "--duration", "6", "--no-bag", out=tmp_path)
+                          "2", "--duration", "6", "--rtf", "2", "--no-bag", out=tmp_path)
     result = run_graph(options)
     assert result.summarize()["steps"] == 1200
     kinds = {(e["node"], e["kind"]) for e in result.fallbacks}

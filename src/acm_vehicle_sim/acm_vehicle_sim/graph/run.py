@@ -158,7 +158,10 @@ def run_graph(options: RunOptions,
     rear = np.zeros((0, 2))
     if supervisor is not None and supervisor.rear_commands:
         rear = np.asarray(supervisor.rear_commands, dtype=np.float64)
-    fallbacks = [*read_fallbacks(run_dir), *deaths, *_bag_fallbacks(graph, bag)]
+    missed = script.missed(config)
+    for event in missed:
+        print(f"acm-sim: {event['detail']}", file=sys.stderr, flush=True)
+    fallbacks = [*read_fallbacks(run_dir), *deaths, *_bag_fallbacks(graph, bag), *missed]
     fallbacks.sort(key=lambda e: (int(e["step"]), str(e["node"])))
     script.mark_scripted(fallbacks, config)
     return RunResult(series=data["series"], digest=str(data["digest"]),

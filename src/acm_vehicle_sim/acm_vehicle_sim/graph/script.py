@@ -120,6 +120,15 @@ class Script:
                 if first is not None:
                     first["scripted"] = True
 
+    def missed(self, config: RunConfig) -> list[dict[str, Any]]:
+        """A fallback per kill or start whose sim time the run never showed the launcher: it
+        ended first (a run flat out can pass seconds of sim time before the supervisor sees
+        them; ``--rtf`` paces it)."""
+        end = config.steps
+        return [{"step": end, "node": "launcher", "kind": "script_missed",
+                 "detail": f"--{action}-at {t:g}:{name} did not land: the run ended first "
+                           "(pace it with --rtf)"} for t, action, name in self.pending]
+
     def tick(self, supervisor: Supervisor, graph: Graph, options: RunOptions) -> None:
         """Execute the kills and starts whose sim time has come."""
         while self.pending and supervisor.sim_time >= self.pending[0][0]:
