@@ -24,8 +24,11 @@ from acm_vehicle_model.protocol import contract
 from .runtime import qos
 
 # A publisher whose node the graph does not list yet (its discovery info comes separately
-# from its endpoints) is given this long to appear before it counts as foreign.
-UNKNOWN_NODE_GRACE_S = 2.0
+# from its endpoints) is given this long to appear before it counts as foreign. A node
+# started into a run on a loaded machine took over 2 s to learn the names of the run's own
+# nodes (a clean-clone suite: the late-joining LQG refused the chassis as foreign); a foreign
+# node with a name is refused at once by its enclave, this only delays a nameless one.
+UNKNOWN_NODE_GRACE_S = 10.0
 
 
 def _steady(node: Node, period: float, callback: Callable[[], None]) -> object:
