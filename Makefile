@@ -93,7 +93,7 @@ build: $(VENV_STAMP)
 	$(PY_ENV) python -m acm_vehicle_sim.engine.warmup
 
 test: setup lint
-	$(PY_ENV) python -m pytest tests -q
+	$(PY_ENV) python -m pytest tests -q --durations=20
 
 # Work in progress: the same set-up and lint, then the tests that start no node and take no
 # seconds each (markers graph and slow: tests/README.md).

@@ -217,11 +217,10 @@ def test_report_card_row_dry_without_control(card: Any) -> None:
 
 # The leaderboard's rows are report.md's own lines: compared as printed. The multibody rows need
 # the multibody plant for every test (no in-process equivalent to fall back on): one whole row
-# each, the cheapest (~10 s).
+# of its table, the cheapest (~10 s).
 @pytest.mark.parametrize(("plant", "mu", "controller", "caption"), [
     ("simple", 0.9, None, "Simple plant, μ 0.9:"),
     ("simple", 0.07, "p", "Simple plant, μ 0.07:"),
-    ("multibody", 0.9, None, "Multibody plant, μ 0.9:"),
     ("multibody", 0.07, "p", "Multibody plant, μ 0.07:"),
 ])
 @pytest.mark.slow

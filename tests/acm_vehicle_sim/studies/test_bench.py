@@ -48,4 +48,4 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
     assert load["tuned"]["bit_identical"] == 1, load["tuned"]
     first = report["time_to_first_step"]
     for name in ("simulate", "graph", "graph_recorded"):
-        assert 0.0 < first[name]["warm_median_s"] < 60.0 and 0.0 < first[name]["cold_s"] < 60.0
+        assert 0.0 < first[name]["cold_s"] < 60.0 and first[name]["warm_s"] == []

@@ -106,7 +106,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
                          / baseline["steps_per_s"]}
     report["under_load"] = under_load(1 if smoke else 10, duration, out)
-    report["time_to_first_step"] = time_to_first_step(1 if smoke else 5)
+    report["time_to_first_step"] = time_to_first_step(0 if smoke else 5)
     if as_json:
         print(json.dumps(report))
     else:

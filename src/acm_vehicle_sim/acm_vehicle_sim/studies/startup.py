@@ -62,7 +62,8 @@ def graph_start(env: dict[str, str], out: Path, *, record: bool) -> float:
 
 
 def time_to_first_step(runs: int = 5) -> dict[str, Any]:
-    """Cold once, then ``runs`` warm runs of each; medians and every figure [s]."""
+    """Cold once, then ``runs`` warm runs of each (none: the cold figure alone, as ``bench
+    --smoke`` takes it); medians and every figure [s]."""
     with tempfile.TemporaryDirectory(prefix="acm-startup-") as scratch:
         root = Path(scratch)
         env = {**os.environ, CACHE_ENV: str(root / "cache")}
@@ -80,8 +81,8 @@ def time_to_first_step(runs: int = 5) -> dict[str, Any]:
                 f.unlink()
             cold = start(-1)
             warm = [start(i) for i in range(runs)]
-            out[name] = {"cold_s": cold, "warm_median_s": statistics.median(warm),
-                         "warm_s": warm}
+            out[name] = {"cold_s": cold, "warm_s": warm,
+                         "warm_median_s": statistics.median(warm) if warm else None}
         return out
 
 
@@ -92,4 +93,5 @@ def print_startup(r: dict[str, Any]) -> None:
                         ("graph", "acm-sim run --no-bag -> step 0"),
                         ("graph_recorded", "acm-sim run (recorded) -> step 0")):
         f = r[name]
-        print(f"  {label:<34} cold {f['cold_s']:.2f} s, warm {f['warm_median_s']:.2f} s")
+        warm = "-" if f["warm_median_s"] is None else f"{f['warm_median_s']:.2f} s"
+        print(f"  {label:<34} cold {f['cold_s']:.2f} s, warm {warm}")
