@@ -114,7 +114,6 @@ class CornerNode(Node):
             command_max_age=runtime.float_parameter(self, "command_max_age", 0.05),
             front_hold_time=runtime.float_parameter(self, "front_hold_time", 1.0))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
-        warm_up(params, self.plant)  # kernels loaded now, not at the first lockstep step
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -161,6 +160,9 @@ class CornerNode(Node):
         self.pending_since = 0.0
         self.last_status: tuple[str, str, int, int, int] | None = None
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Kernels loaded now, not at the first lockstep step; last, so that DDS discovers the
+        # endpoints above while this takes its ≈ 0.3 s of CPU.
+        warm_up(params, self.plant)
 
     def on_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         for change in changes:

@@ -76,10 +76,6 @@ class ChassisNode(Node):
         wind = manoeuvres.crosswind(manoeuvres.get(self.scenario)) if self.scenario else None
         self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed,
                               plant=self.plant, wind=wind)
-        try:
-            warm_up(params, self.plant)  # kernels loaded now, not at the first lockstep step
-        except DivergenceError:
-            pass  # the throwaway's made-up loads; the run's own plant reports its divergence
         # noop: middleware ceiling (acm-sim bench), the same messages with constants (the state
         # stays the initial one, nothing is integrated or recorded).
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -114,6 +110,10 @@ class ChassisNode(Node):
                                  lambda msg: self.announced.add(msg.data),
                                  runtime.qos(contract.READY_QOS))
         self.guard = guard.RunGuard(self)
+        try:  # kernels loaded now, not at the first step; after the endpoints: see corner_node
+            warm_up(params, self.plant)
+        except DivergenceError:
+            pass  # the throwaway's made-up loads; the run's own plant reports its divergence
         self.odom_io = codecs.OdometryIO()
         self.wheels_io = codecs.WheelsIO()
         self.imu_io = codecs.ImuIO()
