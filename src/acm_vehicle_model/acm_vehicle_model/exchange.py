@@ -2,7 +2,7 @@
 for (``ChassisState``, what a ``Plant`` gives; on the multibody plant also ``WheelState``), a
 corner's answer (``CornerReport``), a steer command (``SteerCommand``).
 
-``protocol.messages`` copies these fields one-to-one into standard messages (all float64), so
+``acm_ros.messages`` copies these fields one-to-one into standard messages (all float64), so
 the in-process simulation, which passes these objects directly, computes bit-identical numbers.
 """
 
