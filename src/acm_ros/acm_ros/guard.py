@@ -24,11 +24,8 @@ from acm_vehicle_model.protocol import contract
 from .runtime import qos
 
 # A publisher whose node the graph does not list yet (its discovery info comes separately
-# from its endpoints) is given this long to appear before it counts as foreign. A node
-# started into a run on a loaded machine took over 2 s to learn the names of the run's own
-# nodes (a clean-clone suite: the late-joining LQG refused the chassis as foreign); a foreign
-# node with a name is refused at once by its enclave, this only delays a nameless one.
-UNKNOWN_NODE_GRACE_S = 10.0
+# from its endpoints) is given this long to appear before it counts as foreign.
+UNKNOWN_NODE_GRACE_S = 2.0
 
 
 def _steady(node: Node, period: float, callback: Callable[[], None]) -> object:
@@ -41,8 +38,11 @@ class RunGuard:
     from outside (viewers, recorders, ``ros2 topic echo``) are welcome."""
 
     def __init__(self, node: Node, topics: Sequence[str] | None = None,
-                 period: float = 0.1) -> None:
+                 period: float = 0.1, nameless: bool = True) -> None:
+        """``nameless=False``: a publisher without a node name never counts as foreign (for a
+        node started into a running graph; see ``foreign``)."""
         self.node = node
+        self.nameless = nameless
         self.topics = list(contract.lockstep_topics() if topics is None else topics)
         self.enclave = contract.own_enclave()
         self.refused: str | None = None
@@ -72,6 +72,12 @@ class RunGuard:
                 found = enclaves.get(key)
                 full = f"{key[1].rstrip('/')}/{key[0]}"
                 if not found:
+                    # A node started into a running graph (after a kill, on a loaded machine)
+                    # was seen never to learn the run's own nodes' names within 10 s: a joiner
+                    # leaves nameless publishers to the nodes there from step 0, whose guards
+                    # refuse them, and refuses only named foreign ones.
+                    if not self.nameless:
+                        continue
                     since = self._unknown_since.get(key, now)
                     unknown[key] = since
                     if now - since > UNKNOWN_NODE_GRACE_S:

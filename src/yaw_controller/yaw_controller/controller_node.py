@@ -89,7 +89,7 @@ class YawControllerNode(LifecycleNode):
         self.exit_code = 0
         self.idle = runtime.IdleWatch(self, "the lockstep inputs (gyro, driver, rear corners)",
                                      start=False)
-        self.guard = guard.RunGuard(self)
+        self.guard = guard.RunGuard(self, nameless=not self.join)  # guard.RunGuard.foreign
         self.fallbacks = guard.FallbackLog(self)
         self.inputs: dict[int, dict[str, float]] = {}
         self.next_step: int | None = None
