@@ -33,7 +33,7 @@ def test_every_input_of_the_design_is_in_the_key(monkeypatch: pytest.MonkeyPatch
     assert design_cache.key(params, True) != base  # with the H∞ synthesis
     assert design_cache.key(params.with_overrides(mu=0.7000000000000001), False) != base
     assert design_cache.key(params.with_values({"body.mass": 1701.0}), False) != base
-    monkeypatch.setattr(design_cache, "_CODE", ["another version of the code"])
+    monkeypatch.setattr(design_cache, "code_version", lambda: "another version of the code")
     assert design_cache.key(params, False) != base
 
 

@@ -11,6 +11,7 @@ cached design is the bits ``run_design`` gives (``Design.dumps`` round-trips exa
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from collections.abc import Iterable
@@ -25,7 +26,6 @@ from .schedule import run_design
 
 CACHE_ENV = "ACM_SIM_CACHE"  # the cache directory; "off": none
 LIBRARIES = ("control", "numpy", "scipy", "slycot")
-_CODE: list[str] = []  # the source digest, once per process
 
 
 def cache_dir() -> Path | None:
@@ -38,21 +38,21 @@ def cache_dir() -> Path | None:
     return Path(home) / "acm-sim" / "designs"
 
 
+@functools.cache
 def code_version() -> str:
-    """A digest of the source files that compute a design and of the libraries' versions."""
-    if not _CODE:
-        h = hashlib.sha256()
-        for package in (Path(__file__).parent, Path(acm_vehicle_model.__file__).parent):
-            for path in sorted(package.rglob("*.py")):
-                h.update(path.relative_to(package.parent).as_posix().encode())
-                h.update(path.read_bytes())
-        for name in LIBRARIES:
-            try:
-                h.update(f"{name}=={metadata.version(name)}".encode())
-            except metadata.PackageNotFoundError:
-                h.update(f"{name} absent".encode())
-        _CODE.append(h.hexdigest())
-    return _CODE[0]
+    """A digest of the source files that compute a design and of the libraries' versions
+    (once per process)."""
+    h = hashlib.sha256()
+    for package in (Path(__file__).parent, Path(acm_vehicle_model.__file__).parent):
+        for path in sorted(package.rglob("*.py")):
+            h.update(path.relative_to(package.parent).as_posix().encode())
+            h.update(path.read_bytes())
+    for name in LIBRARIES:
+        try:
+            h.update(f"{name}=={metadata.version(name)}".encode())
+        except metadata.PackageNotFoundError:
+            h.update(f"{name} absent".encode())
+    return h.hexdigest()
 
 
 def key(params: VehicleParams, with_hinf: bool) -> str:
