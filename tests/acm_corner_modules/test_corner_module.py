@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from acm_corner_modules.corner_module import CornerModule, Fault, FaultKind
+from acm_corner_modules.corner_module import CornerModule
+from acm_corner_modules.faults import Fault, FaultKind
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.rigid_body import initial_state, to_wire

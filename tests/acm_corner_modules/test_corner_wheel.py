@@ -29,6 +29,7 @@ from acm_corner_modules.corner_wheel import (
     wheel_params,
     wheel_phase,
 )
+from acm_corner_modules.faults import FaultKind
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.corners import P_MU, Corner, corner_geometry, corner_params
 from acm_vehicle_model.tire_combined import peak_slip
@@ -59,9 +60,10 @@ class Run:
 
 def quarter_car(mu: float, v0: float, *, request: float = 0.0, duration: float = 12.0,
                 abs_on: bool = True, tcs_on: bool = True, substeps: int | None = None,
-                grade: float = 0.0) -> Run:
+                grade: float = 0.0, fault: FaultKind = FaultKind.NONE) -> Run:
     """The corner's wheel under a quarter of the car, straight on a road of friction ``mu``
-    rising at ``grade`` (tan of the angle), the torque ``request`` held from t = 0."""
+    rising at ``grade`` (tan of the angle), the torque ``request`` held from t = 0, the
+    wheel's ``fault`` acting from t = 0."""
     params = PARAMS
     if substeps is not None:
         assert params.wheel is not None
@@ -80,7 +82,7 @@ def quarter_car(mu: float, v0: float, *, request: float = 0.0, duration: float =
     v = v0
     for k in range(steps + 1):
         rows[k] = (k * dt, v, x, w[W_KAPPA], w[W_MOTOR], w[W_BRAKE], w[W_OMEGA] * wp[K_RE])
-        fx, _ = wheel_phase(w, wp, cp, v, 0.0, load, request, dt)
+        fx, _ = wheel_phase(w, wp, cp, v, 0.0, load, request, dt, fault.code)
         a = (fx + pull) / QUARTER
         x += v * dt + 0.5 * a * dt * dt
         v += a * dt
@@ -204,3 +206,33 @@ def test_the_full_corner_refuses_a_vehicle_file_without_its_sections() -> None:
                                                                 loaded_radius=0.4))
     with pytest.raises(vp.ParameterError, match=r"^wheel.loaded_radius: 0.4 m exceeds"):
         wheel_params(bad, Corner.FL)
+
+
+def test_each_wheel_fault_takes_what_it_says_from_the_corner() -> None:
+    """A stuck brake locks the wheel whatever ABS asks; a failed brake leaves regeneration
+    only; a failed motor neither drives nor regenerates (the brake takes every braking
+    request); a dead corner neither drives nor brakes, its tire rolling freely."""
+    brake, drive = -2500.0, 400.0
+    healthy = quarter_car(0.9, V100, request=brake, duration=20.0)
+    stuck = quarter_car(0.9, V100, request=0.0, duration=20.0, fault=FaultKind.BRAKE_STUCK)
+    fast = stuck.speed > 5.0
+    assert np.min(stuck.kappa[fast]) < -0.99 and stuck.wheel[W_E_DRIVE] == 0.0
+    assert stuck.stop_distance() > 1.2 * healthy.stop_distance()  # ABS cannot release it
+    assert PARAMS.brake is not None
+    assert np.max(stuck.brake) == pytest.approx(PARAMS.brake.max_torque_front)
+    no_brake = quarter_car(0.9, V100, request=brake, duration=3.0,
+                           fault=FaultKind.BRAKE_FAILED)
+    assert np.all(no_brake.brake == 0.0) and no_brake.wheel[W_E_BRAKE] == 0.0
+    assert no_brake.wheel[W_E_REGEN] > 0.0  # the motor still slows it
+    assert no_brake.speed[-1] > healthy.speed[round(3.0 / PARAMS.simulation.dt)]
+    no_motor = quarter_car(0.9, V100, request=brake, duration=20.0,
+                           fault=FaultKind.MOTOR_FAILED)
+    assert np.all(no_motor.motor == 0.0) and no_motor.wheel[W_E_REGEN] == 0.0
+    assert no_motor.stop_distance() == pytest.approx(healthy.stop_distance(), rel=0.02)
+    stalled = quarter_car(0.9, 0.0, request=drive, duration=2.0, fault=FaultKind.MOTOR_FAILED)
+    assert np.all(stalled.speed == 0.0) and stalled.wheel[W_E_DRIVE] == 0.0
+    for request in (brake, drive):
+        dead = quarter_car(0.9, V100, request=request, duration=3.0, fault=FaultKind.DEAD)
+        assert np.all(dead.motor == 0.0) and np.all(dead.brake == 0.0)
+        assert np.max(np.abs(dead.kappa[10:])) < 0.01  # rolls freely
+        assert V100 - dead.speed[-1] < 0.5  # rolling resistance only

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acm_corner_modules.corner_module import Fault, FaultKind
+from acm_corner_modules.faults import Fault, FaultKind
 from acm_vehicle_model import multibody as mbp
 from acm_vehicle_model import params as vp
 from acm_vehicle_model import tire

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from acm_corner_modules.corner_module import Fault
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate

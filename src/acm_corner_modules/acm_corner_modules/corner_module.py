@@ -16,17 +16,14 @@ Watchdog (sim time, so graph and in-process agree): when the command in force is
          a few steps), then steer to neutral within the rate limit: with a silent driver the
          car goes straight rather than keep turning.
 
-Faults (injected at a sim time, for fault-tolerance studies): ``stuck`` freezes the wheel at
-its angle; ``free`` leaves it unpowered and it returns to neutral with the actuator's dynamics;
-``offset`` adds a constant angle error [rad] to every command; ``reduced_rate`` scales the
-rate limit by a factor in (0, 1].
+Faults (``faults``): of the steering actuator, and of the full corner's motor and brake;
+the corner reports the health bits of the one acting in its state.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
@@ -54,23 +51,17 @@ from .corner_wheel import (
     wheel_params,
     wheel_phase,
 )
-
-
-class FaultKind(Enum):
-    NONE = "none"
-    STUCK = "stuck"
-    FREE = "free"
-    OFFSET = "offset"
-    REDUCED_RATE = "reduced_rate"
-
-    @property
-    def code(self) -> int:
-        """The kind as ``actuate`` takes it."""
-        return _FAULT_CODES[self]
-
-
-_FAULT_CODES = {kind: i for i, kind in enumerate(FaultKind)}
-F_NONE, F_STUCK, F_FREE, F_OFFSET, F_REDUCED_RATE = range(len(FaultKind))
+from .faults import (
+    F_DEAD,
+    F_FREE,
+    F_NONE,
+    F_OFFSET,
+    F_REDUCED_RATE,
+    F_STUCK,
+    NO_FAULT,
+    Fault,
+    FaultKind,
+)
 
 
 @kernel
@@ -82,7 +73,7 @@ def actuate(angle: float, target: float, fault: int, fault_value: float, stuck_a
         if math.isnan(stuck_angle):
             stuck_angle = angle
         return stuck_angle, stuck_angle
-    if fault == F_FREE:
+    if fault == F_FREE or fault == F_DEAD:
         return advance(angle, 0.0, gain, max_step, max_angle), stuck_angle
     if fault == F_OFFSET:
         return advance(angle, target + fault_value, gain, max_step, max_angle), stuck_angle
@@ -151,7 +142,8 @@ def full_corner_step(step: int, advance_actuator: bool, angle: float, stuck_angl
                                      fault_value, fault_step, gain, max_step, max_angle)
     fn, vh_x, vh_y = contact_point(packed, position, orientation, velocity, omega)
     vx, vy = wheel_frame(vh_x, vh_y, angle)
-    fx, fy = wheel_phase(wheel, wheel_packed, packed, vx, vy, fn, request, dt)
+    fx, fy = wheel_phase(wheel, wheel_packed, packed, vx, vy, fn, request, dt,
+                         fault if step >= fault_step else F_NONE)
     return angle, stuck_angle, fn, fx, fy
 
 
@@ -168,41 +160,10 @@ def full_wheel_corner_step(step: int, advance_actuator: bool, angle: float,
     angle, stuck_angle = steer_phase(step, advance_actuator, angle, stuck_angle, target, fault,
                                      fault_value, fault_step, gain, max_step, max_angle)
     fx, fy = wheel_phase(wheel, wheel_packed, packed, velocity_x, velocity_y, load, request,
-                         dt)
+                         dt, fault if step >= fault_step else F_NONE)
     return angle, stuck_angle, load, fx, fy
 
 
-@dataclass(frozen=True)
-class Fault:
-    kind: FaultKind
-    value: float = 0.0  # offset [rad] or rate factor (0, 1]
-    start: float = 0.0  # sim time [s] from which the fault acts
-
-    @classmethod
-    def parse(cls, text: str) -> Fault:
-        """``KIND[:VALUE][@T]``, e.g. ``stuck@2.5``, ``offset:0.002``, ``reduced_rate:0.3@4``."""
-        spec, _, at = text.strip().partition("@")
-        name, _, value = spec.partition(":")
-        try:
-            kind = FaultKind(name)
-        except ValueError:
-            raise ValueError(f"fault: unknown kind {name!r}; choose one of "
-                             f"{', '.join(k.value for k in FaultKind)}") from None
-        try:
-            number = float(value) if value else 0.0
-            start = float(at) if at else 0.0
-        except ValueError:
-            raise ValueError(f"fault: {text!r} is not KIND[:VALUE][@T]") from None
-        if not (math.isfinite(number) and math.isfinite(start) and start >= 0.0):
-            raise ValueError(f"fault: value and time must be finite, time >= 0 s, got {text!r}")
-        if kind is FaultKind.OFFSET and not value:
-            raise ValueError("fault: offset needs a value in rad, e.g. offset:0.002")
-        if kind is FaultKind.REDUCED_RATE and not 0.0 < number <= 1.0:
-            raise ValueError(f"fault: reduced_rate needs a factor in (0, 1], got {value!r}")
-        return cls(kind, number, start)
-
-
-NO_FAULT = Fault(FaultKind.NONE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -215,6 +176,7 @@ class CornerStatus:
     rejected_commands: int
     saturated_commands: int
     missed_commands: int
+    health: int = 0  # the health bits in force (faults.H_*)
 
 
 class CornerModule:
@@ -296,13 +258,22 @@ class CornerModule:
         self.command_step = step
 
     def set_fault(self, fault: Fault) -> None:
-        """Inject ``fault`` (ValueError if its offset exceeds the actuator's range)."""
+        """Inject ``fault`` (ValueError if its offset exceeds the actuator's range, or if it
+        is the wheel's and the corner is not the full one)."""
         if fault.kind is FaultKind.OFFSET and abs(fault.value) > self.actuator.max_angle:
             raise ValueError(f"fault: offset {fault.value!r} rad exceeds the actuator's range "
                              f"(±{self.actuator.max_angle:g} rad)")
+        if fault.kind.wheel and not self.longitudinal:
+            raise ValueError(f"fault: {fault.kind.value} is a fault of the wheel's motor or "
+                             "brake: it needs the full corner (--longitudinal)")
         self.fault = fault
         self.fault_step = self.params.simulation.step_at(fault.start)  # first step it acts in
         self._stuck_angle = math.nan
+
+    def health(self, step: int) -> int:
+        """The health bits (``faults.H_*``) the corner reports at ``step``: its fault's, once
+        it acts."""
+        return self.fault.health if step >= self.fault_step else 0
 
     def command_age_steps(self, step: int) -> float:
         """Steps between the command in force and the one step k-1 should have brought."""
@@ -378,7 +349,7 @@ class CornerModule:
         if fx is None:
             return report
         return replace(report, longitudinal_force=fx, wheel_speed=float(self.wheel[W_OMEGA]),
-                       wheel_angle=float(self.wheel[W_ANGLE]))
+                       wheel_angle=float(self.wheel[W_ANGLE]), health=self.health(step))
 
     def status(self, step: int) -> CornerStatus:
         age = self.command_age_steps(step)
@@ -389,6 +360,7 @@ class CornerModule:
             rejected_commands=self.rejected_commands,
             saturated_commands=self.saturated_commands,
             missed_commands=self.missed_commands,
+            health=self.health(step),
         )
 
 
@@ -406,7 +378,7 @@ def warm_up(params: VehicleParams, plant: str = "simple") -> None:
     corrected_command(0.01, 0.001)  # the front corners' driver + correction (corner_node)
     state = to_wire(0, initial_state(params))
     wheel = WheelState(0, (0.0, 0.0, 0.0), (params.simulation.speed, 0.0), 4000.0, 0.0)
-    for kind in FaultKind:
+    for kind in (k for k in FaultKind if not k.wheel):
         module = CornerModule(params, Corner.RL)
         module.set_fault(Fault(kind, 0.5 * module.actuator.max_angle))  # within range
         module.set_command(0.01, 0)

@@ -36,8 +36,9 @@ from acm_vehicle_model.exchange import ChassisState, CornerReport, SteerCommand,
 from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_model.protocol import contract
 
-from .corner_module import CornerModule, CornerStatus, Fault, warm_up
+from .corner_module import CornerModule, CornerStatus, warm_up
 from .corner_wheel import ENERGIES, W_MU
+from .faults import Fault, health_names
 
 DIAGNOSTICS_PERIOD_STEPS = 200  # also on every change
 
@@ -288,7 +289,7 @@ class CornerNode(Node):
     def report_status(self, step: int) -> None:
         status = self.module.status(step)
         key = (status.fallback, status.fault, status.rejected_commands,
-               status.saturated_commands, status.missed_commands)
+               status.saturated_commands, status.missed_commands, status.health)
         if key == self.last_status and step % DIAGNOSTICS_PERIOD_STEPS:
             return
         if key != self.last_status and self.last_status is not None:
@@ -324,6 +325,7 @@ class CornerNode(Node):
                 ("rejected_commands", str(s.rejected_commands)),
                 ("saturated_commands", str(s.saturated_commands)),
                 ("missed_commands", str(s.missed_commands)),
+                ("health", " ".join(health_names(s.health)) or "ok"),
                 *self.wheel_values())])]
         return array
 

@@ -10,7 +10,8 @@ in ``wheel.substeps`` sub-steps, each:
      (``tire_combined.mf_combined_forces``) plus the low-speed damping on their rates;
   2. the signed torque request is blended into motor and brake demands (``blend``), and
      ABS and traction control cap them (``slip_control``);
-  3. the motor and the brake move towards their commands (``drive``);
+  3. the motor and the brake move towards their commands (``drive``), or as a fault of
+     theirs makes them (``faults``);
   4. the spin (``wheel.spin_update``), and the energy each torque and force did.
 
 It hands the chassis the mean forces of the sub-steps (what the chassis then holds), and
@@ -45,6 +46,7 @@ from acm_vehicle_model.tire_combined import (
 )
 from acm_vehicle_model.wheel import low_speed_weight, spin_update, tread_update
 
+from .faults import F_BRAKE_FAILED, F_BRAKE_STUCK, F_DEAD, F_MOTOR_FAILED
 from .slip_control import brake_cap, drive_cap, friction_estimate, slip_gain
 
 Array = npt.NDArray[np.float64]
@@ -122,14 +124,16 @@ def _caps(fz: float, mu: float, cp: Array, wp: Array, weight: float) -> tuple[fl
 
 
 @kernel
-def blend(request: float, omega: float, wp: Array) -> tuple[float, float]:
+def blend(request: float, omega: float, wp: Array, motor_ok: bool = True
+          ) -> tuple[float, float]:
     """(motor, brake) demands [N*m] for a signed wheel-torque request: a drive request goes
     to the motor; a braking one is regenerated as far as the motor can at this spin (fading
-    out below the release speed, none rolling backwards), the friction brake gives the rest."""
+    out below the release speed, none rolling backwards; none by a failed motor), the
+    friction brake gives the rest."""
     if request >= 0.0:
-        return request, 0.0
+        return (request if motor_ok else 0.0), 0.0
     regen = 0.0
-    if omega > 0.0:
+    if omega > 0.0 and motor_ok:
         fade = min(1.0, omega * wp[K_RE] / max(wp[K_RELEASE], 1e-9))
         regen = fade * motor_limit(omega, wp[K_M_MAX], wp[K_M_POWER])
     motor = max(request, -regen)
@@ -138,11 +142,11 @@ def blend(request: float, omega: float, wp: Array) -> tuple[float, float]:
 
 @kernel
 def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
-                request: float, dt: float) -> tuple[float, float]:
+                request: float, dt: float, fault: int = 0) -> tuple[float, float]:
     """Advance the wheel ``w`` over one exchange step ``dt`` with the contact velocity
     (``vx``, ``vy``) [m/s] in the wheel's frame and the load ``fz`` [N] held, for the signed
-    wheel-torque ``request`` [N*m] (> 0 drives, < 0 brakes: ``blend``); returns the mean
-    (F_x, F_y) [N] the chassis holds."""
+    wheel-torque ``request`` [N*m] (> 0 drives, < 0 brakes: ``blend``) and the ``fault``
+    acting (``faults`` F_*, 0 if none); returns the mean (F_x, F_y) [N] the chassis holds."""
     n = int(wp[K_SUBSTEPS])
     h = dt / n
     mu = cp[P_MU]
@@ -169,6 +173,9 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     w[W_VX] = vx
     hold_brake = -inertia * accel * (1.0 - target) / r_e
     hold_drive = inertia * accel * (1.0 + target) / r_e
+    motor_ok = fault != F_MOTOR_FAILED and fault != F_DEAD
+    brake_ok = fault != F_BRAKE_FAILED and fault != F_DEAD
+    brake_stuck = fault == F_BRAKE_STUCK
     omega, u, v = w[W_OMEGA], w[W_U], w[W_V]
     t_motor, t_brake = w[W_MOTOR], w[W_BRAKE]
     fx_sum = fy_sum = 0.0
@@ -181,20 +188,27 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
         fx = fx_tire + damping * (u1 - u) / h
         fy = fy_tire + damping * (v1 - v) / h
         slip = (omega * r_e - vx) / speed
-        motor_cmd, brake_cmd = blend(request, omega, wp)
+        motor_cmd, brake_cmd = blend(request, omega, wp, motor_ok)
         if abs_on:
             cap = brake_cap(-r_l * fx + hold_brake, t_roll, k_brake, target, -slip)
-            if cap < -request:  # the brake alone then: no regeneration while ABS acts
-                motor_cmd, brake_cmd = 0.0, cap
+            if cap < -request:
+                if brake_ok:  # the brake alone then: no regeneration while ABS acts
+                    motor_cmd, brake_cmd = 0.0, cap
+                else:  # the motor's regeneration is all there is
+                    motor_cmd = max(motor_cmd, -cap)
                 capped_abs += 1
-        if tcs_on:
+        if tcs_on and motor_ok:
             cap = drive_cap(r_l * fx + hold_drive, t_roll, k_motor, target, slip)
             if cap < request:
                 motor_cmd = cap
                 capped_tcs += 1
+        if brake_stuck:
+            brake_cmd = wp[K_B_MAX]
+        # A failed motor or brake gives no torque at once (its power or pressure is gone).
         t_motor = motor_torque(t_motor, motor_cmd, omega, wp[K_M_GAIN], wp[K_M_STEP],
-                               wp[K_M_MAX], wp[K_M_POWER])
-        t_brake = brake_torque(t_brake, brake_cmd, wp[K_B_GAIN], wp[K_B_STEP], wp[K_B_MAX])
+                               wp[K_M_MAX], wp[K_M_POWER]) if motor_ok else 0.0
+        t_brake = brake_torque(t_brake, brake_cmd, wp[K_B_GAIN], wp[K_B_STEP],
+                               wp[K_B_MAX]) if brake_ok else 0.0
         drive = t_motor - r_l * fx
         resist = t_brake + t_roll
         omega1 = spin_update(omega, drive, resist, h, inertia)

@@ -328,12 +328,12 @@ class CornerStateIO:
              ("steer_rate", "twist.0.angular.z"), ("lateral_force", "wrench.0.force.y"),
              ("normal_force", "wrench.0.force.z"))
     # The full corner's (wire order): the spin joint's angle (quaternion about y) and rate,
-    # and F_x.
+    # F_x, and the health bits (the third entry's translation.x).
     FULL_SLOTS = (*STAMP_SLOTS, *_xyz("contact_", "transforms.0.translation"),
                   ("qz", "transforms.0.rotation.z"), ("qw", "transforms.0.rotation.w"),
                   ("spin_qy", "transforms.1.rotation.y"), ("spin_qw", "transforms.1.rotation.w"),
-                  ("steer_rate", "twist.0.angular.z"), ("wheel_speed", "twist.1.angular.y"),
-                  ("longitudinal_force", "wrench.0.force.x"),
+                  ("health", "transforms.2.translation.x"), ("steer_rate", "twist.0.angular.z"),
+                  ("wheel_speed", "twist.1.angular.y"), ("longitudinal_force", "wrench.0.force.x"),
                   ("lateral_force", "wrench.0.force.y"), ("normal_force", "wrench.0.force.z"))
 
     def __init__(self, corner: str, contact: Vec3 = (0.0, 0.0, 0.0),
@@ -351,8 +351,8 @@ class CornerStateIO:
         if self.longitudinal:
             return self.codec.encode(
                 *stamp, *self.contact, qz, qw, *messages.spin_quaternion(report.wheel_angle),
-                report.steer_rate, report.wheel_speed, report.longitudinal_force,
-                report.lateral_force, report.normal_force)
+                float(report.health), report.steer_rate, report.wheel_speed,
+                report.longitudinal_force, report.lateral_force, report.normal_force)
         return self.codec.encode(*stamp, *self.contact, qz, qw, report.steer_rate,
                                  report.lateral_force, report.normal_force)
 
@@ -366,7 +366,8 @@ class CornerStateIO:
             return report
         return dataclasses.replace(report, longitudinal_force=v.longitudinal_force,
                                    wheel_speed=v.wheel_speed,
-                                   wheel_angle=2.0 * math.atan2(v.spin_qy, v.spin_qw))
+                                   wheel_angle=2.0 * math.atan2(v.spin_qy, v.spin_qw),
+                                   health=messages.health_bits(v.health))
 
 
 class TorqueCommandIO:

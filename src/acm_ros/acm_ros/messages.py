@@ -121,6 +121,12 @@ def corner_msg(corner: str, report: CornerReport, dt_ns: int,
         msg.transforms.append(spin)
         msg.twist.append(spin_twist)
         msg.wrench.append(Wrench())
+        msg.joint_names.append(contract.health_entry(corner))
+        health = Transform()
+        health.translation.x = float(report.health)
+        msg.transforms.append(health)
+        msg.twist.append(Twist())
+        msg.wrench.append(Wrench())
     return msg
 
 
@@ -136,9 +142,19 @@ def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
     if len(msg.transforms) < 2 or len(msg.twist) < 2:
         return report
     spin = msg.transforms[1].rotation
+    health = msg.transforms[2].translation.x if len(msg.transforms) > 2 else 0.0
     return dataclasses.replace(report, longitudinal_force=force.x,
                                wheel_speed=msg.twist[1].angular.y,
-                               wheel_angle=2.0 * math.atan2(spin.y, spin.w))
+                               wheel_angle=2.0 * math.atan2(spin.y, spin.w),
+                               health=health_bits(health))
+
+
+def health_bits(value: float) -> int:
+    """The health bits of a received value (a value that is not a small whole number, from
+    another publisher, reads as every bit set: the corner cannot be trusted)."""
+    if math.isfinite(value) and value == int(value) and 0 <= value < 2**16:
+        return int(value)
+    return 2**16 - 1
 
 
 # --- the full corner's wheel-torque requests <-> sensor_msgs/JointState -------------------------

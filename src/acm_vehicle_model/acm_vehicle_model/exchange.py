@@ -49,6 +49,7 @@ class CornerReport:
     longitudinal_force: float = 0.0  # [N], positive forward
     wheel_speed: float = 0.0  # Ω [rad/s], positive rolling forward
     wheel_angle: float = 0.0  # ∫Ω dt [rad]
+    health: int = 0  # the fault's health bits (acm_corner_modules.faults H_*), 0: healthy
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,8 +18,9 @@ from acm_corner_modules.corner_wheel import (
     W_E_SLIP,
     W_OMEGA,
 )
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model import params as vp
-from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.vehicle import constants
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
@@ -127,6 +128,10 @@ def test_the_held_speed_run_has_no_wheel_columns_and_the_full_one_digests_its_wh
     ("straight_braking", {}), ("mu_split_braking", {}), ("braking_in_turn", {}),
     ("lane_change", {"longitudinal": True}),
     ("lane_change", {"longitudinal": True, "controller": "lqg", "abs_on": False}),
+    ("straight_braking", {"faults": ((Corner.FL, Fault.parse("dead@0.5")),
+                                     (Corner.RR, Fault.parse("brake_stuck@1.5")))}),
+    ("lane_change", {"longitudinal": True, "faults": ((Corner.RL, Fault.parse("brake_failed")),
+                                                      (Corner.FR, Fault.parse("motor_failed")))}),
 ])
 def test_the_compiled_engine_gives_the_nodes_cores_bits_with_the_full_corner(
         scenario: str, options: dict[str, object]) -> None:
@@ -197,3 +202,18 @@ def test_braking_in_a_turn_holds_the_speed_then_tucks_in_and_stops() -> None:
     # the speed falls (≈ 0.15 → 0.21 rad/s within 0.5 s) ...
     assert np.max(r[t > manoeuvre.brake_at]) > 1.2 * at_brake  # type: ignore[attr-defined]
     assert vx[-1] < 1.0  # ... and it comes to rest, the steering held
+
+
+def test_a_dead_front_corner_while_braking_pulls_the_car_to_the_healthy_side() -> None:
+    """Front left dead (no drive, no brake, the steering free): the three other wheels
+    brake, their moment turns the car right; the stop is longer; the corner reports its
+    health bits from the fault on."""
+    params = PARAMS.with_overrides(speed=V100)
+    manoeuvre = StraightBraking()
+    healthy = simulate(RunConfig(params, manoeuvre, 8.0))
+    dead = simulate(RunConfig(params, manoeuvre, 8.0, faults=((Corner.FL, Fault.parse("dead")),)))
+    assert np.all(dead.column("fl_longitudinal_force")[1:] > -200.0)  # rolling only
+    assert stop_distance(dead, manoeuvre.brake_at)[0] > stop_distance(healthy,
+                                                                      manoeuvre.brake_at)[0]
+    assert np.all(healthy.column("r") == 0.0)  # symmetric: not a trace of yaw
+    assert np.min(dead.column("r")) < -0.1 and dead.column("yaw")[-1] < -0.3

@@ -20,7 +20,8 @@ pytestmark = pytest.mark.graph  # starts ROS nodes (tests/README.md)
 
 def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
         tmp_path: Path) -> None:
-    argv = ("straight_braking", "--speed-kmh", "100", "--duration", "6")
+    argv = ("straight_braking", "--speed-kmh", "100", "--duration", "6",
+            "--fault", "1.5:rr:brake_stuck")
     options = run_options(*argv, out=tmp_path)
     graph = run_graph(options)
     inproc = simulate(options.config)
@@ -30,16 +31,21 @@ def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
     assert graph.bag is not None and assert_bag_sane(graph.bag) > 10_000
     from bag_tools.bag_reader import read_messages
 
-    torques, spins, energies = [], [], {}
+    torques, spins, energies, health = [], [], {}, []
     for topic, _, msg in read_messages(graph.bag):
         if topic == contract.WHEEL_TORQUE_CMD.name:
             torques.append(list(msg.effort))
         elif topic == contract.corner_state("fl").name:
             spins.append((msg.wrench[0].force.x, msg.twist[1].angular.y))
+        elif topic == contract.corner_state("rr").name:
+            assert msg.joint_names[2] == contract.health_entry("rr")
+            health.append(msg.transforms[2].translation.x)
         elif topic == contract.DIAGNOSTICS.name:
             for status in msg.status:
                 energies[status.name] = {v.key: v.value for v in status.values}
     assert len(torques) == options.config.steps + 1  # one request message per step
+    fault_step = options.config.params.simulation.step_at(1.5)
+    assert set(health[:fault_step]) == {0.0} and set(health[fault_step:]) == {16.0}
     assert min(t[0] for t in torques) < -1000.0  # the brake pedal, front share
     fx, omega = np.array(spins).T
     assert np.array_equal(fx, graph.column("fl_longitudinal_force"))

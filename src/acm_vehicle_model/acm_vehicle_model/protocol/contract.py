@@ -30,6 +30,12 @@ def spin_joint(corner: str) -> str:
     return f"{corner}_spin_joint"
 
 
+def health_entry(corner: str) -> str:
+    """The full corner's health entry (its third in the corner state; not a joint: its
+    transform's translation.x carries the health bits)."""
+    return f"{corner}_health"
+
+
 def wheel_joint(corner: str) -> str:
     """The wheel's entry in WHEELS (multibody plant): its hub frame, before steering."""
     return f"{corner}_wheel"
@@ -108,7 +114,10 @@ def corner_state(corner: str) -> Topic:
                  "twist[0].angular.z = δ̇; wrench[0].force.y = F_y, .z = F_N in <c>_wheel; "
                  "the full corner adds wrench[0].force.x = F_x and joint_names[1] = "
                  "<c>_spin_joint: transforms[1].rotation = the wheel's angle θ about y, "
-                 "θ = 2·atan2(q_y, q_w), twist[1].angular.y = its spin Ω)",
+                 "θ = 2·atan2(q_y, q_w), twist[1].angular.y = its spin Ω; and joint_names[2] "
+                 "= <c>_health, not a joint: transforms[2].translation.x = the health bits, "
+                 "0 healthy, 1 steering lost, 2 steering slow, 4 drive lost, 8 brake lost, "
+                 "16 brake stuck)",
                  f"{BASE_FRAME} -> {wheel_frame(corner)}", f"corner_{corner}")
 
 

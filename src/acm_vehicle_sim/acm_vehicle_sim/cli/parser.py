@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from acm_corner_modules.corner_module import Fault
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import ParameterError, parse_override
 from acm_vehicle_model.plant import PLANTS
@@ -127,8 +127,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", type=Path, help="design file from `acm-sim design`")
     p.add_argument("--fault", type=_fault, action="append", default=[],
                    metavar="T:CORNER:KIND[:VALUE]",
-                   help="actuator fault from sim time T: stuck, free, offset:RAD, "
-                        "reduced_rate:FACTOR (repeatable)")
+                   help="corner fault from sim time T: stuck, free, offset:RAD, "
+                        "reduced_rate:FACTOR; with the full corner also dead, motor_failed, "
+                        "brake_failed, brake_stuck (repeatable; docs/faults.md)")
     p.add_argument("--longitudinal", action="store_true",
                    help="the full corner: every wheel spins, drives and brakes, the speed is "
                         "free (held by the driver where the scenario has no pedals); on for "

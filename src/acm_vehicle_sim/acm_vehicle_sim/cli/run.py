@@ -88,7 +88,7 @@ def configure(args: argparse.Namespace) -> RunConfig:
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:
-            CornerModule(params, corner).set_fault(fault)
+            CornerModule(params, corner, longitudinal=full).set_fault(fault)
         except ValueError as exc:
             raise ParameterError(f"--fault {corner.label}: {exc}") from None
     _check_within_run(duration, ("--swap-at", [t for t, _ in args.swap_at]),

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from acm_corner_modules.corner_module import CornerModule, Fault
+from acm_corner_modules.corner_module import CornerModule
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model.actuator import corrected_command
 from acm_vehicle_model.corners import CORNERS, Corner, axle_angle
 from acm_vehicle_model.geometry import steer_angle_on_wire

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import time
 
-from acm_corner_modules.corner_module import Fault
 from acm_corner_modules.corner_module import warm_up as warm_corner
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.params import load
 from acm_vehicle_model.plant import PLANTS

@@ -7,7 +7,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from acm_corner_modules.corner_module import Fault
+from acm_corner_modules.faults import Fault
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_sim.engine.inprocess import RunConfig, activations, schedules
