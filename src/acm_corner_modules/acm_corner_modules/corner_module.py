@@ -48,6 +48,7 @@ from .corner_wheel import (
     W_ANGLE,
     W_OMEGA,
     initial_wheel,
+    start_rolling,
     wheel_params,
     wheel_phase,
 )
@@ -142,6 +143,8 @@ def full_corner_step(step: int, advance_actuator: bool, angle: float, stuck_angl
                                      fault_value, fault_step, gain, max_step, max_angle)
     fn, vh_x, vh_y = contact_point(packed, position, orientation, velocity, omega)
     vx, vy = wheel_frame(vh_x, vh_y, angle)
+    if step == 0:
+        start_rolling(wheel, wheel_packed, vx)
     fx, fy = wheel_phase(wheel, wheel_packed, packed, vx, vy, fn, request, dt,
                          fault if step >= fault_step else F_NONE)
     return angle, stuck_angle, fn, fx, fy
@@ -159,6 +162,8 @@ def full_wheel_corner_step(step: int, advance_actuator: bool, angle: float,
     contact velocity in the hub's frame, the tire's load)."""
     angle, stuck_angle = steer_phase(step, advance_actuator, angle, stuck_angle, target, fault,
                                      fault_value, fault_step, gain, max_step, max_angle)
+    if step == 0:
+        start_rolling(wheel, wheel_packed, velocity_x)
     fx, fy = wheel_phase(wheel, wheel_packed, packed, velocity_x, velocity_y, load, request,
                          dt, fault if step >= fault_step else F_NONE)
     return angle, stuck_angle, load, fx, fy

@@ -47,7 +47,7 @@ from acm_vehicle_model.tire_combined import (
 from acm_vehicle_model.wheel import low_speed_weight, spin_update, tread_update
 
 from .faults import F_BRAKE_FAILED, F_BRAKE_STUCK, F_DEAD, F_MOTOR_FAILED
-from .slip_control import brake_cap, drive_cap, friction_estimate, slip_gain
+from .slip_control import TCS_ENGAGE, brake_cap, drive_cap, friction_estimate, slip_gain
 
 Array = npt.NDArray[np.float64]
 
@@ -104,10 +104,18 @@ def wheel_params(params: VehicleParams, corner: Corner, *, abs_on: bool = True,
 def initial_wheel(wp: Array, speed: float) -> Array:
     """A wheel rolling freely at ``speed`` [m/s], its friction estimate at the ceiling."""
     w = np.zeros(N_WHEEL_STATE)
-    w[W_OMEGA] = speed / wp[K_RE]
     w[W_MU] = wp[K_MU_CEIL]
-    w[W_VX] = speed
+    start_rolling(w, wp, speed)
     return w
+
+
+@kernel
+def start_rolling(w: Array, wp: Array, speed: float) -> None:
+    """The wheel rolls freely with its contact point's ``speed`` [m/s] (the corner calls it
+    at step 0, so a run that starts at another speed than the vehicle's, or from rest,
+    starts with its wheels rolling with it)."""
+    w[W_OMEGA] = speed / wp[K_RE]
+    w[W_VX] = speed
 
 
 @kernel
@@ -176,6 +184,7 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     motor_ok = fault != F_MOTOR_FAILED and fault != F_DEAD
     brake_ok = fault != F_BRAKE_FAILED and fault != F_DEAD
     brake_stuck = fault == F_BRAKE_STUCK
+    tcs_engaged = w[W_TCS] > 0.0  # it capped the motor in the last step: it still acts
     omega, u, v = w[W_OMEGA], w[W_U], w[W_V]
     t_motor, t_brake = w[W_MOTOR], w[W_BRAKE]
     fx_sum = fy_sum = 0.0
@@ -185,8 +194,10 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
         u1, v1 = tread_update(u, v, omega, vx, vy, h, r_e, sigma_x, sigma_y, cap_x, cap_y)
         kappa, alpha = u1 / sigma_x, math.atan(v1 / sigma_y)
         fx_tire, fy_tire = mf_combined_forces(kappa, alpha, load, mu, lateral, lon)
-        fx = fx_tire + damping * (u1 - u) / h
-        fy = fy_tire + damping * (v1 - v) / h
+        fx, fy = fx_tire, fy_tire
+        if damping > 0.0:  # the damping too is friction: the sum stays within μ F_z
+            fx = min(max(fx + damping * (u1 - u) / h, -mu * load), mu * load)
+            fy = min(max(fy + damping * (v1 - v) / h, -mu * load), mu * load)
         slip = (omega * r_e - vx) / speed
         motor_cmd, brake_cmd = blend(request, omega, wp, motor_ok)
         if abs_on:
@@ -197,9 +208,10 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
                 else:  # the motor's regeneration is all there is
                     motor_cmd = max(motor_cmd, -cap)
                 capped_abs += 1
-        if tcs_on and motor_ok:
+        if tcs_on and motor_ok and (tcs_engaged or kappa >= TCS_ENGAGE * target):
             cap = drive_cap(r_l * fx + hold_drive, t_roll, k_motor, target, slip)
-            if cap < request:
+            tcs_engaged = cap < request
+            if tcs_engaged:
                 motor_cmd = cap
                 capped_tcs += 1
         if brake_stuck:

@@ -32,6 +32,11 @@ import math
 from acm_vehicle_model.jit import kernel
 
 LINEAR_FRACTION = 0.98  # |F| above this share of the linear force: μ is not observable
+# Traction control engages once the slip reaches this share of its set-point, and acts
+# until the demand no longer exceeds its cap: in the tire's linear range the cap would
+# otherwise hold the motor just above the transmitted torque (its proportional term is
+# small at low speed) and slow every start, on dry road too.
+TCS_ENGAGE = 0.5
 NEWTON_STEPS = 8
 _T_LO, _T_HI, _BISECTIONS = math.log(1e-3), math.log(1e4), 36
 

@@ -79,11 +79,12 @@ class RigidBodyPlant:
     kind = "simple"
 
     def __init__(self, params: VehicleParams, wind: Crosswind | None = None,
-                 road: Road | None = None) -> None:
+                 road: Road | None = None, start_speed: float | None = None) -> None:
         self.packed = chassis_params(params, wind, road)  # road: free speed on it
         self.dt = params.simulation.dt
         self.substeps = params.simulation.physics_substeps
-        self.x = np.array(initial_state(params))  # float64, little-endian like the digest
+        # float64, little-endian like the digest
+        self.x = np.array(initial_state(params, start_speed))
         self.step = 0
         self._forces = np.empty((5, 3))
         self._scratch = np.empty((5, N_STATES))

@@ -58,10 +58,11 @@ class WheelLoad:
     lateral_force: float
 
 
-def initial_state(params: VehicleParams) -> State:
-    """Straight-ahead static equilibrium at the configured speed."""
-    return (0.0, 0.0, params.body.cg_height, 0.0, 0.0, 0.0,
-            params.simulation.speed, 0.0, 0.0, 0.0, 0.0, 0.0)
+def initial_state(params: VehicleParams, speed: float | None = None) -> State:
+    """Straight-ahead static equilibrium at the configured speed (or at ``speed`` [m/s]:
+    a free-speed run that starts at another, from rest for instance)."""
+    v = params.simulation.speed if speed is None else speed
+    return (0.0, 0.0, params.body.cg_height, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 # The chassis constants as the compiled kernels take them (float64 vector, these indices),

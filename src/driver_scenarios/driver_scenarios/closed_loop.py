@@ -31,7 +31,22 @@ class ClosedLoop:
     duration: float  # default run length [s] (the course at 60 km/h, with its run-in)
     course_file: str = ""
     driver_file: str = ""
+    # The full corner: the driver holds the entry speed, then releases the throttle as the
+    # car's front reaches the first gate's entry line (ISO 3888-2 sec. 7.2) and coasts.
+    coast: bool = False
     closed_loop: ClassVar[bool] = True
+
+    @property
+    def longitudinal(self) -> bool:
+        return self.coast
+
+    def release_x(self, params: VehicleParams) -> float:
+        """x of the CG [m] at which the car's front reaches the first gate (coasting from
+        there); inf without gates or without ``coast``."""
+        gates = self.layout(params).gates
+        if not self.coast or not gates:
+            return math.inf
+        return gates[0].x - footprint(params).front
 
     def front_steer(self, t: float) -> float:
         """No open-loop δf: the driver steers from the state (NaN)."""

@@ -4,11 +4,14 @@ corner) and the driver's wheel-torque requests each step — its pedals where it
 
 A manoeuvre's road keys: ``grade`` (tan of the angle, > 0 uphill along the start heading),
 ``bank`` [rad, > 0: the road rises to the left]; a manoeuvre with ``friction(corner)`` sets
-the road's μ under each corner, replacing the vehicle's (``--mu``) there.
+the road's μ under each corner, replacing the vehicle's (``--mu``) there; ``start_speed``
+[m/s] the speed it starts at (else the run's; the run's speed stays the speed the driver
+holds and the controllers' design speed).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 from acm_vehicle_model.corners import Corner
@@ -25,6 +28,13 @@ TorqueDriver = Callable[[int, ChassisState], Requests]
 
 def road(manoeuvre: object) -> Road:
     return Road(float(getattr(manoeuvre, "grade", 0.0)), float(getattr(manoeuvre, "bank", 0.0)))
+
+
+def start_speed(manoeuvre: object) -> float | None:
+    """The speed [m/s] a free-speed manoeuvre starts at (``start_speed``: 0 from rest), or
+    None: the run's speed."""
+    speed = getattr(manoeuvre, "start_speed", None)
+    return None if speed is None else float(speed)
 
 
 def friction(manoeuvre: object, corner: Corner) -> float | None:
@@ -46,10 +56,18 @@ def pedal_requests(manoeuvre: object, params: VehicleParams, step: int) -> Reque
 def torque_driver(manoeuvre: object, params: VehicleParams) -> TorqueDriver:
     """The driver's four wheel-torque requests for step k, from the odometry of step k:
     the pedals where the manoeuvre presses them, else speed holding (its integral runs on
-    the steps it holds)."""
+    the steps it holds); a closed-loop course that coasts (``release_x``) releases the
+    throttle once the CG is that far along x, and coasts from then on."""
     hold = SpeedHold.create(params)
+    release = getattr(manoeuvre, "release_x", None)
+    release_x = float(release(params)) if callable(release) else math.inf
+    coasting = False
 
     def requests(step: int, state: ChassisState) -> Requests:
+        nonlocal coasting
+        coasting = coasting or state.position[0] >= release_x
+        if coasting:
+            return corner_requests(params, 0.0, 0.0)
         pressed = pedal_requests(manoeuvre, params, step)
         if pressed is not None:
             return pressed

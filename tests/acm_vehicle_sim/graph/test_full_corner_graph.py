@@ -56,11 +56,15 @@ def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
     assert float(front["regenerated_energy_J"]) > 0.0
 
 
-def test_mu_split_braking_braking_in_a_turn_and_speed_holding_match_in_process(
+def test_every_free_speed_scenario_through_the_graph_matches_in_process(
         tmp_path: Path) -> None:
     for argv in (("mu_split_braking", "--speed-kmh", "100", "--duration", "2.5"),
                  ("lane_change", "--longitudinal", "--duration", "3"),
-                 ("braking_in_turn", "--duration", "4")):  # speed held, then the pedal
+                 ("braking_in_turn", "--duration", "4"),  # speed held, then the pedal
+                 ("acceleration", "--mu", "0.07", "--duration", "3"),  # from rest
+                 ("parked_on_grade", "--duration", "1.5"),
+                 ("banked_road", "--controller", "lqg", "--duration", "2"),
+                 ("iso3888_2_coasting", "--speed-kmh", "60", "--duration", "2")):
         options = run_options(*argv, "--no-bag", out=tmp_path / argv[0])
         graph = run_graph(options)
         assert graph.digest == simulate(options.config).digest, argv

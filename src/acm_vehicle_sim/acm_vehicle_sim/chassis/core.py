@@ -62,11 +62,12 @@ class GyroNoise:
 
 
 def make_plant(kind: str, params: VehicleParams, wind: Crosswind | None = None,
-               road: Road | None = None) -> Plant:
+               road: Road | None = None, start_speed: float | None = None) -> Plant:
     """The plant ``kind`` (one of ``PLANTS``) for ``params``, in ``wind`` if any; ``road``:
-    the speed is free, on that road (the full corner)."""
+    the speed is free, on that road (the full corner), from ``start_speed`` [m/s] if given
+    (else the run's speed)."""
     if kind == "simple":
-        return RigidBodyPlant(params, wind, road)
+        return RigidBodyPlant(params, wind, road, start_speed)
     if road is not None:
         raise ValueError(f"plant: the full corner (free speed) runs on the simple plant so "
                          f"far, not on {kind!r}")
@@ -83,10 +84,12 @@ class ChassisSim:
 
     def __init__(self, params: VehicleParams, *, steps: int, gyro_noise_std: float = 0.0,
                  noise_seed: int = 0, plant: Plant | str = "simple",
-                 wind: Crosswind | None = None, road: Road | None = None) -> None:
+                 wind: Crosswind | None = None, road: Road | None = None,
+                 start_speed: float | None = None) -> None:
         self.noise = GyroNoise(gyro_noise_std, noise_seed)
         self.params = params
-        self.plant = make_plant(plant, params, wind, road) if isinstance(plant, str) else plant
+        self.plant = (make_plant(plant, params, wind, road, start_speed)
+                      if isinstance(plant, str) else plant)
         self.dt_ns = params.simulation.dt_ns
         self.longitudinal = road is not None
         self._digest = Digest()

@@ -36,7 +36,7 @@ from acm_vehicle_model.plant import DIVERGED, PLANTS, DivergenceError
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.results import RunResult
 from driver_scenarios import manoeuvres
-from driver_scenarios.longitudinal import road
+from driver_scenarios.longitudinal import road, start_speed
 
 from .core import ChassisSim, warm_up
 
@@ -78,7 +78,8 @@ class ChassisNode(Node):
         self.longitudinal = bool(self.declare_parameter("longitudinal", False).value)
         self.sim = ChassisSim(params, steps=self.steps, gyro_noise_std=noise, noise_seed=seed,
                               plant=self.plant, wind=wind,
-                              road=road(manoeuvre) if self.longitudinal else None)
+                              road=road(manoeuvre) if self.longitudinal else None,
+                              start_speed=start_speed(manoeuvre) if self.longitudinal else None)
         # noop: middleware ceiling (acm-sim bench), the same messages with constants (the state
         # stays the initial one, nothing is integrated or recorded).
         self.noop = bool(self.declare_parameter("noop", False).value)

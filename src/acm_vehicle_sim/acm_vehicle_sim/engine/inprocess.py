@@ -29,7 +29,13 @@ from acm_vehicle_model.rigid_body import chassis_params, initial_state
 from acm_vehicle_model.series import series_digest
 from acm_vehicle_sim.chassis.core import ChassisSim, GyroNoise
 from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
-from driver_scenarios.longitudinal import friction, pedal_requests, road, torque_driver
+from driver_scenarios.longitudinal import (
+    friction,
+    pedal_requests,
+    road,
+    start_speed,
+    torque_driver,
+)
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from driver_scenarios.speed_hold import SpeedHold
 from yaw_controller import step_watchdog, user
@@ -137,7 +143,7 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         corners=np.array([c.packed for c in corners]),
         actuators=np.array([(c.actuator.gain, c.actuator.max_step, c.actuator.max_angle)
                             for c in corners]),
-        x0=np.array(initial_state(params)),
+        x0=np.array(initial_state(params, start_speed(config.manoeuvre) if full else None)),
         front=front if front is not None else config.front_commands(),
         yaw_noise=np.array([noise.sample()[2] for _ in range(steps + 1)]) if noise.std > 0.0
         else np.zeros(steps + 1),
@@ -259,7 +265,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
     chassis = ChassisSim(params, steps=steps, gyro_noise_std=config.gyro_noise_std,
                          noise_seed=config.noise_seed, plant=config.plant,
                          wind=crosswind(config.manoeuvre),
-                         road=road(config.manoeuvre) if full else None)
+                         road=road(config.manoeuvre) if full else None,
+                         start_speed=start_speed(config.manoeuvre) if full else None)
     corners = corner_modules(config)
     requests = torque_driver(config.manoeuvre, params) if full else None
     # Closed loop: the driver answers each step from the odometry of that step (its fields as

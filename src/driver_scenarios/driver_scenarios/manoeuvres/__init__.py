@@ -17,13 +17,16 @@ from typing import Any, Protocol
 from acm_vehicle_model.aero import Crosswind
 
 from ..closed_loop import ClosedLoop
+from .acceleration import Acceleration
+from .banked_road import BankedRoad
 from .braking_in_turn import BrakingInTurn
 from .chirp import Chirp
 from .lane_change import LaneChange
 from .mu_split_braking import MuSplitBraking
+from .parked_on_grade import ParkedOnGrade
 from .side_wind import SideWind
 from .side_wind_driven import SideWindDriven
-from .sine_with_dwell import SineWithDwell
+from .sine_with_dwell import SineWithDwell, SineWithDwellCoasting
 from .slowly_increasing_steer import SlowlyIncreasingSteer
 from .soak import RepeatedLaneChange
 from .step_steer import StepSteer
@@ -49,7 +52,9 @@ SCENARIOS: dict[str, Manoeuvre] = {
                         SineWithDwell(), Chirp(),
                         ClosedLoop("iso3888_1", "iso3888_1", 9.0),
                         ClosedLoop("iso3888_2", "iso3888_2", 5.5),
-                        StraightBraking(), MuSplitBraking(), BrakingInTurn())
+                        StraightBraking(), MuSplitBraking(), BrakingInTurn(), Acceleration(),
+                        ParkedOnGrade(), BankedRoad(), SineWithDwellCoasting(),
+                        ClosedLoop("iso3888_2_coasting", "iso3888_2", 5.5, coast=True))
 }
 
 
@@ -107,6 +112,7 @@ def _numeric_fields(manoeuvre: Any) -> list[str]:
             if isinstance(getattr(manoeuvre, f.name), float)]
 
 
-__all__ = ["SCENARIOS", "BrakingInTurn", "LaneChange", "Manoeuvre", "MuSplitBraking",
-           "RepeatedLaneChange", "SideWind", "SideWindDriven", "StepSteer", "Straight",
+__all__ = ["SCENARIOS", "Acceleration", "BankedRoad", "BrakingInTurn", "LaneChange",
+           "Manoeuvre", "MuSplitBraking", "ParkedOnGrade", "RepeatedLaneChange", "SideWind",
+           "SideWindDriven", "SineWithDwellCoasting", "StepSteer", "Straight",
            "StraightBraking", "crosswind", "get", "spec"]

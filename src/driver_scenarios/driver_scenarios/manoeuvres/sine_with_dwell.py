@@ -51,3 +51,18 @@ class SineWithDwell:
         if tau < peak2 + d:
             return -a
         return a * math.sin(2.0 * math.pi * f * (tau - d))
+
+
+@dataclass(frozen=True)
+class SineWithDwellCoasting(SineWithDwell):
+    """The sine with dwell as FMVSS 126 S7.9.2 runs it: the driver holds 80 km/h (the run's
+    speed) until the steer starts, then releases the throttle: the car coasts through the
+    test (the full corner; ``sine_with_dwell`` is the thesis model's constant-speed
+    variant)."""
+
+    name: str = "sine_with_dwell_coasting"
+    longitudinal = True
+
+    def pedals(self, t: float) -> tuple[float, float] | None:
+        """(accelerator, brake) at time t; None while the driver holds the speed."""
+        return None if t < self.start else (0.0, 0.0)

@@ -25,9 +25,10 @@ class StraightBraking:
         return 0.0, self.pedal if t >= self.brake_at else 0.0
 
 
-def check_pedal(name: str, pedal: float, at: float) -> None:
-    """ValueError naming the scenario and the key of a pedal out of range."""
+def check_pedal(name: str, pedal: float, at: float, key: str = "brake_at") -> None:
+    """ValueError naming the scenario and the key of a pedal out of range, or of its time
+    (``key``) before the start."""
     if not 0.0 <= pedal <= 1.0:
         raise ValueError(f"scenario {name}: pedal must be in [0, 1], got {pedal!r}")
     if not at >= 0.0:
-        raise ValueError(f"scenario {name}: brake_at must be >= 0 s, got {at!r}")
+        raise ValueError(f"scenario {name}: {key} must be >= 0 s, got {at!r}")
