@@ -75,7 +75,14 @@ def test_the_full_corner_refuses_what_it_cannot_run_with_one_line() -> None:
     for argv, message in ((["straight_braking", "--plant", "multibody"],
                            "the full corner runs on the simple plant so far"),
                           (["lane_change", "--no-abs"], "only with the full corner"),
-                          (["straight_braking:pedal=2"], "pedal must be in [0, 1]")):
+                          (["straight_braking:pedal=2"], "pedal must be in [0, 1]"),
+                          (["parked_on_grade:grade=2"], "grade must be in [-1, 1]"),
+                          (["banked_road:bank=-0.6"], "bank must be in [-0.5, 0.5] rad"),
+                          (["acceleration:start_speed=-1"], "start_speed must be in [0, 100]"),
+                          (["acceleration:start=-1"], "start must be >= 0 s"),
+                          (["lane_change", "--fault", "1:fr:motor_failed"],
+                           "needs the full corner (--longitudinal)"),
+                          (["lane_change", "--fault", "1:fr:dead:3"], "dead takes no value")):
         proc = acm_sim("run", *argv, "--no-bag")
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
         assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr

@@ -78,14 +78,18 @@ def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> No
                           capture_output=True, text=True, timeout=300, check=True)
     verdicts = {v["test"]: v for v in json.loads(proc.stdout)["verdicts"]}
     assert set(verdicts) == {"lane_change", "side_wind", "side_wind_driven", "sine_with_dwell",
-                             "iso7401_step", "iso7401_frequency", "iso4138", "iso3888_1",
-                             "iso3888_2"}
+                             "sine_with_dwell_coasting", "iso7401_step", "iso7401_frequency",
+                             "iso4138", "iso3888_1", "iso3888_2", "iso3888_2_coasting"}
     swd = verdicts["sine_with_dwell"]
     assert isinstance(swd["passed"], bool) and swd["values"]["amplitudes"] == 3.0
+    coasting = verdicts["sine_with_dwell_coasting"]
+    assert isinstance(coasting["passed"], bool) and coasting["values"]["amplitudes"] == 3.0
+    assert coasting["values"]["a_hw_deg"] == swd["values"]["a_hw_deg"]  # S7.6 at held speed
+    assert coasting["values"]["ratio_1s_max"] != swd["values"]["ratio_1s_max"]
     assert 15.0 < swd["values"]["a_hw_deg"] < 25.0
     assert 0.1 < verdicts["iso7401_step"]["values"]["response_time_s"] < 0.5
     assert 0.0 < verdicts["iso4138"]["values"]["understeer_gradient_deg_g"] < 2.0
-    for course in ("iso3888_1", "iso3888_2"):
+    for course in ("iso3888_1", "iso3888_2", "iso3888_2_coasting"):
         assert 30.0 < verdicts[course]["values"]["max_speed_kmh"] < 100.0
     # the driver holds the lane the fixed steering leaves: less drift, the same gust
     driven, fixed = verdicts["side_wind_driven"]["values"], verdicts["side_wind"]["values"]
@@ -98,3 +102,18 @@ def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> No
                  "side_wind_driven"):
         figure = tmp_path / f"{test}_simple_mu0.9_p.png"
         assert figure.stat().st_size > 10_000 and f"]({figure.name})" in text, test
+
+
+def test_a_full_corner_test_on_a_plant_without_it_is_a_row_without_a_verdict(
+        tmp_path: Path) -> None:
+    proc = subprocess.run(["acm-sim", "report-card", "--plant", "multibody", "--controller",
+                           "none", "--mu", "0.9", "--test",
+                           "sine_with_dwell_coasting,iso3888_2_coasting", "--json", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120,
+                          check=True)
+    verdicts = json.loads(proc.stdout)["verdicts"]
+    assert [v["test"] for v in verdicts] == ["sine_with_dwell_coasting", "iso3888_2_coasting"]
+    for v in verdicts:
+        assert v["passed"] is None and v["values"] == {} and v["runs"] == []
+        assert v["notes"] == ["not run on the multibody plant: the full corner runs on simple "
+                              "so far"]

@@ -71,6 +71,19 @@ class StandardTest:
     title: str
     runs: Callable[[bool], int]  # runs it takes (quick or not)
     judge: Callable[[Case, Runner], Verdict]
+    full_corner: bool = False  # it drives or brakes: the plants with the full corner only
+
+    def runs_on(self, plant: str) -> bool:
+        return not self.full_corner or plant in FULL_CORNER_PLANTS
+
+    def not_run(self, case: Case) -> Verdict:
+        """The verdict of a case it cannot run: none, and why."""
+        return _verdict(self.name, case, None, {}, notes=[
+            f"not run on the {case.plant} plant: the full corner runs on "
+            f"{', '.join(FULL_CORNER_PLANTS)} so far"])
+
+
+FULL_CORNER_PLANTS = ("simple",)
 
 
 def _verdict(test: str, case: Case, passed: bool | None, values: dict[str, float],
@@ -124,13 +137,22 @@ def _mu(case: Case) -> float:
     return case.params.environment.friction_coefficient
 
 
-def sine_with_dwell(case: Case, run: Runner) -> Verdict:
-    """FMVSS 126 / UN R140: A found on μ 0.9 with this controller, the series on this μ."""
+def _sine_with_dwell(name: str, coasting: bool) -> Callable[[Case, Runner], Verdict]:
+    def judge(case: Case, run: Runner) -> Verdict:
+        return sine_with_dwell(case, run, name=name, coasting=coasting)
+    return judge
+
+
+def sine_with_dwell(case: Case, run: Runner, *, name: str = "sine_with_dwell",
+                    coasting: bool = False) -> Verdict:
+    """FMVSS 126 / UN R140: A found on μ 0.9 with this controller, the series on this μ
+    (``coasting``: throttle released at the start of steer, the full corner)."""
     runner = _runner(case, run)
     a_deg = standard_tests.slowly_increasing_steer(
         runner, mu=standard_tests.SWD_MUS[0], controller=case.controller)["a_deg"]
     out = standard_tests.sine_with_dwell(runner, controllers=(case.controller,),
-                                         mus=(_mu(case),), a_deg=a_deg, quick=case.quick)
+                                         mus=(_mu(case),), a_deg=a_deg, quick=case.quick,
+                                         coasting=coasting)
     series = out["series"][-1]
     runs = series["runs"]
     values = {"a_hw_deg": series["a_deg"],
@@ -145,9 +167,9 @@ def sine_with_dwell(case: Case, run: Runner) -> Verdict:
     if limited:
         notes.append(f"rate-limited (front actuator {out['front_max_rate_deg_s']:.0f} °/s "
                      f"road-wheel) from {min(limited):.0f}° hand-wheel")
-    figure = case.out / f"sine_with_dwell_{case.plant}_mu{values_key(case)}.png"
-    _plot_ratios(figure, runs, f"sine with dwell, {case.label}")
-    return _verdict("sine_with_dwell", case, bool(series["passed"]), values,
+    figure = case.out / f"{name}_{case.plant}_mu{values_key(case)}.png"
+    _plot_ratios(figure, runs, f"{name.replace('_', ' ')}, {case.label}")
+    return _verdict(name, case, bool(series["passed"]), values,
                     thresholds={"ratio_1s_max": "≤ 0.35", "ratio_175s_max": "≤ 0.20",
                                 "displacement_min_m": f"≥ {runs[0]['displacement_limit_m']:.2f} "
                                                       "(amplitudes ≥ 5·A)"},
@@ -342,6 +364,11 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
                                      "90 km/h", lambda q: 1, _gust("side_wind_driven")),
     StandardTest("sine_with_dwell", "FMVSS 126 / UN R140 sine with dwell, 80 km/h",
                  lambda q: 2 + (3 if q else 26), sine_with_dwell),
+    StandardTest("sine_with_dwell_coasting", "FMVSS 126 sine with dwell as the standard runs "
+                                             "it: 80 km/h, throttle released at the start of "
+                                             "steer (full corner)",
+                 lambda q: 2 + (3 if q else 26),
+                 _sine_with_dwell("sine_with_dwell_coasting", True), full_corner=True),
     StandardTest("iso7401_step", "ISO 7401 step steer, 80 km/h, 4 m/s²", lambda q: 2,
                  iso7401_step),
     StandardTest("iso7401_frequency", "ISO 7401 frequency response (0.1-3 Hz sweep), 80 km/h",
@@ -352,4 +379,8 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
                               "entry speed", lambda q: 16, _course("iso3888_1")),
     StandardTest("iso3888_2", "ISO 3888-2 obstacle avoidance, closed loop: highest clean "
                               "entry speed", lambda q: 16, _course("iso3888_2")),
+    StandardTest("iso3888_2_coasting", "ISO 3888-2 obstacle avoidance, throttle released at "
+                                       "the entry gate (full corner): highest clean entry "
+                                       "speed", lambda q: 16, _course("iso3888_2_coasting"),
+                 full_corner=True),
 )}

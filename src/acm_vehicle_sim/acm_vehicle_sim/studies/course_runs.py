@@ -40,9 +40,14 @@ class CourseMetrics:
                 "peak_lateral_acceleration": self.peak_lateral_acceleration}
 
 
-def course_duration(course: Course, speed: float) -> float:
-    """Sim time to drive from the start (CG at x = 0) past the course's end [s]."""
-    return (course.end_x + RUN_OUT) / speed
+def course_duration(course: Course, speed: float, coasting: bool = False) -> float:
+    """Sim time to drive from the start (CG at x = 0) past the course's end [s] at
+    ``speed``; twice that for a car that coasts through it (one that stops before the end
+    misses the last gate)."""
+    return (course.end_x + RUN_OUT) / speed * (COASTING_FACTOR if coasting else 1.0)
+
+
+COASTING_FACTOR = 2.0
 
 
 def metrics(config: RunConfig, result: RunResult) -> CourseMetrics:
@@ -69,8 +74,8 @@ def run_at(config: RunConfig, speed_kmh: float,
     params = config.params.with_overrides(speed=speed_kmh / 3.6)
     assert isinstance(config.manoeuvre, ClosedLoop)
     course = config.manoeuvre.layout(params)
-    config_at = dataclasses.replace(config, params=params,
-                                    duration=course_duration(course, speed_kmh / 3.6))
+    duration = course_duration(course, speed_kmh / 3.6, config.manoeuvre.coast)
+    config_at = dataclasses.replace(config, params=params, duration=duration)
     return metrics(config_at, run(config_at))
 
 

@@ -67,7 +67,8 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     base = load()
     cases = [Case(base.with_overrides(mu=mu), plant, controller, quick, out)
              for plant in plants for mu in mus for controller in controllers]
-    progress = Progress(sum(TESTS[n].runs(quick) for n in names) * len(cases))
+    progress = Progress(sum(TESTS[n].runs(quick) for n in names for case in cases
+                            if TESTS[n].runs_on(case.plant)))
     run = runner or (_graph_runner(out) if graph else simulate)
 
     def counted(config: RunConfig) -> RunResult:
@@ -75,7 +76,8 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
         progress.step(f"{manoeuvres.spec(config.manoeuvre)}, {config.plant}")
         return result
 
-    verdicts = [TESTS[name].judge(case, counted) for case in cases for name in names]
+    verdicts = [TESTS[name].judge(case, counted) if TESTS[name].runs_on(case.plant)
+                else TESTS[name].not_run(case) for case in cases for name in names]
     out.mkdir(parents=True, exist_ok=True)
     (out / "report_card.json").write_text(json.dumps([asdict(v) for v in verdicts], indent=1))
     report = write_report(out, verdicts, graph=graph, quick=quick)
@@ -102,12 +104,12 @@ def write_report(out: Path, verdicts: Sequence[Verdict], *, graph: bool, quick: 
     for name in dict.fromkeys(v.test for v in verdicts):
         rows = [v for v in verdicts if v.test == name]
         lines += [f"## {TESTS[name].title}", ""]
-        keys = list(rows[0].values)
+        keys = list(dict.fromkeys(k for v in rows for k in v.values))
         lines.append("| plant | μ | controller | verdict | " + " | ".join(keys) + " |")
         lines.append("|---" * (4 + len(keys)) + "|")
         for v in rows:
             verdict = "–" if v.passed is None else ("pass" if v.passed else "**fail**")
-            cells = [f"{v.values[k]:.4g}" for k in keys]
+            cells = [f"{v.values[k]:.4g}" if k in v.values else "–" for k in keys]
             lines.append(f"| {v.plant} | {v.mu:g} | {v.controller} | {verdict} | "
                          + " | ".join(cells) + " |")
         thresholds = {k: t for v in rows for k, t in v.thresholds.items()}
@@ -133,8 +135,10 @@ BOARD: tuple[tuple[str, str, str, str], ...] = (
     ("lane_change", "rear_steer_peak_deg", "peak abs δr °", ".3f"),
     ("lane_change", "front_steer_peak_deg", "peak abs δf+Δδf °", ".3f"),
     ("sine_with_dwell", "first_failure_hw_deg", "sine with dwell: first failure °", ".0f"),
+    ("sine_with_dwell_coasting", "first_failure_hw_deg", "coasting: first failure °", ".0f"),
     ("iso3888_1", "max_speed_kmh", "ISO 3888-1 km/h", ".1f"),
     ("iso3888_2", "max_speed_kmh", "ISO 3888-2 km/h", ".1f"),
+    ("iso3888_2_coasting", "max_speed_kmh", "ISO 3888-2 coasting km/h", ".1f"),
     ("side_wind", "yaw_rate_peak_deg_s", "side wind peak Ψ̇ °/s", ".3f"),
     ("side_wind_driven", "lateral_drift_m", "driven gust drift m", ".2f"),
 )

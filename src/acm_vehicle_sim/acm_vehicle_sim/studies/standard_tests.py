@@ -30,7 +30,7 @@ from acm_vehicle_model.standards.signals import front_steer, lateral_acceleratio
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import Manoeuvre, spec
 from driver_scenarios.manoeuvres.chirp import Chirp
-from driver_scenarios.manoeuvres.sine_with_dwell import SineWithDwell
+from driver_scenarios.manoeuvres.sine_with_dwell import SineWithDwell, SineWithDwellCoasting
 from driver_scenarios.manoeuvres.slowly_increasing_steer import SlowlyIncreasingSteer
 from driver_scenarios.manoeuvres.step_steer import StepSteer
 from yaw_controller.gains import Design
@@ -44,6 +44,9 @@ SWD_CAP = math.radians(300.0)  # ... and at most this (S7.9.4)
 STEP_AY = 4.0  # m/s²: ISO 7401 step steer
 CONSTANT_SPEED = ("constant speed where the test coasts: the model holds vx (80 km/h) through "
                   "the manoeuvre; FMVSS 126 releases the throttle at the start of steer")
+COASTING = ("as FMVSS 126 S7.9.2 runs it: the full corner, 80 km/h held until the start of "
+            "steer, then the throttle released (the car coasts); A from the slowly "
+            "increasing steer at a held 80 km/h (S7.6)")
 
 
 def clean(figures: dict[str, Any]) -> dict[str, Any]:
@@ -141,14 +144,17 @@ def swd_amplitudes(a_hw: float) -> list[float]:
 
 def sine_with_dwell(runner: Runner, *, controllers: Iterable[str | None] = (None,),
                     mus: Sequence[float] = SWD_MUS, directions: Sequence[float] = (1.0,),
-                    a_deg: float | None = None, quick: bool = False) -> dict[str, Any]:
+                    a_deg: float | None = None, quick: bool = False,
+                    coasting: bool = False) -> dict[str, Any]:
     """FMVSS 126 S7.9 per controller: A from its slowly increasing steer on μ ``mus[0]``
-    (``a_deg`` given: that A for all), then the sine-with-dwell series on each μ."""
+    (``a_deg`` given: that A for all), then the sine-with-dwell series on each μ, at held
+    speed or (``coasting``) coasting from the start of steer as the standard runs it."""
+    manoeuvre = SineWithDwellCoasting if coasting else SineWithDwell
     ratio = ratio_of(runner.params)
     max_rate = runner.params.actuator_front.max_rate
     out: dict[str, Any] = {
         "test": "FMVSS 126 S7.9 / UN R140 sine with dwell", "speed_kmh": SPEED * 3.6,
-        "note": CONSTANT_SPEED, "steering_ratio": ratio,
+        "note": COASTING if coasting else CONSTANT_SPEED, "steering_ratio": ratio,
         "front_max_rate_deg_s": math.degrees(max_rate),
         "rate_limited_from_hw_deg": math.degrees(max_rate * ratio / (2.0 * math.pi * 0.7)),
         "series": []}
@@ -163,7 +169,7 @@ def sine_with_dwell(runner: Runner, *, controllers: Iterable[str | None] = (None
                                      amplitudes[-1]})
             for amplitude in amplitudes:
                 for direction in directions:
-                    m = SineWithDwell(amplitude=amplitude / ratio, direction=direction)
+                    m = manoeuvre(amplitude=amplitude / ratio, direction=direction)
                     verdict = swd.evaluate_result(runner.run(m, mu=mu, controller=controller),
                                                   a_hw=a)
                     runs.append({"scenario": spec(m), "direction": direction,
