@@ -158,14 +158,19 @@ def corner_heights(run: RunResult) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("mu", [0.9, 0.3])
-def test_the_energy_books_of_a_stop_balance_within_1_percent(mu: float) -> None:
+@pytest.mark.parametrize(("scenario", "mu", "speed", "duration"), [
+    ("straight_braking", 0.9, V100, 14.0), ("straight_braking", 0.3, V100, 16.0),
+    # FMVSS 126 coasting at 6.5·A (the car spins: the tires' side slip takes the most)
+    ("sine_with_dwell_coasting:amplitude=0.0872", 0.9, 80.0 / 3.6, 7.0),
+])
+def test_the_energy_books_balance_within_1_percent(scenario: str, mu: float, speed: float,
+                                                    duration: float) -> None:
     """Kinetic energy (body and wheels) lost = brake heat + regenerated + drag + rolling +
     tire slip + damper work and stored spring energy (the suspension's held forces' work),
-    gravity's included."""
+    gravity's included; the speed holding's drive before the release counted as spent."""
     assert PARAMS.wheel and PARAMS.road_load and PARAMS.aerodynamics
-    params = PARAMS.with_overrides(speed=V100, mu=mu)
-    run = simulate(RunConfig(params, StraightBraking(), 14.0 if mu > 0.5 else 16.0))
+    params = PARAMS.with_overrides(speed=speed, mu=mu)
+    run = simulate(RunConfig(params, get(scenario), duration))
     assert run.wheels is not None
     m, dt, g = params.body.mass, params.simulation.dt, params.environment.gravity
     body = params.body
@@ -174,7 +179,7 @@ def test_the_energy_books_of_a_stop_balance_within_1_percent(mu: float) -> None:
     kinetic = 0.5 * m * (vx**2 + vy**2 + vz**2) + 0.5 * (
         body.inertia_xx * p**2 + body.inertia_yy * q**2 + body.inertia_zz * r**2)
     inertia = np.array([PARAMS.wheel.inertia_front] * 2 + [PARAMS.wheel.inertia_rear] * 2)
-    spin0 = V100 / PARAMS.wheel.rolling_radius
+    spin0 = speed / PARAMS.wheel.rolling_radius
     wheels_lost = 0.5 * float(np.sum(inertia * (spin0**2 - run.wheels[:, W_OMEGA]**2)))
     lost = float(kinetic[0] - kinetic[-1]) + wheels_lost
     k = 0.5 * PARAMS.aerodynamics.air_density * PARAMS.road_load.drag_area
@@ -188,7 +193,10 @@ def test_the_energy_books_of_a_stop_balance_within_1_percent(mu: float) -> None:
                          - w[:, W_E_DRIVE])) + drag + suspension - gravity
     initial = float(kinetic[0]) + 0.5 * float(np.sum(inertia)) * spin0**2
     assert abs(lost - spent) <= 0.01 * initial, (lost, spent, initial)
-    assert float(np.sum(w[:, W_E_BRAKE])) > 0.8 * lost  # the brakes took most of it
+    if scenario.startswith("straight_braking"):
+        assert float(np.sum(w[:, W_E_BRAKE])) > 0.8 * lost  # the brakes took most of it
+    else:
+        assert float(np.sum(w[:, W_E_SLIP])) > 0.5 * lost and np.all(w[:, W_E_BRAKE] == 0.0)
 
 
 def test_braking_in_a_turn_holds_the_speed_then_tucks_in_and_stops() -> None:
