@@ -32,6 +32,7 @@ from acm_vehicle_model.actuator import ActuatorStep, advance, corrected_command,
 from acm_vehicle_model.corners import (
     P_MU,
     Corner,
+    camber_shift,
     contact_forces,
     contact_point,
     corner_params,
@@ -155,17 +156,21 @@ def full_wheel_corner_step(step: int, advance_actuator: bool, angle: float,
                            stuck_angle: float, target: float, fault: int, fault_value: float,
                            fault_step: int, gain: float, max_step: float, max_angle: float,
                            packed: npt.NDArray[np.float64], velocity_x: float,
-                           velocity_y: float, load: float, wheel: npt.NDArray[np.float64],
+                           velocity_y: float, load: float, inclination: float,
+                           wheel: npt.NDArray[np.float64],
                            wheel_packed: npt.NDArray[np.float64], request: float, dt: float
                            ) -> tuple[float, float, float, float, float]:
     """``full_corner_step`` on the multibody plant, from the wheel state it reports (the
-    contact velocity in the hub's frame, the tire's load)."""
+    contact velocity in the hub's frame, the tire's load, the inclination γ: its camber
+    thrust as the held corner's, a shift of the slip angle)."""
     angle, stuck_angle = steer_phase(step, advance_actuator, angle, stuck_angle, target, fault,
                                      fault_value, fault_step, gain, max_step, max_angle)
+    vx, vy = wheel_frame(velocity_x, velocity_y, angle)
     if step == 0:
-        start_rolling(wheel, wheel_packed, velocity_x)
-    fx, fy = wheel_phase(wheel, wheel_packed, packed, velocity_x, velocity_y, load, request,
-                         dt, fault if step >= fault_step else F_NONE)
+        start_rolling(wheel, wheel_packed, vx)
+    shift = camber_shift(packed, inclination, load)
+    fx, fy = wheel_phase(wheel, wheel_packed, packed, vx, vy, load, request, dt,
+                         fault if step >= fault_step else F_NONE, shift)
     return angle, stuck_angle, load, fx, fy
 
 
@@ -333,7 +338,8 @@ class CornerModule:
                 wheel.step, advance, self.angle, self._stuck_angle, target,
                 self.fault.kind.code, self.fault.value, self.fault_step, act.gain,
                 act.max_step, act.max_angle, self.packed, vx, vy, wheel.vertical_load,
-                self.wheel, self.wheel_packed, self.torque_in_force(wheel.step), self._dt)
+                wheel.inclination, self.wheel, self.wheel_packed,
+                self.torque_in_force(wheel.step), self._dt)
             return self._report(wheel.step, previous, fn, fy, fx)
         self.angle, self._stuck_angle, fn, fy, self._slip = wheel_corner_step(
             wheel.step, advance, self.angle, self._stuck_angle, target, self.fault.kind.code,
@@ -393,9 +399,12 @@ def warm_up(params: VehicleParams, plant: str = "simple") -> None:
         else:
             module.step(state)
             module.step(replace(state, step=1))
-    if plant == "simple" and all(getattr(params, section) is not None
-                                 for section in FULL_CORNER_SECTIONS):
+    if all(getattr(params, section) is not None for section in FULL_CORNER_SECTIONS):
         full = CornerModule(params, Corner.RL, longitudinal=True)  # the full corner's too
         full.set_torque_request(-100.0, 0)
-        full.step(state)
-        full.step(replace(state, step=1))
+        if plant == "multibody":
+            full.step_wheel(replace(wheel, inclination=0.01))
+            full.step_wheel(replace(wheel, step=1, inclination=0.01))
+        else:
+            full.step(state)
+            full.step(replace(state, step=1))

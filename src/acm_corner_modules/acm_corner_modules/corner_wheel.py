@@ -150,11 +150,14 @@ def blend(request: float, omega: float, wp: Array, motor_ok: bool = True
 
 @kernel
 def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
-                request: float, dt: float, fault: int = 0) -> tuple[float, float]:
+                request: float, dt: float, fault: int = 0, shift: float = 0.0
+                ) -> tuple[float, float]:
     """Advance the wheel ``w`` over one exchange step ``dt`` with the contact velocity
     (``vx``, ``vy``) [m/s] in the wheel's frame and the load ``fz`` [N] held, for the signed
     wheel-torque ``request`` [N*m] (> 0 drives, < 0 brakes: ``blend``) and the ``fault``
-    acting (``faults`` F_*, 0 if none); returns the mean (F_x, F_y) [N] the chassis holds."""
+    acting (``faults`` F_*, 0 if none); ``shift`` [rad] moves the tire's slip angle (the
+    camber thrust, ``corners.camber_shift``). Returns the mean (F_x, F_y) [N] the chassis
+    holds."""
     n = int(wp[K_SUBSTEPS])
     h = dt / n
     mu = cp[P_MU]
@@ -193,6 +196,8 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     for _ in range(n):
         u1, v1 = tread_update(u, v, omega, vx, vy, h, r_e, sigma_x, sigma_y, cap_x, cap_y)
         kappa, alpha = u1 / sigma_x, math.atan(v1 / sigma_y)
+        if shift != 0.0:
+            alpha += shift
         fx_tire, fy_tire = mf_combined_forces(kappa, alpha, load, mu, lateral, lon)
         fx, fy = fx_tire, fy_tire
         if damping > 0.0:  # the damping too is friction: the sum stays within μ F_z

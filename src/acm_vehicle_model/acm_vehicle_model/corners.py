@@ -161,6 +161,19 @@ def wheel_frame(vh_x: float, vh_y: float, steer_angle: float) -> tuple[float, fl
 
 
 @kernel
+def camber_shift(cp: npt.NDArray[np.float64], inclination: float, load: float) -> float:
+    """The camber thrust's shift of the slip angle S_H = −K_γ γ / K [rad]
+    (``tire.mf_lateral_force_cambered``), 0 without camber."""
+    if inclination == 0.0 or cp[P_CAMBER] == 0.0:
+        return 0.0
+    t = P_TIRE
+    stiffness = tire.mf_cornering_stiffness(load, cp[t + 2], cp[t + 3], cp[t + 4])
+    if not stiffness > 0.0:
+        return 0.0
+    return float(-cp[P_CAMBER] * load * inclination / stiffness)
+
+
+@kernel
 def wheel_forces(cp: npt.NDArray[np.float64], steer_angle: float, velocity_x: float,
                  velocity_y: float, load: float, inclination: float, previous_slip: float,
                  dt: float) -> tuple[float, float]:

@@ -10,7 +10,11 @@ the tire's vertical spring F_z = k_t·(r0 − z_wheel) − c_t·ż_wheel acts on
 MuJoCo step (``applied_forces``), as do the corners' lateral forces (held over the exchange
 step, along each wheel's heading Ψ + δ at its contact point), the roll-centre (jacking) force
 pairs and the drive force that holds the forward speed (constant speed, as in the simple
-plant). Semi-implicit Euler, ``multibody.timestep`` per step.
+plant). With the full corner (a ``Road``: free speed) the drive force goes: each corner's
+F_x acts along its wheel's heading at the contact point, the drag −½ρC_dA|v|v_x along the
+body's x axis through the CG, and gravity is the road's (MuJoCo's gravity tilted by the
+grade and bank, as the simple plant's). Semi-implicit Euler, ``multibody.timestep`` per
+step.
 
 What the corners get (``wheels``, one row per corner, ``W_*``): the contact point, its
 velocity in the hub frame (x along the body's heading in the road plane: the wheel frame
@@ -35,7 +39,7 @@ from .geometry import Vec3, euler_to_matrix
 from .jit import kernel
 from .params import Multibody, ParameterError, VehicleParams, check_multibody
 from .plant import DivergenceError
-from .rigid_body import N_STATES, corner_inputs
+from .rigid_body import N_STATES, Road, corner_inputs, drag_constant
 from .vehicle import constants
 
 Array = npt.NDArray[np.float64]
@@ -51,13 +55,13 @@ G_X, G_Y, G_HUB_Z, G_RADIUS, G_FREE_RADIUS, G_K_TIRE, G_C_TIRE, G_JACK, G_CAMBER
     range(10))
 N_GEOMETRY = 10
 # Vehicle constants of ``applied_forces``.
-V_CG_HEIGHT, V_MASS, V_SPEED, V_SPEED_TIME, V_GRAVITY = range(5)
+V_CG_HEIGHT, V_MASS, V_SPEED, V_SPEED_TIME, V_GRAVITY, V_FREE, V_DRAG = range(7)
 SPEED_TIME_CONSTANT = 0.02  # [s] of the drive force's speed feedback (on top of the exact part)
 # One row per corner of what the corners receive.
 W_X, W_Y, W_Z, W_VX, W_VY, W_LOAD, W_INCLINATION = range(7)
 N_WHEEL = 7
 # What ``applied_forces`` holds per corner: (δ, F_y) of the corners' last report.
-L_STEER, L_LATERAL = 0, 2  # columns of the (4, 3) loads rows (δ, F_N, F_y)
+L_STEER, L_LATERAL, L_LONGITUDINAL = 0, 2, 3  # columns of the loads rows (δ, F_N, F_y[, F_x])
 
 # A state beyond these is a numerical blow-up, not a manoeuvre
 # (docs/multibody.md#bounds-a-blow-up-stops-the-run).
@@ -132,8 +136,8 @@ def loaded_radius(params: VehicleParams) -> float:
     return params.wheel.loaded_radius
 
 
-def mjcf(params: VehicleParams) -> str:
-    """The MuJoCo model (MJCF) of the vehicle."""
+def mjcf(params: VehicleParams, road: Road | None = None) -> str:
+    """The MuJoCo model (MJCF) of the vehicle (on ``road``: its gravity, the free speed's)."""
     mb = _multibody(params)
     lay = layout(params)
     body, g = params.body, params.environment.gravity
@@ -165,9 +169,11 @@ def mjcf(params: VehicleParams) -> str:
     </fixed>""")
     sx, sy, sz = lay.sprung_cg
     jx, jy, jz = lay.sprung_inertia
+    # (held speed: the string as before, so the model is the same bits)
+    gravity = f"0 0 {-g!r}" if road is None else " ".join(repr(a) for a in road.gravity(g))
     return f"""<mujoco model="acm_vehicle">
   <compiler angle="radian"/>
-  <option timestep="{mb.timestep!r}" integrator="Euler" gravity="0 0 {-g!r}">
+  <option timestep="{mb.timestep!r}" integrator="Euler" gravity="{gravity}">
     <flag contact="disable" constraint="disable" warmstart="disable"/>
   </option>
   <worldbody>
@@ -188,8 +194,9 @@ def mjcf(params: VehicleParams) -> str:
 """
 
 
-def geometry_table(params: VehicleParams) -> tuple[Array, Array]:
-    """(per-corner constants (4, N_GEOMETRY), vehicle constants) of ``applied_forces``."""
+def geometry_table(params: VehicleParams, road: Road | None = None) -> tuple[Array, Array]:
+    """(per-corner constants (4, N_GEOMETRY), vehicle constants) of ``applied_forces``
+    (``road``: the free speed's, with the drag and without the drive)."""
     mb = _multibody(params)
     lay = layout(params)
     body, radius = params.body, loaded_radius(params)
@@ -201,8 +208,9 @@ def geometry_table(params: VehicleParams) -> tuple[Array, Array]:
         gain = mb.camber_gain_front if c.is_front else mb.camber_gain_rear
         rows.append((x, y, z, radius, lay.free_radii[i], mb.tire_vertical_stiffness,
                      mb.tire_vertical_damping, h_rc / half_track, gain, math.copysign(1.0, y)))
+    free = (1.0, drag_constant(params)) if road is not None else (0.0, 0.0)
     vehicle = np.array([body.cg_height, body.mass, params.simulation.speed,
-                        SPEED_TIME_CONSTANT, params.environment.gravity])
+                        SPEED_TIME_CONSTANT, params.environment.gravity, *free])
     return np.array(rows), vehicle
 
 
@@ -210,10 +218,12 @@ def geometry_table(params: VehicleParams) -> tuple[Array, Array]:
 def applied_forces(geo: Array, veh: Array, qpos: Array, qvel: Array, loads: Array,
                    qfrc: Array, wheels: Array, external: Array) -> None:
     """Generalised forces ``qfrc`` of the tires (vertical spring, lateral force of the
-    corners' ``loads`` rows (δ, ·, F_y)), the roll-centre force pairs and the drive, for the
-    state (``qpos``, ``qvel``); the corners' view of that state into ``wheels`` (4, N_WHEEL)
-    and the sum of the road's and the drive's forces, body axes, into ``external`` (3,).
+    corners' ``loads`` rows (δ, ·, F_y[, F_x])), the roll-centre force pairs and the drive
+    (with free speed: the drag instead), for the state (``qpos``, ``qvel``); the corners' view
+    of that state into ``wheels`` (4, N_WHEEL) and the sum of the road's and the drive's (the
+    drag's) forces, body axes, into ``external`` (3,).
     """
+    free = veh[V_FREE] != 0.0
     yaw, pitch, roll = qpos[Q_YAW], qpos[Q_PITCH], qpos[Q_ROLL]
     cy, sy = math.cos(yaw), math.sin(yaw)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = euler_to_matrix(roll, pitch, yaw)
@@ -259,8 +269,14 @@ def applied_forces(geo: Array, veh: Array, qpos: Array, qvel: Array, loads: Arra
         # The corner's lateral force along the wheel's heading Ψ + δ, in the road plane.
         heading = yaw + loads[i, L_STEER]
         f_lat = loads[i, L_LATERAL]
-        fx = -f_lat * math.sin(heading)
-        fy = f_lat * math.cos(heading)
+        ch, sh = math.cos(heading), math.sin(heading)
+        if free:
+            f_lon = loads[i, L_LONGITUDINAL]
+            fx = f_lon * ch - f_lat * sh
+            fy = f_lon * sh + f_lat * ch
+        else:
+            fx = -f_lat * sh
+            fy = f_lat * ch
         fz = load
         # Point force on the wheel at the contact point: J^T F.
         qfrc[Q_X] += fx
@@ -297,8 +313,11 @@ def applied_forces(geo: Array, veh: Array, qpos: Array, qvel: Array, loads: Arra
     w = r02 * vx_e + r12 * vy_e + r22 * vz_e
     q = r01 * wx + r11 * wy + r21 * wz
     r = r02 * wx + r12 * wy + r22 * wz
-    fx_total += -m * g * r20
-    drive = m * (q * w - r * v) - fx_total - m * (u - veh[V_SPEED]) / veh[V_SPEED_TIME]
+    if free:  # no drive: the drag, along the body's x axis
+        drive = -veh[V_DRAG] * math.sqrt(u * u + v * v + w * w) * u
+    else:
+        fx_total += -m * g * r20
+        drive = m * (q * w - r * v) - fx_total - m * (u - veh[V_SPEED]) / veh[V_SPEED_TIME]
     qfrc[Q_X] += drive * r00
     qfrc[Q_Y] += drive * r10
     qfrc[Q_Z] += drive * r20
@@ -358,24 +377,25 @@ class MultibodyPlant:
 
     kind = "multibody"
 
-    def __init__(self, params: VehicleParams, wind: Crosswind | None = None) -> None:
+    def __init__(self, params: VehicleParams, wind: Crosswind | None = None,
+                 road: Road | None = None, start_speed: float | None = None) -> None:
         mb = _multibody(params)
         self._wind = crosswind_params(params, wind)
         self._windy = bool(self._wind[W_SPEED] != 0.0)
         mujoco.set_mju_user_warning(_keep_warning)
-        self.model = mujoco.MjModel.from_xml_string(mjcf(params))
+        self.model = mujoco.MjModel.from_xml_string(mjcf(params, road))
         self.data = mujoco.MjData(self.model)
-        self.geo, self.veh = geometry_table(params)
+        self.geo, self.veh = geometry_table(params, road)
         self.substeps = round(params.simulation.dt_ns / round(mb.timestep * 1e9))
         self.dt = params.simulation.dt
         self.step = 0
-        self.data.qvel[Q_X] = params.simulation.speed
+        self.data.qvel[Q_X] = params.simulation.speed if start_speed is None else start_speed
         # Views into MuJoCo's arrays, taken once (each attribute access builds a new one).
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._qfrc = self.data.qfrc_applied
         self._full = np.empty(N_STATES + len(JOINT_STATES))
         self.wheels = np.empty((4, N_WHEEL))
-        self._held = np.zeros((4, 3))
+        self._held = np.zeros((4, 3 if road is None else 4))
         self._external = np.zeros(3)
         self._mass = params.body.mass
         self._static = np.array(layout(params).static_loads)

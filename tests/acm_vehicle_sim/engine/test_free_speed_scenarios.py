@@ -12,6 +12,7 @@ import pytest
 from acm_corner_modules.corner_module import CornerModule
 from acm_corner_modules.corner_wheel import W_KAPPA
 from acm_vehicle_model import params as vp
+from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.tire_combined import peak_slip
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate, simulate_cores
@@ -57,21 +58,23 @@ def longest_above(values: np.ndarray, limit: float) -> float:
     return longest * PARAMS.simulation.dt
 
 
+@pytest.mark.parametrize("plant", PLANTS)
 def test_a_start_on_ice_with_traction_control_takes_what_the_friction_gives(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch: pytest.MonkeyPatch, plant: str) -> None:
     params = PARAMS.with_overrides(mu=0.07)
     manoeuvre = get("acceleration")
-    with_tcs = simulate(RunConfig(params, manoeuvre, 16.0))
-    without = simulate(RunConfig(params, manoeuvre, 16.0, tcs_on=False))
+    with_tcs = simulate(RunConfig(params, manoeuvre, 16.0, plant=plant))
+    without = simulate(RunConfig(params, manoeuvre, 16.0, tcs_on=False, plant=plant))
     ideal = KMH30 / (0.07 * G)  # the friction's whole force, nothing else
     t_tcs = time_to(with_tcs, KMH30, manoeuvre.start)  # type: ignore[attr-defined]
     assert ideal < t_tcs < 1.03 * ideal, (t_tcs, ideal)
     # Without it the wheels spin up: the slip passes the peak and the car is far slower.
     assert time_to(without, KMH30, 0.5) > 1.5 * t_tcs
     peak = peak_slip(PARAMS.tire_longitudinal, 0.07)  # type: ignore[arg-type]
-    up_to_30 = RunConfig(params, manoeuvre, t_tcs + 0.6)
+    up_to_30 = RunConfig(params, manoeuvre, t_tcs + 0.6, plant=plant)
     assert longest_above(np.abs(tread_slips(up_to_30, monkeypatch)), peak) <= 0.1
-    spinning = tread_slips(RunConfig(params, manoeuvre, 6.0, tcs_on=False), monkeypatch)
+    spinning = tread_slips(RunConfig(params, manoeuvre, 6.0, tcs_on=False, plant=plant),
+                           monkeypatch)
     assert longest_above(spinning, 10.0 * peak) > 3.0
 
 
@@ -85,13 +88,15 @@ def test_on_dry_road_traction_control_costs_nothing() -> None:
     assert with_tcs.column("vx")[0] == 0.0 and np.all(np.isfinite(with_tcs.series))
 
 
-def test_a_car_parked_on_a_10_percent_grade_with_the_brake_held_creeps_less_than_1_cm() -> None:
-    held = simulate(RunConfig(PARAMS, get("parked_on_grade"), 10.0))
+@pytest.mark.parametrize("plant", PLANTS)
+def test_a_car_parked_on_a_10_percent_grade_with_the_brake_held_creeps_less_than_1_cm(
+        plant: str) -> None:
+    held = simulate(RunConfig(PARAMS, get("parked_on_grade"), 10.0, plant=plant))
     x = held.column("X")
     assert np.max(np.abs(x - x[0])) < 0.01
     assert abs(held.column("vx")[-1]) < 1e-6
     # Without the brake the same car rolls back down the grade.
-    rolling = simulate(RunConfig(PARAMS, get("parked_on_grade:pedal=0.0"), 3.0))
+    rolling = simulate(RunConfig(PARAMS, get("parked_on_grade:pedal=0.0"), 3.0, plant=plant))
     assert rolling.column("X")[-1] < -1.0
 
 
@@ -108,17 +113,20 @@ def test_a_banked_road_pushes_the_car_down_the_slope_and_the_rear_steering_takes
     assert np.all(flat.column("Y") == 0.0)
 
 
+@pytest.mark.parametrize("plant", PLANTS)
 @pytest.mark.parametrize("scenario", ["sine_with_dwell_coasting", "iso3888_2_coasting"])
-def test_the_coasting_variants_hold_the_speed_then_release_the_throttle(scenario: str) -> None:
+def test_the_coasting_variants_hold_the_speed_then_release_the_throttle(scenario: str,
+                                                                         plant: str) -> None:
     params = PARAMS.with_overrides(speed=80.0 / 3.6)
     manoeuvre = get(scenario)
-    run = simulate(RunConfig(params, manoeuvre, manoeuvre.duration))
+    run = simulate(RunConfig(params, manoeuvre, manoeuvre.duration, plant=plant))
     held = simulate(RunConfig(params, get(scenario.removesuffix("_coasting")),
-                              manoeuvre.duration))
+                              manoeuvre.duration, plant=plant))
     t, vx = run.column("t"), run.column("vx")
     release = 1.0 if scenario.startswith("sine") else float(t[np.flatnonzero(
         run.column("X") >= manoeuvre.release_x(params))[0]])  # type: ignore[attr-defined]
     before = t < release
     assert np.max(np.abs(vx[before] - params.simulation.speed)) < 0.02  # held to the release
     assert vx[-1] < params.simulation.speed - 0.5  # then coasting: drag, rolling, the turn
-    assert np.all(held.column("vx") == params.simulation.speed)
+    if plant == "simple":  # (the multibody plant's drive holds it within a feedback)
+        assert np.all(held.column("vx") == params.simulation.speed)

@@ -21,6 +21,7 @@ from acm_corner_modules.corner_wheel import (
 from acm_corner_modules.faults import Fault
 from acm_vehicle_model import params as vp
 from acm_vehicle_model.corners import CORNERS, Corner
+from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.vehicle import constants
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
@@ -51,16 +52,17 @@ def closed_form(mu: float, v0: float) -> float:
                                              (m * g * (mu + PARAMS.wheel.rolling_resistance)))
 
 
+@pytest.mark.parametrize("plant", PLANTS)
 @pytest.mark.parametrize("mu", [0.9, 0.3])
 def test_straight_braking_from_100_kmh_with_abs_stops_within_15_percent_of_s_star(
-        mu: float) -> None:
+        mu: float, plant: str) -> None:
     params = PARAMS.with_overrides(speed=V100, mu=mu)
     manoeuvre = StraightBraking()
-    run = simulate(RunConfig(params, manoeuvre, 14.0))
+    run = simulate(RunConfig(params, manoeuvre, 14.0, plant=plant))
     distance, v0 = stop_distance(run, manoeuvre.brake_at)
     ratio = distance / closed_form(mu, v0)
     assert 1.0 <= ratio <= 1.15, ratio
-    locked = simulate(RunConfig(params, manoeuvre, 20.0, abs_on=False))
+    locked = simulate(RunConfig(params, manoeuvre, 20.0, abs_on=False, plant=plant))
     assert stop_distance(locked, manoeuvre.brake_at)[0] > distance
     # The wheel speeds stay finite through the stop and at rest.
     for c in CORNERS:

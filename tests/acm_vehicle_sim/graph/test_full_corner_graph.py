@@ -64,7 +64,9 @@ def test_every_free_speed_scenario_through_the_graph_matches_in_process(
                  ("acceleration", "--mu", "0.07", "--duration", "3"),  # from rest
                  ("parked_on_grade", "--duration", "1.5"),
                  ("banked_road", "--controller", "lqg", "--duration", "2"),
-                 ("iso3888_2_coasting", "--speed-kmh", "60", "--duration", "2")):
+                 ("iso3888_2_coasting", "--speed-kmh", "60", "--duration", "2"),
+                 ("straight_braking", "--plant", "multibody", "--duration", "3"),
+                 ("acceleration", "--plant", "multibody", "--mu", "0.07", "--duration", "2")):
         options = run_options(*argv, "--no-bag", out=tmp_path / argv[0])
         graph = run_graph(options)
         assert graph.digest == simulate(options.config).digest, argv
@@ -72,9 +74,7 @@ def test_every_free_speed_scenario_through_the_graph_matches_in_process(
 
 
 def test_the_full_corner_refuses_what_it_cannot_run_with_one_line() -> None:
-    for argv, message in ((["straight_braking", "--plant", "multibody"],
-                           "the full corner runs on the simple plant so far"),
-                          (["lane_change", "--no-abs"], "only with the full corner"),
+    for argv, message in ((["lane_change", "--no-abs"], "only with the full corner"),
                           (["straight_braking:pedal=2"], "pedal must be in [0, 1]"),
                           (["parked_on_grade:grade=2"], "grade must be in [-1, 1]"),
                           (["banked_road:bank=-0.6"], "bank must be in [-0.5, 0.5] rad"),

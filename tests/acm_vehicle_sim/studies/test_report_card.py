@@ -103,17 +103,3 @@ def test_every_standard_test_gives_a_verdict_or_its_values(tmp_path: Path) -> No
         figure = tmp_path / f"{test}_simple_mu0.9_p.png"
         assert figure.stat().st_size > 10_000 and f"]({figure.name})" in text, test
 
-
-def test_a_full_corner_test_on_a_plant_without_it_is_a_row_without_a_verdict(
-        tmp_path: Path) -> None:
-    proc = subprocess.run(["acm-sim", "report-card", "--plant", "multibody", "--controller",
-                           "none", "--mu", "0.9", "--test",
-                           "sine_with_dwell_coasting,iso3888_2_coasting", "--json", "--out",
-                           str(tmp_path)], capture_output=True, text=True, timeout=120,
-                          check=True)
-    verdicts = json.loads(proc.stdout)["verdicts"]
-    assert [v["test"] for v in verdicts] == ["sine_with_dwell_coasting", "iso3888_2_coasting"]
-    for v in verdicts:
-        assert v["passed"] is None and v["values"] == {} and v["runs"] == []
-        assert v["notes"] == ["not run on the multibody plant: the full corner runs on simple "
-                              "so far"]

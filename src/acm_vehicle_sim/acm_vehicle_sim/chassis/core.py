@@ -68,13 +68,10 @@ def make_plant(kind: str, params: VehicleParams, wind: Crosswind | None = None,
     (else the run's speed)."""
     if kind == "simple":
         return RigidBodyPlant(params, wind, road, start_speed)
-    if road is not None:
-        raise ValueError(f"plant: the full corner (free speed) runs on the simple plant so "
-                         f"far, not on {kind!r}")
     if kind == "multibody":
         from acm_vehicle_model.multibody import MultibodyPlant  # MuJoCo only when asked
 
-        return MultibodyPlant(params, wind)
+        return MultibodyPlant(params, wind, road, start_speed)
     raise ValueError(f"plant: unknown {kind!r}; choose one of {', '.join(PLANTS)}")
 
 

@@ -104,13 +104,10 @@ def configure(args: argparse.Namespace) -> RunConfig:
 
 
 def check_full_corner(plant: str, params: VehicleParams) -> None:
-    """The full corner can run: on the simple plant, from a vehicle file with its sections
-    (ParameterError naming what is missing)."""
+    """The full corner can run: from a vehicle file with its sections (ParameterError
+    naming what is missing; every plant has it)."""
     from acm_vehicle_model.params import check_full_corner as check_sections
 
-    if plant != "simple":
-        raise ParameterError(f"--plant {plant}: the full corner runs on the simple plant so "
-                             "far (docs/corner.md)")
     check_sections(params)
 
 

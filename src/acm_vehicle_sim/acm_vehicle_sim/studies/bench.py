@@ -137,6 +137,9 @@ def print_multibody(r: dict[str, Any]) -> None:
         print(f"  {plant:>9}: {i[plant]['real_time_factor']:8.0f}x real time "
               f"({i[plant]['wall_time_s'] * 1e3:.1f} ms for {i[plant]['sim_time_s']:g} s)")
     print(f"  multibody / simple: {i['multibody_over_simple']:.4f}")
+    f = i["multibody_full_corner"]
+    print(f"  multibody with the full corner (speed held): {f['real_time_factor']:.0f}x real "
+          f"time ({f['over_held']:.2f} of the held-speed multibody car's)")
     g = mb["graph"]
     print("full graph, same run, 200 Hz (alternating order):")
     for plant, rows in g["runs"].items():

@@ -282,6 +282,8 @@ def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: in
     """The multibody plant against the simple one, in-process and through the graph."""
     simple = inprocess(params, gains, duration, reps)
     multi = inprocess(params, gains, duration, reps, plant="multibody")
+    full = inprocess(params, gains, duration, reps, plant="multibody", longitudinal=True)
+    full["over_held"] = full["real_time_factor"] / multi["real_time_factor"]
     runs: dict[str, list[dict[str, Any]]] = {"simple": [], "multibody": []}
     for i in range(pairs):
         order = ("simple", "multibody") if i % 2 == 0 else ("multibody", "simple")
@@ -290,7 +292,7 @@ def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: in
     rate = {p: statistics.median(g["steps_per_s"] for g in rows) for p, rows in runs.items()}
     return {"inprocess": {"simple": simple, "multibody": multi,
                           "multibody_over_simple": multi["real_time_factor"]
-                          / simple["real_time_factor"]},
+                          / simple["real_time_factor"], "multibody_full_corner": full},
             "graph": {"runs": runs, "steps_per_s_median": rate,
                       "multibody_over_simple": rate["multibody"] / rate["simple"],
                       "bit_identical_to_inprocess": all(

@@ -71,19 +71,6 @@ class StandardTest:
     title: str
     runs: Callable[[bool], int]  # runs it takes (quick or not)
     judge: Callable[[Case, Runner], Verdict]
-    full_corner: bool = False  # it drives or brakes: the plants with the full corner only
-
-    def runs_on(self, plant: str) -> bool:
-        return not self.full_corner or plant in FULL_CORNER_PLANTS
-
-    def not_run(self, case: Case) -> Verdict:
-        """The verdict of a case it cannot run: none, and why."""
-        return _verdict(self.name, case, None, {}, notes=[
-            f"not run on the {case.plant} plant: the full corner runs on "
-            f"{', '.join(FULL_CORNER_PLANTS)} so far"])
-
-
-FULL_CORNER_PLANTS = ("simple",)
 
 
 def _verdict(test: str, case: Case, passed: bool | None, values: dict[str, float],
@@ -368,7 +355,7 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
                                              "it: 80 km/h, throttle released at the start of "
                                              "steer (full corner)",
                  lambda q: 2 + (3 if q else 26),
-                 _sine_with_dwell("sine_with_dwell_coasting", True), full_corner=True),
+                 _sine_with_dwell("sine_with_dwell_coasting", True)),
     StandardTest("iso7401_step", "ISO 7401 step steer, 80 km/h, 4 m/s²", lambda q: 2,
                  iso7401_step),
     StandardTest("iso7401_frequency", "ISO 7401 frequency response (0.1-3 Hz sweep), 80 km/h",
@@ -381,6 +368,5 @@ TESTS: dict[str, StandardTest] = {t.name: t for t in (
                               "entry speed", lambda q: 16, _course("iso3888_2")),
     StandardTest("iso3888_2_coasting", "ISO 3888-2 obstacle avoidance, throttle released at "
                                        "the entry gate (full corner): highest clean entry "
-                                       "speed", lambda q: 16, _course("iso3888_2_coasting"),
-                 full_corner=True),
+                                       "speed", lambda q: 16, _course("iso3888_2_coasting")),
 )}

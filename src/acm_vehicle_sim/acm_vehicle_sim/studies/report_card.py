@@ -67,8 +67,7 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     base = load()
     cases = [Case(base.with_overrides(mu=mu), plant, controller, quick, out)
              for plant in plants for mu in mus for controller in controllers]
-    progress = Progress(sum(TESTS[n].runs(quick) for n in names for case in cases
-                            if TESTS[n].runs_on(case.plant)))
+    progress = Progress(sum(TESTS[n].runs(quick) for n in names) * len(cases))
     run = runner or (_graph_runner(out) if graph else simulate)
 
     def counted(config: RunConfig) -> RunResult:
@@ -76,8 +75,7 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
         progress.step(f"{manoeuvres.spec(config.manoeuvre)}, {config.plant}")
         return result
 
-    verdicts = [TESTS[name].judge(case, counted) if TESTS[name].runs_on(case.plant)
-                else TESTS[name].not_run(case) for case in cases for name in names]
+    verdicts = [TESTS[name].judge(case, counted) for case in cases for name in names]
     out.mkdir(parents=True, exist_ok=True)
     (out / "report_card.json").write_text(json.dumps([asdict(v) for v in verdicts], indent=1))
     report = write_report(out, verdicts, graph=graph, quick=quick)
