@@ -63,3 +63,23 @@ def test_lqg_copes_with_a_stuck_rear_left_actuator_on_ice() -> None:
     t = faulty.column("t")
     assert np.ptp(rl[t > 2.01]) == 0.0  # stuck
     assert np.max(np.abs(rr[t > 2.0])) > np.max(np.abs(healthy.column("rr_steer_angle")))
+
+
+def test_every_law_fades_out_towards_standstill() -> None:
+    """The share of its commands a law gives at the reference speed the rear wheels measure:
+    all at held speed (none measured) and from 5 m/s, none below 2 m/s, linear between; the
+    reference speed falls no faster than 15 m/s² when the wheels lock."""
+    import math
+
+    from yaw_controller.controllers import N_MEMORY, S_SPEED, speed_fade
+
+    memory = np.full(N_MEMORY, math.nan)
+    assert speed_fade(memory, math.nan, 0.005) == 1.0 and math.isnan(memory[S_SPEED])
+    assert [speed_fade(np.full(N_MEMORY, math.nan), v, 0.005)
+            for v in (20.0, 5.0, 3.5, 2.0, 0.0)] == [1.0, 1.0, 0.5, 0.0, 0.0]
+    memory = np.full(N_MEMORY, math.nan)
+    speed_fade(memory, 20.0, 0.005)
+    fades = [speed_fade(memory, 0.0, 0.005) for _ in range(400)]  # both rear wheels locked
+    assert memory[S_SPEED] == 0.0 and fades[0] == 1.0
+    # 20 m/s at 15 m/s² reaches 5 m/s after 1 s (200 steps) and 2 m/s after 1.2 s
+    assert fades[198] == 1.0 > fades[200] and fades[238] > 0.0 == fades[240]

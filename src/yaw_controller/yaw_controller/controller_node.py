@@ -76,6 +76,8 @@ class YawControllerNode(LifecycleNode):
         self.join = bool(self.declare_parameter("join", False).value)
         # 4WS in the graph: the active controller, any law, publishes a front correction.
         self.front_correction = bool(self.declare_parameter("front_correction", False).value)
+        # The full corner: the rear corners' states carry their wheels' spin (the speed fade).
+        self.longitudinal = bool(self.declare_parameter("longitudinal", False).value)
         self.params = runtime.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -123,7 +125,10 @@ class YawControllerNode(LifecycleNode):
         self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
         self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
-        self.corner_io = {c: codecs.CornerStateIO(c) for c in ("rl", "rr")}
+        self.corner_io = {c: codecs.CornerStateIO(c, longitudinal=self.longitudinal)
+                          for c in ("rl", "rr")}
+        self.rolling_radius = (self.params.wheel.rolling_radius
+                               if self.longitudinal and self.params.wheel is not None else None)
         self.signal_io = codecs.Vector3IO()
         subs = [
             self.create_subscription(Imu, contract.IMU.name, self.on_imu, lockstep, raw=True),
@@ -225,6 +230,8 @@ class YawControllerNode(LifecycleNode):
 
     def on_rear_angle(self, corner: str, data: bytes) -> None:
         report = self.corner_io[corner].decode(data, self.dt_ns)
+        if self.rolling_radius is not None:  # first: the angle may complete the step
+            self.store(report.step, f"{corner}_speed", report.wheel_speed * self.rolling_radius)
         self.store(report.step, corner, report.steer_angle)
 
     def on_rear_command(self, data: bytes) -> None:

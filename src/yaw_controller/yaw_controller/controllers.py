@@ -8,11 +8,13 @@ rear-wheel angle the corner modules report, and return the rear-steer command fo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference_model import reference_update
@@ -38,6 +40,9 @@ class ControllerInput:
     yaw_rate: float  # gyro r [rad/s]
     front_command: float  # driver's δf [rad]
     rear_angle: float  # applied δr, mean of the rear corners' reported angles [rad]
+    # The speed the rear wheels measure (the full corner: the faster one's Ω·R_e) [m/s];
+    # NaN at held speed, where the controllers act at their design speed throughout.
+    wheel_speed: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,18 +60,47 @@ class ControllerOutput:
 # Control laws as the kernel selects them.
 P_LAW, LQG_LAW, FF_LAW, FWS_LAW, HINF_LAW = 0, 1, 2, 3, 4
 # Controller memory besides the LQG estimate (float64 vector, these indices): Ψ̇des, the
-# fading handover offsets and last raw commands of the rear command and the front correction.
-S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW = range(5)
-N_MEMORY = 5
+# fading handover offsets and last raw commands of the rear command and the front correction,
+# the reference speed (NaN until the wheels measure one).
+S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW, S_SPEED = range(6)
+N_MEMORY = 6
+
+# Towards standstill every law fades out (docs/control.md#towards-standstill): its commands
+# scale with (v − FADE_OFF)/(FADE_ON − FADE_OFF) clamped to [0, 1], v the reference speed:
+# the faster rear wheel's speed, falling no faster than MAX_DECELERATION (a locked wheel
+# does not stop the car; ABS controllers estimate their reference speed the same way).
+FADE_OFF, FADE_ON = 2.0, 5.0  # [m/s]
+MAX_DECELERATION = 15.0  # [m/s²], beyond what any tire gives
+
+
+def rear_wheel_speed(reports: Sequence[CornerReport], params: VehicleParams) -> float:
+    """``ControllerInput.wheel_speed`` from the four corners' reports (FL..RR) of the full
+    corner: the faster rear wheel's Ω·R_e [m/s]."""
+    assert params.wheel is not None
+    return float(max(reports[2].wheel_speed, reports[3].wheel_speed)
+                 * params.wheel.rolling_radius)
+
+
+@kernel
+def speed_fade(s: Array, wheel_speed: float, dt: float) -> float:
+    """The share of its commands a law gives at the reference speed the wheels measure
+    (``wheel_speed`` NaN: none measured, the whole); updates it in ``s``."""
+    if math.isnan(wheel_speed):
+        return 1.0
+    last = s[S_SPEED]
+    v = wheel_speed if math.isnan(last) else max(wheel_speed, last - MAX_DECELERATION * dt)
+    s[S_SPEED] = v
+    return min(1.0, max(0.0, (v - FADE_OFF) / (FADE_ON - FADE_OFF)))
 
 
 @kernel
 def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_row: Array,
                  ffc: Array, z: Array, s: Array, ref_a: float, ref_kr: float, decay: float,
                  max_angle: float, max_correction: float, yaw_rate: float,
-                 front_command: float, rear_angle: float
+                 front_command: float, rear_angle: float, fade: float = 1.0
                  ) -> tuple[float, float, float, float, float]:
-    """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place.
+    """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place;
+    the law's own commands scaled by ``fade`` (``speed_fade``; the handover offsets not).
 
     P: δr = P·ΔΨ̇ (``p_gain`` = P). LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then
     ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇). H∞: the same update with Bd = (0, b), L = c, and
@@ -108,6 +142,8 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
     else:
         raw = p_gain * error
     s[S_DESIRED] = desired_next
+    raw *= fade
+    raw_front *= fade
     s[S_RAW] = raw
     s[S_FRONT_RAW] = raw_front
     command = raw + s[S_OFFSET]
@@ -166,7 +202,8 @@ class YawController:
             self.beta_row = np.zeros(len(h.b))
             self.static_gain = -h.d
         self.z = np.zeros(self.ad.shape[0])  # LQG estimate ẑ (empty for P)
-        self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands
+        self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands, speed
+        self.s[S_SPEED] = math.nan
         ff = design.feedforward
         if ff is None and self.law in (FF_LAW, FWS_LAW):
             raise ValueError(f"controller {self.name}: the design has no feedforward gains "
@@ -190,11 +227,12 @@ class YawController:
                 None if last is None else last.beta_estimate,
                 0.0 if last is None else last.front_correction)
             return self.last
+        fade = speed_fade(self.s, float(inp.wheel_speed), self.design.dt)
         command, correction, desired, error, beta = control_step(
             self.law, self.static_gain, self.ad, self.bd, self.lq, self.beta_row, self.ffc,
             self.z, self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
             self.max_correction, float(inp.yaw_rate), float(inp.front_command),
-            float(inp.rear_angle))
+            float(inp.rear_angle), fade)
         self.last = ControllerOutput(inp.step, command, desired, error,
                                      beta if self.law == LQG_LAW else None, correction)
         return self.last
@@ -266,3 +304,4 @@ def warm_up(name: str, design: Design, params: VehicleParams) -> None:
     core = create(name, design, max_angle=params.actuator_rear.max_angle)
     core.handover(0.0)
     core.step(ControllerInput(0, 0.0, 0.0, 0.0))
+    core.step(ControllerInput(1, 0.0, 0.0, 0.0, 20.0))  # the full corner's speed fade

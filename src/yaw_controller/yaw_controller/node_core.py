@@ -120,7 +120,11 @@ def newest_inputs(inputs: Inputs) -> dict[str, int | None]:
 
 
 def core_input(step: int, v: dict[str, float]) -> ControllerInput:
-    return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]))
+    """The core's input of ``step``; with the full corner the rear wheels' speed too (the
+    faster one's, as ``controllers.rear_wheel_speed``)."""
+    speed = max(v["rl_speed"], v["rr_speed"]) if "rl_speed" in v and "rr_speed" in v \
+        else math.nan
+    return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]), speed)
 
 
 def scheduled_handover(values: dict[str, float], seen: SteerCommand | None,

@@ -35,7 +35,7 @@ import numpy as np
 
 from acm_vehicle_model.params import VehicleParams
 
-from .controllers import ControllerInput, ControllerOutput, YawController
+from .controllers import S_SPEED, ControllerInput, ControllerOutput, YawController, speed_fade
 from .gains import Design
 from .step_watchdog import DEFAULT_BUDGET, StepOverrun, Watchdog
 
@@ -74,6 +74,9 @@ class UserInput:
     rear_angle: float  # applied δr, mean of the rear corners' reported angles [rad]
     yaw_rate_desired: float  # Ψ̇des = Kr/(1 + τr s)·δf, from δf alone [rad/s]
     yaw_rate_error: float  # ΔΨ̇ = Ψ̇ − Ψ̇des [rad/s]
+    # The reference speed [m/s]: the rear wheels' (full corner; the host fades the commands
+    # out towards standstill as the built-in laws', docs/control.md), else the run's.
+    speed: float = math.nan
 
 
 class UserCommand(NamedTuple):
@@ -196,8 +199,11 @@ class UserController(YawController):
         # call into the compiled kernel from Python costs more than the whole step).
         self.desired = (self.ref_a * desired
                         + (1.0 - self.ref_a) * self.design.reference.kr * float(inp.front_command))
+        fade = speed_fade(self.s, float(inp.wheel_speed), self.dt)
+        speed = float(self.s[S_SPEED]) if math.isfinite(self.s[S_SPEED]) else self.context.speed
         user_input = UserInput(inp.step, inp.step * self.dt, float(inp.yaw_rate),
-                               float(inp.front_command), float(inp.rear_angle), desired, error)
+                               float(inp.front_command), float(inp.rear_angle), desired, error,
+                               speed)
         answer = self._ask(user_input)
         if answer is None:
             self.failed_in_a_row += 1
@@ -208,8 +214,8 @@ class UserController(YawController):
             self.failed_in_a_row = 0
             # a class that does not steer the front has no correction of its own (its graph
             # carries none); a 4WS correction it took over still fades out
-            raw = (self._clip(answer[0]),
-                   self._clip_front(answer[1]) if self.steers_front else 0.0)
+            raw = (fade * self._clip(answer[0]),
+                   fade * self._clip_front(answer[1]) if self.steers_front else 0.0)
             if self.anchor is not None:
                 self.offset = (self.anchor[0] - raw[0], self.anchor[1] - raw[1])
                 self.anchor = None

@@ -227,3 +227,26 @@ def test_a_dead_front_corner_while_braking_pulls_the_car_to_the_healthy_side() -
                                                                       manoeuvre.brake_at)[0]
     assert np.all(healthy.column("r") == 0.0)  # symmetric: not a trace of yaw
     assert np.min(dead.column("r")) < -0.1 and dead.column("yaw")[-1] < -0.3
+
+
+@pytest.mark.parametrize("controller", ["p", "lqg", "ff", "4ws", "hinf"])
+def test_every_controller_brakes_to_standstill_and_fades_out(controller: str) -> None:
+    """Braking from 100 km/h to standstill on a μ-split of snow and ice with the steering
+    held and a controller active: every command finite, none once the reference speed is
+    below 2 m/s (the rear wheels lock below ABS's release speed: the reference falls at
+    15 m/s² from there), and the compiled engine gives the nodes' cores' bits."""
+    from acm_vehicle_sim.engine.inprocess import simulate_cores
+
+    params = PARAMS.with_overrides(speed=V100)
+    config = RunConfig(params, get("mu_split_braking:mu_left=0.3,mu_right=0.1"), 25.0,
+                       controller=controller)
+    run = simulate(config)
+    assert np.array_equal(run.series, simulate_cores(config).series)
+    t, vx = run.column("t"), run.column("vx")
+    assert vx[-1] < 0.01 and np.all(np.isfinite(run.series))
+    rear, front = run.control[:, 2], run.control[:, 6]  # the commands, δr and Δδf
+    assert np.all(np.isfinite(run.control[:, [2, 6]]))
+    if controller != "ff":  # (a feedforward from δf, which is held at 0: nothing to do)
+        assert max(np.max(np.abs(rear)), np.max(np.abs(front))) > 1e-5  # it acted
+    slow = run.control[:, 0] > t[np.flatnonzero(vx < 2.0)[0]]
+    assert np.all(rear[slow] == 0.0) and np.all(front[slow] == 0.0)

@@ -64,6 +64,8 @@ def test_every_free_speed_scenario_through_the_graph_matches_in_process(
                  ("acceleration", "--mu", "0.07", "--duration", "3"),  # from rest
                  ("parked_on_grade", "--duration", "1.5"),
                  ("banked_road", "--controller", "lqg", "--duration", "2"),
+                 ("mu_split_braking:mu_left=0.3,mu_right=0.1", "--controller", "p",
+                  "--duration", "20"),  # to standstill: the controller fades out
                  ("iso3888_2_coasting", "--speed-kmh", "60", "--duration", "2"),
                  ("straight_braking", "--plant", "multibody", "--duration", "3"),
                  ("acceleration", "--plant", "multibody", "--mu", "0.07", "--duration", "2")):

@@ -39,7 +39,7 @@ from driver_scenarios.longitudinal import (
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from driver_scenarios.speed_hold import SpeedHold
 from yaw_controller import step_watchdog, user
-from yaw_controller.controllers import ControllerInput, YawController, create
+from yaw_controller.controllers import ControllerInput, YawController, create, rear_wheel_speed
 from yaw_controller.gains import N_FEEDFORWARD, Design
 
 from . import batch
@@ -296,7 +296,8 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
             active = name
         gyro = chassis.imu().angular_velocity[2]
         inp = ControllerInput(k, gyro, float(front[k]),
-                              axle_angle(reports[2].steer_angle, reports[3].steer_angle))
+                              axle_angle(reports[2].steer_angle, reports[3].steer_angle),
+                              rear_wheel_speed(reports, params) if full else math.nan)
         for name in names:
             out = controllers[name].step(inp)
             if name == active:

@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acm_corner_modules.corner_module import corner_step, full_corner_step
-from acm_corner_modules.corner_wheel import W_OMEGA
+from acm_corner_modules.corner_wheel import K_RE, W_OMEGA
 from acm_vehicle_model.actuator import corrected_command, saturate_command
 from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.geometry import steer_angle_on_wire
@@ -34,7 +34,7 @@ from acm_vehicle_model.rigid_body import N_STATES, corner_inputs, rk4_into
 from acm_vehicle_model.series import record_row, record_wheels
 from acm_vehicle_sim.chassis.core import gyro_reading
 from driver_scenarios.speed_hold import hold_request
-from yaw_controller.controllers import N_MEMORY, control_step, take_over
+from yaw_controller.controllers import N_MEMORY, S_SPEED, control_step, speed_fade, take_over
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -71,6 +71,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     n_ctrl = law.shape[0]
     z = np.zeros((n_ctrl, ad.shape[1]))
     mem = np.zeros((n_ctrl, N_MEMORY))
+    mem[:, S_SPEED] = math.nan
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
     last_correction = np.full(n_ctrl, math.nan)  # and its front correction
     active = -1
@@ -104,12 +105,16 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
             h += 1
         rear_angle = axle_angle(loads[2, 0], loads[3, 0])
         gyro = gyro_reading(x[11], yaw_noise[k])
+        # the rear wheels' speed (ControllerInput.wheel_speed), as the rear corners report it
+        wheel_speed = (max(wheels[2, W_OMEGA], wheels[3, W_OMEGA]) * wheel_packs[2, K_RE]
+                       if longitudinal else math.nan)
         for c in range(n_ctrl):
             m = n_estimate[c]
+            fade = speed_fade(mem[c], wheel_speed, dt)
             command, correction, desired, error, beta = control_step(
                 law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
                 ffc[c], z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3],
-                ref[c, 4], gyro, front[k], rear_angle)
+                ref[c, 4], gyro, front[k], rear_angle, fade)
             last[c] = command
             last_correction[c] = correction
             if c == active:

@@ -139,6 +139,8 @@ def controller_spec(name: str, options: RunOptions, initial_state: str, *,
     parameters: dict[str, object] = {**common_params(options), "controller": name,
                                      "initial_state": initial_state, "join": join,
                                      "front_correction": steers_front(options)}
+    if options.config.full_corner:
+        parameters["longitudinal"] = True
     if schedule:
         parameters["schedule"] = list(schedule)
     if user.is_user_spec(name):
