@@ -31,7 +31,7 @@ from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
 from acm_vehicle_model.reference_model import desired_yaw_rate, reference_for
 from acm_vehicle_model.results import RunResult
-from acm_vehicle_model.series import COL, COLUMNS
+from acm_vehicle_model.series import COL, COLUMNS, N_FULL_COLUMNS
 from driver_scenarios import manoeuvres
 from driver_scenarios.closed_loop import is_closed_loop
 
@@ -54,8 +54,9 @@ def signals_topic(node: str) -> str:
 
 REQUIRED = (ODOM, *(corner_topic(c.label) for c in CORNERS))
 OPTIONAL = (FRONT_CMD, REAR_CMD, IMU, *(signals_topic(n) for n in CONTROLLER_NODES))
-# Columns of a corner-state signal.
-CORNER_ANGLE, CORNER_RATE, CORNER_LATERAL, CORNER_NORMAL = range(4)
+# Columns of a corner-state signal (the last two the full corner's).
+CORNER_ANGLE, CORNER_RATE, CORNER_LATERAL, CORNER_NORMAL, CORNER_LONGITUDINAL, CORNER_SPIN = (
+    range(6))
 
 
 def _values(topic: str, msg: Any) -> tuple[float, ...]:
@@ -68,7 +69,10 @@ def _values(topic: str, msg: Any) -> tuple[float, ...]:
         return (msg.angular_velocity.z,)
     if hasattr(msg, "transforms"):  # MultiDOFJointState of a corner: δ, δ̇, F_y, F_N
         q, force = msg.transforms[0].rotation, msg.wrench[0].force
-        return (steer_angle((q.x, q.y, q.z, q.w)), msg.twist[0].angular.z, force.y, force.z)
+        values = (steer_angle((q.x, q.y, q.z, q.w)), msg.twist[0].angular.z, force.y, force.z)
+        if len(msg.twist) > 1:  # the full corner's: F_x and the wheel's spin Ω
+            return (*values, force.x, msg.twist[1].angular.y)
+        return values
     if hasattr(msg, "position"):  # JointState: angle (and rate)
         pos = [float(x) for x in msg.position]
         vel = [float(x) for x in msg.velocity]
@@ -173,9 +177,12 @@ def load_run(path: Path, overrides: Mapping[str, str] | None = None) -> BagRun:
 
 
 def series(run: BagRun) -> np.ndarray:
-    """(steps, len(COLUMNS)) exactly as the chassis records it (Euler angles aside)."""
+    """(steps, len(COLUMNS)) exactly as the chassis records it (Euler angles aside); with the
+    full corner (its corner states carry F_x and the spin) the wheel columns too."""
     steps = run.steps()
-    out = np.empty((len(steps), len(COLUMNS)))
+    full = all(run.signals[corner_topic(c.label)].values.shape[1] > CORNER_SPIN
+               for c in CORNERS)
+    out = np.empty((len(steps), N_FULL_COLUMNS if full else len(COLUMNS)))
     odom = run.signals[ODOM]
     idx = np.searchsorted(odom.steps, steps)
     o = odom.values[idx]
@@ -190,6 +197,9 @@ def series(run: BagRun) -> np.ndarray:
         out[:, COL[f"{label}_steer_angle"]] = corner.at(steps, CORNER_ANGLE)
         out[:, COL[f"{label}_lateral_force"]] = corner.at(steps, CORNER_LATERAL)
         out[:, COL[f"{label}_normal_force"]] = corner.at(steps, CORNER_NORMAL)
+        if full:
+            out[:, COL[f"{label}_longitudinal_force"]] = corner.at(steps, CORNER_LONGITUDINAL)
+            out[:, COL[f"{label}_wheel_speed"]] = corner.at(steps, CORNER_SPIN)
     return out
 
 

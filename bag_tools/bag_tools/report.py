@@ -23,6 +23,7 @@ import numpy as np
 
 from acm_vehicle_model.corners import CORNERS, axle_angle
 from acm_vehicle_model.results import RunResult
+from acm_vehicle_model.series import N_FULL_COLUMNS
 
 from .analysis import (
     BagRun,
@@ -170,7 +171,26 @@ def figures(runs: Sequence[Loaded], out: Path) -> list[tuple[str, Path]]:
         ], "Tire slip angle per wheel (recomputed with corner_forces)",
             out / "fig6_7_slip_angles.png")),
     ]
+    full = [lr for lr in runs if lr.result.series.shape[1] == N_FULL_COLUMNS]
+    if full:  # the full corner's: the free speed, each wheel's speed and force
+        figs += [
+            ("Speed vx", _plot(full, "Speed (km/h)", "Forward speed $v_x$ (full corner)",
+                               lambda lr: 3.6 * lr.result.column("vx"), out / "speed.png")),
+            ("Wheel spin and longitudinal force per wheel", _per_wheel(full, [
+                ("Speed (km/h)", r"Wheel speed $\Omega R_e$",
+                 lambda lr, c: 3.6 * lr.result.column(f"{c.label}_wheel_speed")
+                 * _rolling_radius(lr)),
+                ("Force (N)", r"Longitudinal force $F_x$",
+                 lambda lr, c: lr.result.column(f"{c.label}_longitudinal_force")),
+            ], "Wheel speed and longitudinal tire force per wheel (full corner)",
+                out / "wheels.png")),
+        ]
     return figs
+
+
+def _rolling_radius(lr: Loaded) -> float:
+    wheel = lr.run.params.wheel
+    return wheel.rolling_radius if wheel is not None else float("nan")
 
 
 def load(paths: Sequence[Path]) -> list[Loaded]:
@@ -211,6 +231,15 @@ def write_report(paths: Sequence[Path], out: Path, reference: Path | None = None
         lines.append(f"| {lr.label} | `{lr.run.path.name}` | {lr.run.scenario} | {steps} | "
                      + " | ".join(f"{m[k]:.4f}" for k, _ in METRIC_COLUMNS)
                      + f" | `{lr.r_des_source}` |")
+    full = [lr for lr in loaded if lr.result.series.shape[1] == N_FULL_COLUMNS]
+    if full:  # the free speed's figures (metrics.longitudinal_metrics)
+        lines += ["", "| run | speed at start / end (km/h) | distance (m) | standstill at (s) "
+                      "| MFDD (m/s²) |", "|---|---|---|---|---|"]
+        for lr in full:
+            g = lr.result.summarize()["longitudinal"]
+            lines.append(f"| {lr.label} | {g['speed_start_kmh']:.1f} / "
+                         f"{g['speed_final_kmh']:.1f} | {g['distance_m']:.2f} | "
+                         f"{g['standstill_s']:.3f} | {g['mfdd_m_s2']:.2f} |")
     lines += ["", "Custom data of each bag:", ""]
     for lr in loaded:
         items = ", ".join(f"{k} = {v}" for k, v in sorted(lr.run.custom.items()))

@@ -4,6 +4,7 @@ layout sends, whatever its padding holds."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -219,6 +220,16 @@ CODECS = {  # codec output, and the message it stands for
     "rear command": (lambda: codecs.CommandIO(contract.REAR_STEER_JOINT).encode(
         SteerCommand(77, -0.00123), DT), lambda: messages.command_msg(
         contract.REAR_STEER_JOINT, SteerCommand(77, -0.00123), DT)),
+    "front command, per wheel": (lambda: codecs.CommandIO(
+        contract.FRONT_STEER_JOINT, wheels=("fl", "fr")).encode_wheels(
+        SteerCommand(77, 0.02), 0.01, 0.03, DT), lambda: messages.per_wheel_msg(
+        contract.FRONT_STEER_JOINT, 0.02, ("fl", "fr"), (0.01, 0.03), 77, DT)),
+    "full corner state": (lambda: codecs.CornerStateIO("rr", CONTACT, True).encode(
+        dataclasses.replace(REPORT, longitudinal_force=-812.5, wheel_speed=80.25,
+                            wheel_angle=3.5, health=13), DT),
+        lambda: messages.corner_msg("rr", dataclasses.replace(
+            REPORT, longitudinal_force=-812.5, wheel_speed=80.25, wheel_angle=3.5,
+            health=13), DT, CONTACT, True)),
     "corner state": (lambda: codecs.CornerStateIO("rr", CONTACT).encode(REPORT, DT),
                      lambda: messages.corner_msg("rr", REPORT, DT, CONTACT)),
     "odometry": (lambda: codecs.OdometryIO().encode(STATE, STATE.step * DT),
@@ -367,3 +378,31 @@ def test_padding_model_matches_what_rclpy_leaves_undefined(
             for at in padding:
                 raw[at] = 0
             assert raw == canonical, (name, garbage)
+
+
+def test_each_wheel_of_an_axle_is_addressable_and_the_axle_reader_gets_the_axle() -> None:
+    """A steering command may address the wheels one by one (``<c>_steer_joint`` entries):
+    each corner reads its own, a reader of the axle's command (a controller, a bag) the
+    axle's entry — or the wheels' mean where the message has none; the axle's one-entry
+    form serves both wheels, as before."""
+    joint, wheels = contract.REAR_STEER_JOINT, ("rl", "rr")
+    readers = {c: codecs.CommandIO(joint, corner=c, wheels=wheels) for c in wheels}
+    axle = codecs.CommandIO(joint, wheels=wheels)
+    both = codecs.CommandIO(joint).encode(SteerCommand(5, 0.004), DT)
+    assert {c: r.decode(both, DT).angle for c, r in readers.items()} == {"rl": 0.004, "rr": 0.004}
+    each = axle.encode_wheels(SteerCommand(5, 0.002), -0.001, 0.005, DT)
+    assert [readers[c].decode(each, DT) for c in wheels] == [SteerCommand(5, -0.001),
+                                                             SteerCommand(5, 0.005)]
+    assert axle.decode(each, DT) == SteerCommand(5, 0.002)
+    # A hand-made message with the two wheels only, in the other order: by name.
+    made = JointState(name=["rr_steer_joint", "rl_steer_joint"], position=[0.03, -0.01])
+    made.header.stamp = messages.stamp(6 * DT)
+    data = serialize_message(made)
+    assert readers["rl"].decode(data, DT) == SteerCommand(6, -0.01)
+    assert readers["rr"].decode(data, DT) == SteerCommand(6, 0.03)
+    assert axle.decode(data, DT).angle == pytest.approx(0.01)
+    # The full corner state carries the health bits; a value no corner sends reads as all.
+    report = dataclasses.replace(REPORT, health=13)
+    io = codecs.CornerStateIO("rr", CONTACT, longitudinal=True)
+    assert io.decode(io.encode(report, DT), DT).health == 13
+    assert messages.health_bits(2.5) == messages.health_bits(float("nan")) == 2**16 - 1

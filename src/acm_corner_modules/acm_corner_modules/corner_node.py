@@ -147,8 +147,10 @@ class CornerNode(Node):
         self.odom_io = codecs.OdometryIO()
         self.wheels_io = codecs.WheelsIO()
         self.index = int(self.corner)  # its entry in a wheels message
+        # its own wheel's angle where the command addresses the wheels one by one
         self.command_io = codecs.CommandIO(
-            contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT)
+            contract.FRONT_STEER_JOINT if self.corner.is_front else contract.REAR_STEER_JOINT,
+            corner=c, wheels=("fl", "fr") if self.corner.is_front else ("rl", "rr"))
         self.report_io = codecs.CornerStateIO(c, self.module.geometry.position,
                                               self.longitudinal)
         command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,

@@ -300,22 +300,46 @@ class OdometryIO:
 
 
 class CommandIO:
-    """SteerCommand <-> serialised sensor_msgs/JointState (one joint, position only)."""
+    """SteerCommand <-> serialised sensor_msgs/JointState: one joint for the axle (position
+    only), or an entry per wheel (``encode_wheels``, ``messages.per_wheel_msg``). A reader
+    for one ``corner`` gets its wheel's angle, any other the axle's (``messages.steer_command``)."""
 
     SLOTS = (*STAMP_SLOTS, ("angle", "position.0"))
+    WHEEL_SLOTS = (*STAMP_SLOTS, ("angle", "position.0"), ("left", "position.1"),
+                   ("right", "position.2"))
 
-    def __init__(self, joint: str) -> None:
+    def __init__(self, joint: str, corner: str | None = None,
+                 wheels: tuple[str, str] | None = None) -> None:
         msg = JointState(name=[joint], position=[0.0])
         self.codec = RawCodec(f"command[{joint}]", msg, self.SLOTS)
+        self.corner = corner
+        # The axle's two wheels (left, right) addressed one by one: a second layout.
+        self.wheels = wheels
+        self.wheel_codec = None if wheels is None else RawCodec(
+            f"command[{joint},{','.join(wheels)}]",
+            messages.per_wheel_msg(joint, 0.0, wheels, (0.0, 0.0), 0, 1), self.WHEEL_SLOTS)
 
     def encode(self, command: SteerCommand, dt_ns: int) -> bytes:
         return self.codec.encode(*split_ns(command.step * dt_ns), command.angle)
 
+    def encode_wheels(self, command: SteerCommand, left: float, right: float,
+                      dt_ns: int) -> bytes:
+        """The axle's ``command`` with its wheels' own angles (``wheels``)."""
+        assert self.wheel_codec is not None, "CommandIO: no wheels given"
+        return self.wheel_codec.encode(*split_ns(command.step * dt_ns), command.angle, left,
+                                       right)
+
     def decode(self, data: bytes, dt_ns: int) -> SteerCommand:
         v = self.codec.decode(data)
-        if v is None:  # another publisher's layout (e.g. a hand-made JointState)
-            return messages.steer_command(self.codec.fallback(data), dt_ns)
-        return SteerCommand(_step(v, dt_ns), v.angle)
+        if v is not None:
+            return SteerCommand(_step(v, dt_ns), v.angle)
+        w = self.wheel_codec.decode(data) if self.wheel_codec is not None else None
+        if w is not None and self.wheels is not None:
+            angle = (w.angle if self.corner not in self.wheels
+                     else w.left if self.corner == self.wheels[0] else w.right)
+            return SteerCommand(_step(w, dt_ns), angle)
+        # another publisher's layout (e.g. a hand-made JointState)
+        return messages.steer_command(self.codec.fallback(data), dt_ns, self.corner)
 
 
 class CornerStateIO:

@@ -84,10 +84,37 @@ def command_msg(joint: str, command: SteerCommand, dt_ns: int) -> JointState:
     return msg
 
 
-def steer_command(msg: JointState, dt_ns: int) -> SteerCommand:
-    """The command in a JointState; NaN if it carries no position (rejected downstream)."""
-    angle = float(msg.position[0]) if len(msg.position) > 0 else math.nan
-    return SteerCommand(step_of(msg.header.stamp, dt_ns), angle)
+def steer_command(msg: JointState, dt_ns: int, corner: str | None = None) -> SteerCommand:
+    """The command in a JointState for ``corner`` (its own ``<c>_steer_joint`` entry where the
+    message addresses the wheels one by one, ``per_wheel_msg``), else for the axle: the entry
+    that names no wheel, or the mean of the wheels' where every entry names one; NaN if it
+    carries no position (rejected downstream)."""
+    step = step_of(msg.header.stamp, dt_ns)
+    positions = [float(p) for p in msg.position]
+    names = list(msg.name)[:len(positions)]
+    wheels = {n: p for n, p in zip(names, positions, strict=True) if n.endswith(_STEER_SUFFIX)}
+    if corner is not None and contract.steer_joint(corner) in wheels:
+        return SteerCommand(step, wheels[contract.steer_joint(corner)])
+    axle = [p for n, p in zip(names, positions, strict=True) if n not in wheels]
+    if axle:
+        return SteerCommand(step, axle[0])
+    if wheels:
+        return SteerCommand(step, math.fsum(wheels.values()) / len(wheels))
+    return SteerCommand(step, positions[0] if positions else math.nan)
+
+
+_STEER_SUFFIX = contract.steer_joint("")
+
+
+def per_wheel_msg(joint: str, axle: float, corners: Sequence[str], angles: Sequence[float],
+                  step: int, dt_ns: int) -> JointState:
+    """A steering command that addresses each wheel of ``corners`` by its own angle, after
+    the axle's ``joint`` and angle (what a reader of the axle's command takes)."""
+    msg = JointState()
+    msg.header.stamp = stamp(step * dt_ns)
+    msg.name = [joint, *(contract.steer_joint(c) for c in corners)]
+    msg.position = [float(axle), *(float(a) for a in angles)]
+    return msg
 
 
 # --- corner report <-> sensor_msgs/MultiDOFJointState -----------------------------------------

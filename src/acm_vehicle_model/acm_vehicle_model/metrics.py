@@ -111,6 +111,37 @@ def summary_metrics(series: Array, r_des: Array, mu: float) -> dict[str, object]
     }
 
 
+STANDSTILL = 0.01  # [m/s]: a car this slow has stopped
+MOVING = 1.0  # [m/s]: and one this fast was moving
+
+
+def longitudinal_metrics(series: Array) -> dict[str, float]:
+    """The free speed's figures of a run with the full corner (its series has the wheel
+    columns): speeds at the start and end [km/h], the distance driven [m], the time it
+    comes to a standstill after moving (NaN if it does not) and the braking's mean fully
+    developed deceleration MFDD = (v_b² − v_e²)/(2 (s_e − s_b)) [m/s²] between 0.8 and 0.1
+    of the top speed after which it falls there (UN R13-H, annex 4, with the top speed as the
+    speed at the brake's onset; NaN if it never does)."""
+    col = series.T
+    t, vx = col[COL["t"]], col[COL["vx"]]
+    travelled = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(col[COL["X"]]),
+                                                           np.diff(col[COL["Y"]])))])
+    moved = np.flatnonzero(vx > MOVING)
+    stopped = np.flatnonzero((vx <= STANDSTILL) & (np.arange(len(vx)) > moved[0])) \
+        if len(moved) else np.zeros(0, dtype=np.int64)
+    top = int(np.argmax(vx))
+    b = top + np.flatnonzero(vx[top:] <= 0.8 * vx[top])
+    e = top + np.flatnonzero(vx[top:] <= 0.1 * vx[top])
+    mfdd = math.nan
+    if len(b) and len(e) and travelled[e[0]] > travelled[b[0]]:
+        vb, ve = vx[b[0]], vx[e[0]]
+        mfdd = float((vb * vb - ve * ve) / (2.0 * (travelled[e[0]] - travelled[b[0]])))
+    return {"speed_start_kmh": float(vx[0] * 3.6), "speed_final_kmh": float(vx[-1] * 3.6),
+            "distance_m": float(travelled[-1]),
+            "standstill_s": float(t[stopped[0]]) if len(stopped) else math.nan,
+            "mfdd_m_s2": mfdd}
+
+
 def friction_use_peak(series: Array, mu: float) -> dict[str, float]:
     """Peak Σ|F_y| / (μ ΣF_N) per axle: the share of the available friction in use."""
     out: dict[str, float] = {}

@@ -16,7 +16,7 @@ import numpy as np
 from . import metrics
 from .params import VehicleParams
 from .reference_model import ReferenceParams, desired_yaw_rate, reference_for
-from .series import COL
+from .series import COL, N_FULL_COLUMNS
 
 
 def yaw_rate_desired(t: np.ndarray, front: np.ndarray, ref: ReferenceParams
@@ -120,6 +120,8 @@ class RunResult:
             **metrics.summary_metrics(self.series, self.yaw_rate_desired(), self.mu),
             "linear_demand_peak": demand,
             "axles_at_friction_limit": [k for k, v in demand.items() if v > 1.0],
+            **({"longitudinal": metrics.longitudinal_metrics(self.series)}
+               if self.series.shape[1] == N_FULL_COLUMNS else {}),
             **self.event_summary(),
             "wall_clock_fallbacks": {
                 "count": len(self.fallbacks),

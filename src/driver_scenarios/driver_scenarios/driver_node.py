@@ -26,7 +26,7 @@ from acm_vehicle_model.protocol import contract
 
 from . import manoeuvres
 from .closed_loop import ClosedLoop
-from .longitudinal import TorqueDriver, torque_driver
+from .longitudinal import TorqueDriver, front_toe, toe_angles, torque_driver
 
 
 class DriverNode(Node):
@@ -54,7 +54,7 @@ class DriverNode(Node):
         self.pub = self.create_publisher(
             JointState, contract.FRONT_STEER_CMD.name, runtime.qos(contract.LOCKSTEP_QOS))
         self.clock_io = codecs.ClockIO()
-        self.command_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
+        self.command_io = codecs.CommandIO(contract.FRONT_STEER_JOINT, wheels=("fl", "fr"))
         self.torques: TorqueDriver | None = None
         if bool(self.declare_parameter("longitudinal", False).value):
             self.torques = torque_driver(self.manoeuvre, params)
@@ -83,7 +83,7 @@ class DriverNode(Node):
             return
         self.last_step = step
         angle = 0.0 if self.noop else self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
-        self.pub.publish(self.command_io.encode(SteerCommand(step, angle), self.dt_ns))
+        self.publish_front(SteerCommand(step, angle))
 
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()
@@ -105,11 +105,21 @@ class DriverNode(Node):
             angle = self.driver.steer(state)
         else:
             angle = self.manoeuvre.front_steer(state.step * self.dt_ns * 1e-9)
-        self.pub.publish(self.command_io.encode(SteerCommand(state.step, angle), self.dt_ns))
+        self.publish_front(SteerCommand(state.step, angle))
         if self.torques is not None:
             requests = (0.0,) * 4 if self.noop else self.torques(state.step, state)
             self.torque_pub.publish(self.torque_io.encode(requests, state.step, self.dt_ns))
 
+
+    def publish_front(self, command: SteerCommand) -> None:
+        """The front axle's command; each wheel's own angle too where the manoeuvre toes
+        them in (maximum toe braking)."""
+        toe = 0.0 if self.noop else front_toe(self.manoeuvre, command.step * self.dt_ns * 1e-9)
+        if toe == 0.0:
+            self.pub.publish(self.command_io.encode(command, self.dt_ns))
+        else:
+            left, right = toe_angles(command.angle, toe)
+            self.pub.publish(self.command_io.encode_wheels(command, left, right, self.dt_ns))
 
     def destroy_node(self) -> None:
         """Stopped after the chassis: its commands reach every reader (the recorder) first."""

@@ -37,6 +37,18 @@ def start_speed(manoeuvre: object) -> float | None:
     return None if speed is None else float(speed)
 
 
+def front_toe(manoeuvre: object, t: float) -> float:
+    """The manoeuvre's front toe at time t [rad] (``toe(t)``: maximum toe braking, the
+    ACM's third brake; the front wheels steer δf − toe (left) and δf + toe (right)), else 0."""
+    toe = getattr(manoeuvre, "toe_at", None)
+    return float(toe(t)) if callable(toe) else 0.0
+
+
+def toe_angles(angle: float, toe: float) -> tuple[float, float]:
+    """(left, right) front wheel angles [rad] for the axle's ``angle`` toed in by ``toe``."""
+    return angle - toe, angle + toe
+
+
 def friction(manoeuvre: object, corner: Corner) -> float | None:
     """The road's μ under ``corner`` where the manoeuvre sets it, else None (the vehicle's)."""
     of = getattr(manoeuvre, "friction", None)

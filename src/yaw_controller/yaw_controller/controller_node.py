@@ -122,7 +122,7 @@ class YawControllerNode(LifecycleNode):
             String, contract.ACTIVE_CONTROLLER.name, runtime.qos(contract.LATCHED_QOS))
         # Raw CDR in and out (codecs.RawCodec): the same float64 bits, a fraction of the cost.
         self.imu_io = codecs.ImuIO()
-        self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT)
+        self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT, wheels=("fl", "fr"))
         self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
         self.corner_io = {c: codecs.CornerStateIO(c, longitudinal=self.longitudinal)

@@ -250,3 +250,28 @@ def test_every_controller_brakes_to_standstill_and_fades_out(controller: str) ->
         assert max(np.max(np.abs(rear)), np.max(np.abs(front))) > 1e-5  # it acted
     slow = run.control[:, 0] > t[np.flatnonzero(vx < 2.0)[0]]
     assert np.all(rear[slow] == 0.0) and np.all(front[slow] == 0.0)
+
+
+@pytest.mark.parametrize("toe", [0.05, 0.1])
+def test_maximum_toe_brakes_by_the_front_tires_side_forces(toe: float) -> None:
+    """The ACM's third brake: the front wheels toed in by ``toe`` (left −toe, right +toe),
+    no pedal. Each rolls at the slip angle toe, and its side force F_y(toe) ⟂ to it brakes
+    the car by F_y sin(toe); both together add 2 F_y(toe) sin(toe)/m (loads at the measured
+    F_N) to the deceleration of the car without toe, within 5 %; the car stays straight."""
+    from acm_vehicle_model import tire
+
+    params = PARAMS.with_overrides(speed=V100, mu=0.9)
+    plain = simulate(RunConfig(params, get("straight_braking:pedal=0.0"), 3.0))
+    toed = simulate(RunConfig(params, get(f"straight_braking:pedal=0.0,toe={toe!r}"), 3.0))
+    t = toed.column("t")
+    window = (t >= 2.0) & (t <= 3.0)  # after the actuators and the treads have settled
+    decel = float(np.polyfit(t[window], toed.column("vx")[window], 1)[0])
+    base = float(np.polyfit(t[window], plain.column("vx")[window], 1)[0])
+    c, e, ky1, ky2, fz0 = tire.coefficients(params.tire)
+    side = sum(tire.mf_lateral_force(toe, float(np.mean(toed.column(f"{w}_normal_force")[window])),
+                                     0.9, c, e, ky1, ky2, fz0) for w in ("fl", "fr"))
+    predicted = base - side * math.sin(toe) / params.body.mass
+    assert decel == pytest.approx(predicted, rel=0.05), (decel, predicted, base)
+    assert np.max(np.abs(toed.column("yaw"))) < 1e-9
+    assert toed.column("fl_steer_angle")[-1] == pytest.approx(-toe, abs=1e-6)
+    assert toed.column("fr_steer_angle")[-1] == pytest.approx(toe, abs=1e-6)

@@ -54,6 +54,17 @@ def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
     front = energies["acm/corner_fl"]
     assert float(front["brake_energy_J"]) > 10_000.0
     assert float(front["regenerated_energy_J"]) > 0.0
+    assert energies["acm/corner_rr"]["health"] == "brake_stuck"
+    # The bag gives the free speed's figures of the run, and bag-tools' report draws them.
+    from bag_tools.analysis import bag_metrics
+    from bag_tools.report import write_report
+
+    figures = bag_metrics(graph.bag)["longitudinal"]
+    assert figures == graph.summarize()["longitudinal"] == inproc.summarize()["longitudinal"]
+    assert figures["speed_start_kmh"] == pytest.approx(100.0) and figures["mfdd_m_s2"] > 5.0
+    report, pngs = write_report([graph.bag], tmp_path / "report")
+    assert {"speed.png", "wheels.png"} <= {p.name for p in pngs}
+    assert "MFDD (m/s²)" in report.read_text(encoding="utf-8")
 
 
 def test_every_free_speed_scenario_through_the_graph_matches_in_process(
@@ -64,6 +75,8 @@ def test_every_free_speed_scenario_through_the_graph_matches_in_process(
                  ("acceleration", "--mu", "0.07", "--duration", "3"),  # from rest
                  ("parked_on_grade", "--duration", "1.5"),
                  ("banked_road", "--controller", "lqg", "--duration", "2"),
+                 ("straight_braking:pedal=0.0,toe=0.1", "--controller", "p",
+                  "--duration", "2"),  # each front wheel addressed: maximum toe
                  ("mu_split_braking:mu_left=0.3,mu_right=0.1", "--controller", "p",
                   "--duration", "20"),  # to standstill: the controller fades out
                  ("iso3888_2_coasting", "--speed-kmh", "60", "--duration", "2"),

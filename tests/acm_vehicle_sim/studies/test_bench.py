@@ -25,12 +25,14 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
                    report["commonroad_mb"]["real_time_factor"],
                    report["controller_step"]["lqg"]["p99_us"],
                    report["ceiling"]["steps_per_s"], report["ceiling"]["full_over_ceiling"],
+                   report["graph_full_corner"]["full_over_held_median"],
                    report["untuned"]["steps_per_s"], report["untuned"]["full_over_untuned"],
                    report["execd"]["steps_per_s"], report["execd"]["forked_over_execd"],
                    *(b["aggregate_real_time_factor"] for b in report["batch"]),
                    *(g["steps_per_s"] for g in report["graph"])):
         assert math.isfinite(figure) and figure > 0.0
     assert [b["scenarios"] for b in report["batch"]] == [1, 10]
+    assert report["graph_full_corner"]["bit_identical_to_inprocess"] is True
     sweeps = report["sweeps"]
     assert [r["scenarios"] for r in sweeps["embedded"]] == [10, 40]
     assert sweeps["dask"] is None  # the cluster's sweep: test_sweep_dask.py

@@ -60,6 +60,9 @@ class Vehicle:
     wheel_packs: Array = field(default_factory=lambda: np.zeros((4, 1)))  # (4, N_WHEEL_PARAMS)
     requests: Array = field(default_factory=lambda: np.zeros((1, 4)))  # (steps + 1, 4); NaN:
     hold: Array = field(default_factory=lambda: np.zeros(5))  # hold the speed (SpeedHold)
+    # The driver's front toe per step [rad] (the fronts steer δf ∓ toe: maximum toe braking);
+    # none past its end.
+    toe: Array = field(default_factory=lambda: np.zeros(1))
 
 
 def pad_stack(values: Sequence[npt.ArrayLike], fill: float = 0, shape: tuple[int, ...] = ()
@@ -126,7 +129,7 @@ def run_into(batch: Batch, series: Array, control: Array) -> tuple[Array, Array]
              a["p_gain"], a["ad"], a["bd"], a["lq"], a["beta_row"], a["ffc"], a["ref"],
              a["handovers"],
              a["dt_ns"], a["substeps"], a["full"], a["wheels"], a["wheel_packs"],
-             a["requests"], a["hold"], series, control)
+             a["requests"], a["hold"], a["toe"], series, control)
     return series, control
 
 
@@ -136,11 +139,11 @@ def _run_all(chassis: Array, corners: Array, actuators: Array, x0: Array, front:
              law: IntArray, n_estimate: IntArray, p_gain: Array, ad: Array, bd: Array,
              lq: Array, beta_row: Array, ffc: Array, ref: Array, handovers: IntArray,
              dt_ns: IntArray, substeps: IntArray, full: IntArray, wheels: Array,
-             wheel_packs: Array, requests: Array, hold: Array, series: Array,
+             wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
              control: Array) -> None:
     for v in prange(x0.shape[0]):
         run_vehicle(chassis[v], corners[v], actuators[v], x0[v], front[v], yaw_noise[v],
                     fault_kind[v], fault_value[v], fault_step[v], law[v], n_estimate[v],
                     p_gain[v], ad[v], bd[v], lq[v], beta_row[v], ffc[v], ref[v], handovers[v],
                     dt_ns[v], substeps[v], full[v], wheels[v], wheel_packs[v], requests[v],
-                    hold[v], series[v], control[v])
+                    hold[v], toe[v], series[v], control[v])

@@ -31,9 +31,11 @@ from acm_vehicle_sim.chassis.core import ChassisSim, GyroNoise
 from driver_scenarios.closed_loop import closed_loop_driver, is_closed_loop
 from driver_scenarios.longitudinal import (
     friction,
+    front_toe,
     pedal_requests,
     road,
     start_speed,
+    toe_angles,
     torque_driver,
 )
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
@@ -94,6 +96,12 @@ class RunConfig:
         return np.array([self.manoeuvre.front_steer(k * dt_ns * 1e-9)
                          for k in range(self.steps + 1)])
 
+    def front_toes(self) -> np.ndarray:
+        """The driver's front toe at every step (``longitudinal.front_toe``)."""
+        dt_ns = self.params.simulation.dt_ns
+        return np.array([front_toe(self.manoeuvre, k * dt_ns * 1e-9)
+                         for k in range(self.steps + 1)])
+
     @property
     def controllers(self) -> list[str]:
         """Every controller of the run, in start order."""
@@ -137,6 +145,8 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
     n = max((c.ad.shape[0] for c in cores), default=0)
 
     full = config.full_corner
+    toe: dict[str, Any] = ({"toe": config.front_toes()}
+                           if hasattr(config.manoeuvre, "toe_at") else {})
     return Vehicle(
         chassis=chassis_params(params, crosswind(config.manoeuvre),
                                road(config.manoeuvre) if full else None),
@@ -164,6 +174,7 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         dt_ns=dt_ns,
         substeps=params.simulation.physics_substeps,
         **(full_corner_inputs(config, corners) if full else {}),
+        **toe,
     )
 
 
@@ -310,8 +321,10 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
             break
         correction = 0.0 if active is None or rear is not None else \
             controllers[active].last.front_correction  # type: ignore[union-attr]
-        for c in corners[:2]:
-            c.set_command(corrected_command(float(front[k]), correction), k)
+        toe = front_toe(config.manoeuvre, k * params.simulation.dt_ns * 1e-9)
+        own = toe_angles(float(front[k]), toe) if toe != 0.0 else (float(front[k]),) * 2
+        for c, angle in zip(corners[:2], own, strict=True):
+            c.set_command(corrected_command(angle, correction), k)
         if requests is not None:
             for c, torque in zip(corners, requests(k, chassis.wire_state()), strict=True):
                 c.set_torque_request(torque, k)

@@ -48,7 +48,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 fault_step: IntArray, law: IntArray, n_estimate: IntArray, p_gain: Array,
                 ad: Array, bd: Array, lq: Array, beta_row: Array, ffc: Array, ref: Array,
                 handovers: IntArray, dt_ns: int, substeps: int, full: int, wheels: Array,
-                wheel_packs: Array, requests: Array, hold: Array, series: Array,
+                wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
                 control: Array) -> None:
     """One vehicle's run (the inputs of ``engine.Vehicle``): ``series`` (steps + 1,
     N_COLUMNS, or N_FULL_COLUMNS with the full corner) and ``control`` (steps + 1,
@@ -125,8 +125,13 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
             break
         # The commands of step k, in force from step k+1.
         correction = last_correction[active] if active >= 0 else 0.0
+        # each front wheel's own angle, as the driver sends it: δf ∓ toe (left, right)
+        inward = toe[k] if k < toe.shape[0] else 0.0
         for i in range(2):
-            commands[i] = saturate_command(corrected_command(front[k], correction),
+            own = front[k]
+            if inward != 0.0:
+                own = front[k] - inward if i == 0 else front[k] + inward
+            commands[i] = saturate_command(corrected_command(own, correction),
                                            actuators[i, 2])
         if active >= 0:
             for i in range(2, 4):

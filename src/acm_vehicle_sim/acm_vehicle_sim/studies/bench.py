@@ -54,6 +54,7 @@ from .bench_measurements import (
     controller_steps,
     execd,
     graph,
+    graph_full_corner,
     inprocess,
     machine,
     multibody,
@@ -109,6 +110,7 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     full = next(g for g in report["graph"] if g["rate_hz"] == 200.0)
     report["ceiling"] = {**ceiling, "full_over_ceiling": full["steps_per_s"]
                          / ceiling["steps_per_s"]}
+    report["graph_full_corner"] = graph_full_corner(duration, 1 if smoke else 5, out)
     with untuned():
         baseline = graph(200.0, duration, noop=False, out=out)
     report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
@@ -165,6 +167,11 @@ def print_report(r: dict[str, Any]) -> None:
     u = r["untuned"]
     print(f"  untuned (SCHED_OTHER, Fast DDS defaults, 200 Hz): {u['steps_per_s']:.0f} "
           f"steps/s; full / untuned {u['full_over_untuned']:.2f}")
+    fc = r["graph_full_corner"]
+    print("  with the full corner (speed held), 200 Hz: "
+          + ", ".join(f"{x:.2f}" for x in fc["full_over_held"])
+          + f" of the held-speed graph's steps/s in alternating pairs; median "
+          f"{fc['full_over_held_median']:.2f}; bit-identical: {fc['bit_identical_to_inprocess']}")
     e = r["execd"]
     print(f"  exec'd (no fork server, 200 Hz): {e['steps_per_s']:.0f} steps/s; forked / "
           f"exec'd {e['forked_over_execd']:.2f}")

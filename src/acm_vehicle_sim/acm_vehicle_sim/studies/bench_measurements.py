@@ -192,10 +192,11 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
 
 
 def ice_lane_change(duration: float, rate: float | None = None,
-                    plant: str = "simple") -> RunConfig:
-    """The graph runs' configuration: the ice lane change with LQG (at ``rate`` Hz)."""
+                    plant: str = "simple", longitudinal: bool = False) -> RunConfig:
+    """The graph runs' configuration: the ice lane change with LQG (at ``rate`` Hz;
+    ``longitudinal``: the full corner, the driver holding the speed)."""
     return RunConfig(load().with_overrides(mu=ICE, exchange_rate=rate), get("lane_change"),
-                     duration, controller="lqg", plant=plant)
+                     duration, controller="lqg", plant=plant, longitudinal=longitudinal)
 
 
 @contextlib.contextmanager
@@ -265,8 +266,8 @@ def execd() -> contextlib.AbstractContextManager[None]:
 
 
 def graph(rate: float, duration: float, *, noop: bool, out: Path,
-          plant: str = "simple") -> dict[str, Any]:
-    config = ice_lane_change(duration, rate, plant)
+          plant: str = "simple", longitudinal: bool = False) -> dict[str, Any]:
+    config = ice_lane_change(duration, rate, plant, longitudinal)
     result = run_graph(RunOptions(config, out=out, noop=noop))
     row: dict[str, Any] = {"rate_hz": rate, "steps": config.steps,
                            "wall_time_s": result.wall_time_s,
@@ -275,6 +276,23 @@ def graph(rate: float, duration: float, *, noop: bool, out: Path,
     if not noop:
         row["bit_identical_to_inprocess"] = result.digest == simulate(config).digest
     return row
+
+
+def graph_full_corner(duration: float, pairs: int, out: Path) -> dict[str, Any]:
+    """The graph with the full corner against the held-speed graph, 200 Hz, in ``pairs``
+    alternating pairs (each pair's order swapped: neither always runs on a warmer machine):
+    the median of the per-pair ratios of steps/s."""
+    runs: dict[str, list[dict[str, Any]]] = {"held": [], "full": []}
+    for i in range(pairs):
+        for mode in (("held", "full") if i % 2 == 0 else ("full", "held")):
+            runs[mode].append(graph(200.0, duration, noop=False, out=out,
+                                    longitudinal=mode == "full"))
+    ratios = [f["steps_per_s"] / h["steps_per_s"]
+              for f, h in zip(runs["full"], runs["held"], strict=True)]
+    return {"runs": runs, "full_over_held": ratios,
+            "full_over_held_median": statistics.median(ratios),
+            "bit_identical_to_inprocess": all(g["bit_identical_to_inprocess"]
+                                              for rows in runs.values() for g in rows)}
 
 
 def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: int, pairs: int,
