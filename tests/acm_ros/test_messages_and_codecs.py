@@ -224,6 +224,10 @@ CODECS = {  # codec output, and the message it stands for
         contract.FRONT_STEER_JOINT, wheels=("fl", "fr")).encode_wheels(
         SteerCommand(77, 0.02), 0.01, 0.03, DT), lambda: messages.per_wheel_msg(
         contract.FRONT_STEER_JOINT, 0.02, ("fl", "fr"), (0.01, 0.03), 77, DT)),
+    "driver command, full corner": (lambda: codecs.DriverCommandIO().encode(
+        SteerCommand(77, 0.02), 0.01, 0.03, (-900.0, -900.0, -420.5, -420.5), DT),
+        lambda: messages.driver_msg(SteerCommand(77, 0.02), 0.01, 0.03,
+                                    (-900.0, -900.0, -420.5, -420.5), DT)),
     "full corner state": (lambda: codecs.CornerStateIO("rr", CONTACT, True).encode(
         dataclasses.replace(REPORT, longitudinal_force=-812.5, wheel_speed=80.25,
                             wheel_angle=3.5, health=13), DT),
@@ -406,3 +410,19 @@ def test_each_wheel_of_an_axle_is_addressable_and_the_axle_reader_gets_the_axle(
     io = codecs.CornerStateIO("rr", CONTACT, longitudinal=True)
     assert io.decode(io.encode(report, DT), DT).health == 13
     assert messages.health_bits(2.5) == messages.health_bits(float("nan")) == 2**16 - 1
+
+
+def test_the_full_corners_driver_command_gives_each_reader_its_part() -> None:
+    """One message per step with the full corner: the axle's δf for its readers (the
+    controllers, a bag), each front wheel's angle for its corner, every corner's torque."""
+    data = codecs.DriverCommandIO().encode(SteerCommand(8, 0.02), 0.015, 0.025,
+                                           (10.0, 20.0, 30.0, 40.0), DT)
+    front = contract.FRONT_STEER_JOINT
+    assert codecs.CommandIO(front, wheels=("fl", "fr")).decode(data, DT) == SteerCommand(8, 0.02)
+    assert codecs.CommandIO(front, corner="fr", wheels=("fl", "fr")).decode(
+        data, DT) == SteerCommand(8, 0.025)
+    assert codecs.DriverCommandIO().decode_torques(data, DT) == (8, (10.0, 20.0, 30.0, 40.0))
+    generic = deserialize_message(data, JointState)  # what a stock reader makes of it
+    assert messages.steer_command(generic, DT) == SteerCommand(8, 0.02)
+    assert messages.steer_command(generic, DT, "fl") == SteerCommand(8, 0.015)
+    assert messages.torque_requests(generic, DT) == (8, (10.0, 20.0, 30.0, 40.0))

@@ -156,10 +156,12 @@ class CornerNode(Node):
         command_sub = self.create_subscription(JointState, cmd_topic.name, self.on_command,
                                                lockstep, raw=True)
         subs = [command_sub]
-        if self.longitudinal:
-            self.torque_io = codecs.TorqueCommandIO()
-            subs.append(self.create_subscription(JointState, contract.WHEEL_TORQUE_CMD.name,
-                                                 self.on_torque, lockstep, raw=True))
+        if self.longitudinal:  # the torque requests come in the driver's command
+            self.torque_io = codecs.DriverCommandIO()
+            if not self.corner.is_front:
+                subs.append(self.create_subscription(
+                    JointState, contract.FRONT_STEER_CMD.name, self.on_torque, lockstep,
+                    raw=True))
         if self.waits_for_correction:
             self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
             self.create_subscription(JointState, contract.FRONT_CORRECTION.name,
@@ -197,12 +199,14 @@ class CornerNode(Node):
 
     def on_command(self, data: bytes) -> None:
         self.idle.touch()
+        if self.longitudinal and self.corner.is_front:  # first: the command completes a step
+            self.on_torque(data)
         command = self.command_io.decode(data, self.dt_ns)
         self.heard(self.commands, command.step, command)
 
     def on_torque(self, data: bytes) -> None:
         self.idle.touch()
-        step, requests = self.torque_io.decode(data, self.dt_ns)
+        step, requests = self.torque_io.decode_torques(data, self.dt_ns)
         self.heard(self.torques, step, requests[self.index])
 
     def on_correction(self, data: bytes) -> None:

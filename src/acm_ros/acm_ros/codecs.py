@@ -313,11 +313,13 @@ class CommandIO:
         msg = JointState(name=[joint], position=[0.0])
         self.codec = RawCodec(f"command[{joint}]", msg, self.SLOTS)
         self.corner = corner
-        # The axle's two wheels (left, right) addressed one by one: a second layout.
+        # The axle's two wheels (left, right) addressed one by one: a second layout; the
+        # front's also in the full corner's driver command (``DriverCommandIO``), a third.
         self.wheels = wheels
         self.wheel_codec = None if wheels is None else RawCodec(
             f"command[{joint},{','.join(wheels)}]",
             messages.per_wheel_msg(joint, 0.0, wheels, (0.0, 0.0), 0, 1), self.WHEEL_SLOTS)
+        self.driver = DriverCommandIO() if wheels == ("fl", "fr") else None
 
     def encode(self, command: SteerCommand, dt_ns: int) -> bytes:
         return self.codec.encode(*split_ns(command.step * dt_ns), command.angle)
@@ -334,6 +336,8 @@ class CommandIO:
         if v is not None:
             return SteerCommand(_step(v, dt_ns), v.angle)
         w = self.wheel_codec.decode(data) if self.wheel_codec is not None else None
+        if w is None and self.driver is not None:
+            w = self.driver.codec.decode(data)
         if w is not None and self.wheels is not None:
             angle = (w.angle if self.corner not in self.wheels
                      else w.left if self.corner == self.wheels[0] else w.right)
@@ -394,21 +398,25 @@ class CornerStateIO:
                                    health=messages.health_bits(v.health))
 
 
-class TorqueCommandIO:
-    """The four corners' wheel-torque requests <-> serialised sensor_msgs/JointState
-    (``messages.torque_msg``, ``contract.WHEEL_TORQUE_CMD``)."""
+class DriverCommandIO:
+    """The full corner's driver command <-> serialised sensor_msgs/JointState
+    (``messages.driver_msg``: the front's angles and the four wheel-torque requests, one
+    message on ``contract.FRONT_STEER_CMD``); ``CommandIO`` reads its angles."""
 
-    SLOTS = (*STAMP_SLOTS, *[(f"effort_{i}", f"effort.{i}") for i in range(4)])
+    SLOTS = (*STAMP_SLOTS, ("angle", "position.0"), ("left", "position.1"),
+             ("right", "position.2"), *[(f"effort_{i}", f"effort.{3 + i}") for i in range(4)])
 
     def __init__(self) -> None:
-        self.codec = RawCodec("wheel_torque_cmd", messages.torque_msg((0.0,) * 4, 0, 1),
-                              self.SLOTS)
+        self.codec = RawCodec("driver_command", messages.driver_msg(
+            SteerCommand(0, 0.0), 0.0, 0.0, (0.0,) * 4, 1), self.SLOTS)
 
-    def encode(self, requests: Sequence[float], step: int, dt_ns: int) -> bytes:
-        return self.codec.encode(*split_ns(step * dt_ns), *requests)
+    def encode(self, command: SteerCommand, left: float, right: float,
+               requests: Sequence[float], dt_ns: int) -> bytes:
+        return self.codec.encode(*split_ns(command.step * dt_ns), command.angle, left, right,
+                                 *requests)
 
-    def decode(self, data: bytes, dt_ns: int) -> tuple[int, tuple[float, ...]]:
-        """(step, the requests in corner order)."""
+    def decode_torques(self, data: bytes, dt_ns: int) -> tuple[int, tuple[float, ...]]:
+        """(step, the wheel-torque requests in corner order)."""
         v = self.codec.decode(data)
         if v is None:  # another publisher's layout: by joint name
             return messages.torque_requests(self.codec.fallback(data), dt_ns)

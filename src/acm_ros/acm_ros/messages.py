@@ -95,7 +95,8 @@ def steer_command(msg: JointState, dt_ns: int, corner: str | None = None) -> Ste
     wheels = {n: p for n, p in zip(names, positions, strict=True) if n.endswith(_STEER_SUFFIX)}
     if corner is not None and contract.steer_joint(corner) in wheels:
         return SteerCommand(step, wheels[contract.steer_joint(corner)])
-    axle = [p for n, p in zip(names, positions, strict=True) if n not in wheels]
+    axle = [p for n, p in zip(names, positions, strict=True)
+            if n not in wheels and not n.endswith(_SPIN_SUFFIX)]
     if axle:
         return SteerCommand(step, axle[0])
     if wheels:
@@ -104,6 +105,7 @@ def steer_command(msg: JointState, dt_ns: int, corner: str | None = None) -> Ste
 
 
 _STEER_SUFFIX = contract.steer_joint("")
+_SPIN_SUFFIX = contract.spin_joint("")
 
 
 def per_wheel_msg(joint: str, axle: float, corners: Sequence[str], angles: Sequence[float],
@@ -184,16 +186,23 @@ def health_bits(value: float) -> int:
     return 2**16 - 1
 
 
-# --- the full corner's wheel-torque requests <-> sensor_msgs/JointState -------------------------
+# --- the full corner's driver command <-> sensor_msgs/JointState --------------------------------
 
-def torque_msg(requests: Sequence[float], step: int, dt_ns: int) -> JointState:
-    """The four corners' wheel-torque requests (``contract.WHEEL_TORQUE_CMD``)."""
+def driver_msg(command: SteerCommand, left: float, right: float, requests: Sequence[float],
+               dt_ns: int) -> JointState:
+    """The driver's whole command with the full corner (``contract.FRONT_STEER_CMD``): the
+    front axle's angle and each front wheel's (positions of ``front_steer``,
+    ``fl_steer_joint``, ``fr_steer_joint``), then each corner's wheel-torque request
+    (efforts of ``<c>_spin_joint``, corner order); 0 where an entry has no such value (the
+    steering entries' efforts, the spin entries' positions: unused, every value finite)."""
     from acm_vehicle_model.corners import CORNERS  # corners -> numba: only when asked
 
     msg = JointState()
-    msg.header.stamp = stamp(step * dt_ns)
-    msg.name = [contract.spin_joint(c.label) for c in CORNERS]
-    msg.effort = [float(t) for t in requests]
+    msg.header.stamp = stamp(command.step * dt_ns)
+    msg.name = [contract.FRONT_STEER_JOINT, contract.steer_joint("fl"),
+                contract.steer_joint("fr"), *(contract.spin_joint(c.label) for c in CORNERS)]
+    msg.position = [float(command.angle), float(left), float(right), 0.0, 0.0, 0.0, 0.0]
+    msg.effort = [0.0, 0.0, 0.0, *(float(t) for t in requests)]
     return msg
 
 

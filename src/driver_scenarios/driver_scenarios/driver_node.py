@@ -57,10 +57,9 @@ class DriverNode(Node):
         self.command_io = codecs.CommandIO(contract.FRONT_STEER_JOINT, wheels=("fl", "fr"))
         self.torques: TorqueDriver | None = None
         if bool(self.declare_parameter("longitudinal", False).value):
+            # the full corner: the wheel-torque requests in the same message
             self.torques = torque_driver(self.manoeuvre, params)
-            self.torque_io = codecs.TorqueCommandIO()
-            self.torque_pub = self.create_publisher(
-                JointState, contract.WHEEL_TORQUE_CMD.name, runtime.qos(contract.LOCKSTEP_QOS))
+            self.driver_io = codecs.DriverCommandIO()
         clock_sub = self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
                                              runtime.qos(contract.CLOCK_QOS), raw=True)
         subs = [clock_sub]
@@ -105,16 +104,22 @@ class DriverNode(Node):
             angle = self.driver.steer(state)
         else:
             angle = self.manoeuvre.front_steer(state.step * self.dt_ns * 1e-9)
-        self.publish_front(SteerCommand(state.step, angle))
-        if self.torques is not None:
-            requests = (0.0,) * 4 if self.noop else self.torques(state.step, state)
-            self.torque_pub.publish(self.torque_io.encode(requests, state.step, self.dt_ns))
+        command = SteerCommand(state.step, angle)
+        if self.torques is None:
+            self.publish_front(command)
+            return
+        requests = (0.0,) * 4 if self.noop else self.torques(state.step, state)
+        left, right = toe_angles(angle, self.toe(state.step))
+        self.pub.publish(self.driver_io.encode(command, left, right, requests, self.dt_ns))
 
+
+    def toe(self, step: int) -> float:
+        return 0.0 if self.noop else front_toe(self.manoeuvre, step * self.dt_ns * 1e-9)
 
     def publish_front(self, command: SteerCommand) -> None:
         """The front axle's command; each wheel's own angle too where the manoeuvre toes
         them in (maximum toe braking)."""
-        toe = 0.0 if self.noop else front_toe(self.manoeuvre, command.step * self.dt_ns * 1e-9)
+        toe = self.toe(command.step)
         if toe == 0.0:
             self.pub.publish(self.command_io.encode(command, self.dt_ns))
         else:
@@ -124,8 +129,6 @@ class DriverNode(Node):
     def destroy_node(self) -> None:
         """Stopped after the chassis: its commands reach every reader (the recorder) first."""
         pubs = [(contract.FRONT_STEER_CMD.name, self.pub)]
-        if self.torques is not None:
-            pubs.append((contract.WHEEL_TORQUE_CMD.name, self.torque_pub))
         t0 = time.monotonic()
         runtime.warn_unacked(self, runtime.wait_for_acks(pubs), time.monotonic() - t0)
         super().destroy_node()

@@ -28,13 +28,13 @@ def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
     assert graph.digest == inproc.digest  # the digest covers the four wheel speeds
     assert np.array_equal(graph.series, inproc.series)
     assert abs(graph.column("vx")[-1]) < 0.05  # stopped (the body still pitches back)
-    assert graph.bag is not None and assert_bag_sane(graph.bag) > 10_000
+    assert graph.bag is not None and assert_bag_sane(graph.bag) > 8 * options.config.steps
     from bag_tools.bag_reader import read_messages
 
     torques, spins, energies, health = [], [], {}, []
     for topic, _, msg in read_messages(graph.bag):
-        if topic == contract.WHEEL_TORQUE_CMD.name:
-            torques.append(list(msg.effort))
+        if topic == contract.FRONT_STEER_CMD.name:  # the torques ride in the driver's command
+            torques.append(list(msg.effort[3:]))
         elif topic == contract.corner_state("fl").name:
             spins.append((msg.wrench[0].force.x, msg.twist[1].angular.y))
         elif topic == contract.corner_state("rr").name:
@@ -43,7 +43,7 @@ def test_straight_braking_through_the_graph_is_the_in_process_run_and_its_bag(
         elif topic == contract.DIAGNOSTICS.name:
             for status in msg.status:
                 energies[status.name] = {v.key: v.value for v in status.values}
-    assert len(torques) == options.config.steps + 1  # one request message per step
+    assert len(torques) == options.config.steps + 1  # one driver message per step
     fault_step = options.config.params.simulation.step_at(1.5)
     assert set(health[:fault_step]) == {0.0} and set(health[fault_step:]) == {16.0}
     assert min(t[0] for t in torques) < -1000.0  # the brake pedal, front share

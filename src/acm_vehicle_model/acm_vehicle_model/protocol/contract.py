@@ -60,7 +60,10 @@ ODOM = Topic("/vehicle/odom", "nav_msgs/msg/Odometry", "m, rad, m/s, rad/s",
              f"{ODOM_FRAME} -> {BASE_FRAME} (twist in {BASE_FRAME})", "chassis")
 IMU = Topic("/vehicle/imu", "sensor_msgs/msg/Imu", "rad/s, m/s^2", BASE_FRAME, "chassis")
 FRONT_STEER_CMD = Topic("/driver/front_steer_cmd", "sensor_msgs/msg/JointState",
-                        "rad (position[0] = δf)", "-", "driver")
+                        "rad, N*m (position[0] = δf; with the full corner also each front "
+                        "wheel's angle (fl_steer_joint, fr_steer_joint) and each wheel's "
+                        "signed torque request, effort of <c>_spin_joint: > 0 drives, < 0 "
+                        "brakes)", "-", "driver")
 # The multibody plant's per-wheel contact state, one entry per corner in corner order (FL, FR,
 # RL, RR): published only on that plant, where it is the corners' input instead of ODOM.
 # Every value a float64 copied as it is (no quaternion round trip), so the graph computes the
@@ -81,14 +84,6 @@ REAR_STEER_CMD = Topic("/yaw_controller/rear_steer_cmd", "sensor_msgs/msg/JointS
 FRONT_CORRECTION = Topic("/yaw_controller/front_correction", "sensor_msgs/msg/JointState",
                          "rad (position[0] = Δδf, added to the driver's δf)", "-",
                          "yaw controller")
-
-
-# Only with the full corner (docs/corner.md): the driver's wheel-torque request of each
-# corner for the step, which the corner applies from the next step on (as steering).
-WHEEL_TORQUE_CMD = Topic("/driver/wheel_torque_cmd", "sensor_msgs/msg/JointState",
-                         "N*m (name[i] = <c>_spin_joint in corner order, effort[i] = the signed "
-                         "wheel-torque request of corner i: > 0 drives, < 0 brakes)", "-",
-                         "driver")
 
 
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
@@ -203,15 +198,13 @@ EXIT_ISOLATION = 6  # domain held by another run, or a foreign publisher on a lo
 EXIT_INTERRUPTED = 130
 
 
-def per_step_topics(plant: str = "simple", longitudinal: bool = False) -> list[str]:
+def per_step_topics(plant: str = "simple") -> list[str]:
     """What chassis, corners and driver publish once per exchange step, from step 0 on,
     whatever the controllers do, on ``plant`` (``plant.PLANTS``: WHEELS on the multibody
-    plant only), with the full corner (``longitudinal``: WHEEL_TORQUE_CMD) or not."""
+    plant only); the full corner adds none (its torque requests ride in FRONT_STEER_CMD)."""
     from ..corners import CORNERS  # corners -> numba: only when asked
 
     names = [CLOCK.name, ODOM.name, IMU.name, FRONT_STEER_CMD.name]
-    if longitudinal:
-        names.append(WHEEL_TORQUE_CMD.name)
     if plant == "multibody":
         names.append(WHEELS.name)
     return names + [corner_state(c.label).name for c in CORNERS]
@@ -220,5 +213,5 @@ def per_step_topics(plant: str = "simple", longitudinal: bool = False) -> list[s
 def lockstep_topics() -> list[str]:
     """Every topic a lockstep node publishes or reads, on either plant: the run-membership
     checks watch them."""
-    return [*per_step_topics("multibody", longitudinal=True), REAR_STEER_CMD.name,
+    return [*per_step_topics("multibody"), REAR_STEER_CMD.name,
             FRONT_CORRECTION.name, READY.name]

@@ -156,7 +156,7 @@ def step_topics(options: RunOptions) -> list[str]:
     """The topics that carry exactly one message per exchange step in this run (a killed or
     a started controller's do not)."""
     config = options.config
-    names = contract.per_step_topics(config.plant, config.full_corner)
+    names = contract.per_step_topics(config.plant)
     if not options.kill_at and not options.start_at:
         names += [contract.controller_signals(controller_node_name(n)).name
                   for n in config.controllers]
@@ -181,7 +181,7 @@ def recorder_spec(options: RunOptions, bag: Path) -> NodeSpec:
         "controller": config.controller or "none", "duration": config.duration,
         "expected_steps": config.steps + 1, "expected_topics": step_topics(options),
         # Step 0 waits until the recorder has matched what is published from it on.
-        "ready_topics": contract.per_step_topics(config.plant, config.full_corner),
+        "ready_topics": contract.per_step_topics(config.plant),
         "custom_data": [f"plant={config.plant}"],
     }
     if options.vehicle_file is not None:
