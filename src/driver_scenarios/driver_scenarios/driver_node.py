@@ -2,12 +2,12 @@
 
 Each /clock tick of the lockstep (step k) is answered with δf(t_k) on the front-steer topic,
 stamped t_k; the front corner modules apply it from step k+1 on. A closed-loop manoeuvre
-(``closed_loop``: a course and the path-following driver) also subscribes to the odometry and
-answers step k once it has both the tick and the odometry of step k, from that state
-(parameters ``course``: a course file, "" for the scenario's built-in; ``driver_file``).
-With the full corner (``longitudinal``) it answers each step from the odometry too, with the
-four corners' wheel-torque requests besides δf (``longitudinal.torque_driver``: the
-manoeuvre's pedals, else speed holding).
+(``closed_loop``: a course and the path-following driver) answers the odometry of step k
+instead, from that state (parameters ``course``: a course file, "" for the scenario's
+built-in; ``driver_file``): it carries the step as the tick does, and one delivery per step
+is what the graph's speed is made of. With the full corner (``longitudinal``) it answers the
+odometry too, with the four corners' wheel-torque requests besides δf
+(``longitudinal.torque_driver``: the manoeuvre's pedals, else speed holding).
 """
 
 from __future__ import annotations
@@ -42,15 +42,12 @@ class DriverNode(Node):
             self.manoeuvre = dataclasses.replace(self.manoeuvre, course_file=course,
                                                  driver_file=driver_file)
             self.driver = self.manoeuvre.driver(params)
-        self.clock_step = -1
-        self.state: ChassisState | None = None
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
         self.dt_ns = params.simulation.dt_ns
         self.last_step = -1
         self.finished = False
         self.exit_code = 0
-        self.idle = runtime.IdleWatch(self, f"{contract.CLOCK.name} from the chassis")
         self.pub = self.create_publisher(
             JointState, contract.FRONT_STEER_CMD.name, runtime.qos(contract.LOCKSTEP_QOS))
         self.clock_io = codecs.ClockIO()
@@ -60,14 +57,17 @@ class DriverNode(Node):
             # the full corner: the wheel-torque requests in the same message
             self.torques = torque_driver(self.manoeuvre, params)
             self.driver_io = codecs.DriverCommandIO()
-        clock_sub = self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
-                                             runtime.qos(contract.CLOCK_QOS), raw=True)
-        subs = [clock_sub]
         self.from_state = self.driver is not None or self.torques is not None
+        # what it answers: the odometry where it steers or drives from the state, else /clock
+        heard = contract.ODOM if self.from_state else contract.CLOCK
+        self.idle = runtime.IdleWatch(self, f"{heard.name} from the chassis")
         if self.from_state:
             self.odom_io = codecs.OdometryIO()
-            subs.append(self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
-                                                 runtime.qos(contract.LOCKSTEP_QOS), raw=True))
+            subs = [self.create_subscription(Odometry, contract.ODOM.name, self.on_odom,
+                                             runtime.qos(contract.LOCKSTEP_QOS), raw=True)]
+        else:
+            subs = [self.create_subscription(Clock, contract.CLOCK.name, self.on_clock,
+                                             runtime.qos(contract.CLOCK_QOS), raw=True)]
         self.guard = guard.RunGuard(self)
         self.ready = guard.ReadyAnnouncer(self, subs, on_ready=self.idle.touch)
 
@@ -76,10 +76,6 @@ class DriverNode(Node):
         step = round(self.clock_io.decode_ns(data) / self.dt_ns)
         if step <= self.last_step or self.guard.refused is not None:
             return
-        if self.from_state:
-            self.clock_step = step
-            self.answer()
-            return
         self.last_step = step
         angle = 0.0 if self.noop else self.manoeuvre.front_steer(step * self.dt_ns * 1e-9)
         self.publish_front(SteerCommand(step, angle))
@@ -87,16 +83,12 @@ class DriverNode(Node):
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()
         state = self.odom_io.decode(data, self.dt_ns)
-        if state.step <= self.last_step:
+        if state.step <= self.last_step or self.guard.refused is not None:
             return
-        self.state = state
-        self.answer()
+        self.answer(state)
 
-    def answer(self) -> None:
-        """From the state: step k once both its tick and its odometry are in."""
-        state = self.state
-        if state is None or state.step != self.clock_step or self.guard.refused is not None:
-            return
+    def answer(self, state: ChassisState) -> None:
+        """Step k from its state."""
         self.last_step = state.step
         if self.noop:
             angle = 0.0

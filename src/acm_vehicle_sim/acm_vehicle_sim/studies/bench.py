@@ -110,7 +110,8 @@ def bench(out: Path, *, smoke: bool, as_json: bool, plant: str = "simple",
     full = next(g for g in report["graph"] if g["rate_hz"] == 200.0)
     report["ceiling"] = {**ceiling, "full_over_ceiling": full["steps_per_s"]
                          / ceiling["steps_per_s"]}
-    report["graph_full_corner"] = graph_full_corner(duration, 1 if smoke else 5, out)
+    # (runs three times as long: a 2000-step run's rate varies by ±10 % from run to run)
+    report["graph_full_corner"] = graph_full_corner(3.0 * duration, 1 if smoke else 5, out)
     with untuned():
         baseline = graph(200.0, duration, noop=False, out=out)
     report["untuned"] = {**baseline, "full_over_untuned": full["steps_per_s"]
