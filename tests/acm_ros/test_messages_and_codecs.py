@@ -405,6 +405,10 @@ def test_each_wheel_of_an_axle_is_addressable_and_the_axle_reader_gets_the_axle(
     assert readers["rl"].decode(data, DT) == SteerCommand(6, -0.01)
     assert readers["rr"].decode(data, DT) == SteerCommand(6, 0.03)
     assert axle.decode(data, DT).angle == pytest.approx(0.01)
+    # What `ros2 topic pub` sends: a position and no name — the axle's, for every reader.
+    bare = JointState(position=[0.02])
+    bare.header.stamp = messages.stamp(7 * DT)
+    assert readers["rl"].decode(serialize_message(bare), DT) == SteerCommand(7, 0.02)
     # The full corner state carries the health bits; a value no corner sends reads as all.
     report = dataclasses.replace(REPORT, health=13)
     io = codecs.CornerStateIO("rr", CONTACT, longitudinal=True)

@@ -181,7 +181,7 @@ class CornerNode(Node):
             on_ready=self.idle.touch)
         self.pending: ChassisState | WheelState | None = None
         self.pending_since = 0.0
-        self.last_status: tuple[str, str, int, int, int] | None = None
+        self.last_status: tuple[str, str, int, int, int, int] | None = None
         self.create_timer(0.05, self.check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Kernels loaded now, not at the first lockstep step; last, so that DDS discovers the
         # endpoints above while this takes its ≈ 0.3 s of CPU.
@@ -199,9 +199,10 @@ class CornerNode(Node):
 
     def on_command(self, data: bytes) -> None:
         self.idle.touch()
-        if self.longitudinal and self.corner.is_front:  # first: the command completes a step
-            self.on_torque(data)
         command = self.command_io.decode(data, self.dt_ns)
+        if self.longitudinal and self.corner.is_front:  # both stored before the answer
+            step, requests = self.torque_io.decode_torques(data, self.dt_ns)
+            self.note(self.torques, step, requests[self.index])
         self.heard(self.commands, command.step, command)
 
     def on_torque(self, data: bytes) -> None:
@@ -215,9 +216,12 @@ class CornerNode(Node):
         self.heard(self.corrections, correction.step, correction.angle)
 
     def heard(self, inbox: Inbox[Item], step: int, item: Item) -> None:
+        self.note(inbox, step, item)
+        self.try_answer()
+
+    def note(self, inbox: Inbox[Item], step: int, item: Item) -> None:
         if inbox.put(step, item):
             self.get_logger().info(f"{inbox.what} again (step {step})")
-        self.try_answer()
 
     def on_odom(self, data: bytes) -> None:
         self.idle.touch()

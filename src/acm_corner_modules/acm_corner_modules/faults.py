@@ -36,14 +36,15 @@ class FaultKind(Enum):
 
     @property
     def wheel(self) -> bool:
-        """A fault of the wheel's motor or brake: it needs the full corner."""
+        """A fault of the wheel's motor or brake (a dead corner's too): it needs the full
+        corner."""
         return self in WHEEL_FAULTS
 
 
 _FAULT_CODES = {kind: i for i, kind in enumerate(FaultKind)}
 (F_NONE, F_STUCK, F_FREE, F_OFFSET, F_REDUCED_RATE, F_DEAD, F_MOTOR_FAILED, F_BRAKE_FAILED,
  F_BRAKE_STUCK) = range(len(FaultKind))
-WHEEL_FAULTS = frozenset({FaultKind.MOTOR_FAILED, FaultKind.BRAKE_FAILED,
+WHEEL_FAULTS = frozenset({FaultKind.DEAD, FaultKind.MOTOR_FAILED, FaultKind.BRAKE_FAILED,
                           FaultKind.BRAKE_STUCK})
 
 # The health bits of the corner state (0: healthy). An offset is not among them: it is a

@@ -91,7 +91,7 @@ def steer_command(msg: JointState, dt_ns: int, corner: str | None = None) -> Ste
     carries no position (rejected downstream)."""
     step = step_of(msg.header.stamp, dt_ns)
     positions = [float(p) for p in msg.position]
-    names = list(msg.name)[:len(positions)]
+    names = [*msg.name, *([""] * len(positions))][:len(positions)]  # unnamed: the axle's
     wheels = {n: p for n, p in zip(names, positions, strict=True) if n.endswith(_STEER_SUFFIX)}
     if corner is not None and contract.steer_joint(corner) in wheels:
         return SteerCommand(step, wheels[contract.steer_joint(corner)])

@@ -124,16 +124,19 @@ def longitudinal_metrics(series: Array) -> dict[str, float]:
     speed at the brake's onset; NaN if it never does)."""
     col = series.T
     t, vx = col[COL["t"]], col[COL["vx"]]
+    if len(vx) == 0:
+        return dict.fromkeys(("speed_start_kmh", "speed_final_kmh", "distance_m",
+                              "standstill_s", "mfdd_m_s2"), math.nan)
     travelled = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(col[COL["X"]]),
                                                            np.diff(col[COL["Y"]])))])
     moved = np.flatnonzero(vx > MOVING)
     stopped = np.flatnonzero((vx <= STANDSTILL) & (np.arange(len(vx)) > moved[0])) \
         if len(moved) else np.zeros(0, dtype=np.int64)
+    mfdd = math.nan
     top = int(np.argmax(vx))
     b = top + np.flatnonzero(vx[top:] <= 0.8 * vx[top])
     e = top + np.flatnonzero(vx[top:] <= 0.1 * vx[top])
-    mfdd = math.nan
-    if len(b) and len(e) and travelled[e[0]] > travelled[b[0]]:
+    if vx[top] > MOVING and len(b) and len(e) and travelled[e[0]] > travelled[b[0]]:
         vb, ve = vx[b[0]], vx[e[0]]
         mfdd = float((vb * vb - ve * ve) / (2.0 * (travelled[e[0]] - travelled[b[0]])))
     return {"speed_start_kmh": float(vx[0] * 3.6), "speed_final_kmh": float(vx[-1] * 3.6),

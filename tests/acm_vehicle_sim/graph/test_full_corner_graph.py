@@ -97,7 +97,9 @@ def test_the_full_corner_refuses_what_it_cannot_run_with_one_line() -> None:
                           (["acceleration:start=-1"], "start must be >= 0 s"),
                           (["lane_change", "--fault", "1:fr:motor_failed"],
                            "needs the full corner (--longitudinal)"),
-                          (["lane_change", "--fault", "1:fr:dead:3"], "dead takes no value")):
+                          (["lane_change", "--fault", "1:fr:dead:3"], "dead takes no value"),
+                          (["lane_change", "--fault", "1:fr:dead"], "needs the full corner"),
+                          (["parked_on_grade:start_speed=-1"], "start_speed must be in")):
         proc = acm_sim("run", *argv, "--no-bag")
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
         assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr

@@ -49,7 +49,7 @@ class Vehicle:
     lq: Array  # (C, n)
     beta_row: Array  # (C, n)
     ffc: Array  # (C, N_FEEDFORWARD) the ff and 4ws laws' gains (gains.Feedforward.vector)
-    ref: Array  # (C, 5): ref_a, Kr, handover decay, max angle, max front correction
+    ref: Array  # (C, 6): ref_a, Kr, handover decay, max angle, max front correction, dt
     handovers: IntArray  # (H, 3): step, controller becoming active, previous (-1: none)
     dt_ns: int
     substeps: int

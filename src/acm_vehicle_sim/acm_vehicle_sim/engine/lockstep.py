@@ -110,7 +110,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                        if longitudinal else math.nan)
         for c in range(n_ctrl):
             m = n_estimate[c]
-            fade = speed_fade(mem[c], wheel_speed, dt)
+            fade = speed_fade(mem[c], wheel_speed, ref[c, 5])  # the controller's own dt
             command, correction, desired, error, beta = control_step(
                 law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
                 ffc[c], z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3],

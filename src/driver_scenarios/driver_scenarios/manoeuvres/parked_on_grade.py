@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .acceleration import check_start_speed
 from .straight_braking import check_pedal
 
 
@@ -22,6 +23,7 @@ class ParkedOnGrade:
     def __post_init__(self) -> None:
         check_pedal(self.name, self.pedal, 0.0)
         check_road(self.name, self.grade, 0.0)
+        check_start_speed(self.name, self.start_speed)
 
     def front_steer(self, t: float) -> float:
         return 0.0
