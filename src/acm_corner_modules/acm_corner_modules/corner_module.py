@@ -350,17 +350,11 @@ class CornerModule:
     def _report(self, step: int, previous: float, fn: float, fy: float,
                 fx: float | None = None) -> CornerReport:
         self._last_step = step
-        report = CornerReport(
-            step=step,
-            steer_angle=self.angle,
-            steer_rate=(self.angle - previous) / self._dt,
-            normal_force=fn,
-            lateral_force=fy,
-        )
+        rate = (self.angle - previous) / self._dt
         if fx is None:
-            return report
-        return replace(report, longitudinal_force=fx, wheel_speed=float(self.wheel[W_OMEGA]),
-                       wheel_angle=float(self.wheel[W_ANGLE]), health=self.health(step))
+            return CornerReport(step, self.angle, rate, fn, fy)
+        return CornerReport(step, self.angle, rate, fn, fy, fx, float(self.wheel[W_OMEGA]),
+                            float(self.wheel[W_ANGLE]), self.health(step))
 
     def status(self, step: int) -> CornerStatus:
         age = self.command_age_steps(step)

@@ -18,7 +18,6 @@ a graph test (tests/acm_ros/test_canonical_cdr.py) reads it and requires N = 0.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import struct
@@ -388,14 +387,14 @@ class CornerStateIO:
         v = self.codec.decode(data)
         if v is None:  # another layout (e.g. a hand-made message): the general path
             return messages.corner_report(self.codec.fallback(data), dt_ns)
-        report = CornerReport(_step(v, dt_ns), steer_angle((0.0, 0.0, v.qz, v.qw)),
-                              v.steer_rate, v.normal_force, v.lateral_force)
         if not self.longitudinal:
-            return report
-        return dataclasses.replace(report, longitudinal_force=v.longitudinal_force,
-                                   wheel_speed=v.wheel_speed,
-                                   wheel_angle=2.0 * math.atan2(v.spin_qy, v.spin_qw),
-                                   health=messages.health_bits(v.health))
+            return CornerReport(_step(v, dt_ns), steer_angle((0.0, 0.0, v.qz, v.qw)),
+                                v.steer_rate, v.normal_force, v.lateral_force)
+        # one constructor call: dataclasses.replace would cost more than the decode
+        return CornerReport(_step(v, dt_ns), steer_angle((0.0, 0.0, v.qz, v.qw)),
+                            v.steer_rate, v.normal_force, v.lateral_force,
+                            v.longitudinal_force, v.wheel_speed,
+                            2.0 * math.atan2(v.spin_qy, v.spin_qw), messages.health_bits(v.health))
 
 
 class DriverCommandIO:
