@@ -101,8 +101,7 @@ class DriverNode(Node):
             self.publish_front(command)
             return
         requests = (0.0,) * 4 if self.noop else self.torques(state.step, state)
-        toe = self.toe(state.step)
-        left, right = toe_angles(angle, toe) if toe != 0.0 else (angle, angle)
+        left, right = toe_angles(angle, self.toe(state.step))
         self.pub.publish(self.driver_io.encode(command, left, right, requests, self.dt_ns))
 
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 from acm_vehicle_model.corners import Corner
 from acm_vehicle_model.exchange import ChassisState
+from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.rigid_body import Road
 
@@ -44,8 +45,12 @@ def front_toe(manoeuvre: object, t: float) -> float:
     return float(toe(t)) if callable(toe) else 0.0
 
 
+@kernel
 def toe_angles(angle: float, toe: float) -> tuple[float, float]:
-    """(left, right) front wheel angles [rad] for the axle's ``angle`` toed in by ``toe``."""
+    """(left, right) front wheel angles [rad] for the axle's ``angle`` toed in by ``toe``
+    (the driver node and both engines); without toe the axle's own bits (−0.0 stays)."""
+    if toe == 0.0:
+        return angle, angle
     return angle - toe, angle + toe
 
 

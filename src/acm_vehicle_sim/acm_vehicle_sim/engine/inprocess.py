@@ -322,7 +322,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         correction = 0.0 if active is None or rear is not None else \
             controllers[active].last.front_correction  # type: ignore[union-attr]
         toe = front_toe(config.manoeuvre, k * params.simulation.dt_ns * 1e-9)
-        own = toe_angles(float(front[k]), toe) if toe != 0.0 else (float(front[k]),) * 2
+        own = toe_angles(float(front[k]), toe)
         for c, angle in zip(corners[:2], own, strict=True):
             c.set_command(corrected_command(angle, correction), k)
         if requests is not None:

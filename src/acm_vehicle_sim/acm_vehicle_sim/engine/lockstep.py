@@ -33,6 +33,7 @@ from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.rigid_body import N_STATES, corner_inputs, rk4_into
 from acm_vehicle_model.series import record_row, record_wheels
 from acm_vehicle_sim.chassis.core import gyro_reading
+from driver_scenarios.longitudinal import toe_angles
 from driver_scenarios.speed_hold import hold_request
 from yaw_controller.controllers import N_MEMORY, S_SPEED, control_step, speed_fade, take_over
 
@@ -126,12 +127,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
         # The commands of step k, in force from step k+1.
         correction = last_correction[active] if active >= 0 else 0.0
         # each front wheel's own angle, as the driver sends it: δf ∓ toe (left, right)
-        inward = toe[k] if k < toe.shape[0] else 0.0
+        own = toe_angles(front[k], toe[k] if k < toe.shape[0] else 0.0)
         for i in range(2):
-            own = front[k]
-            if inward != 0.0:
-                own = front[k] - inward if i == 0 else front[k] + inward
-            commands[i] = saturate_command(corrected_command(own, correction),
+            commands[i] = saturate_command(corrected_command(own[i], correction),
                                            actuators[i, 2])
         if active >= 0:
             for i in range(2, 4):
