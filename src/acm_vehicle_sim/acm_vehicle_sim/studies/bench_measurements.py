@@ -15,7 +15,7 @@ import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -175,12 +175,11 @@ def sweeps(out: Path, sizes: tuple[int, ...], *, workers: int = 2, pairs: int = 
         start = time.perf_counter()
         sweep_once(out, 30, scheduler=cluster.address)  # the same warm-up on each worker
         warm = time.perf_counter() - start
-        for i in range(pairs):
-            for use_dask in ((False, True) if i % 2 == 0 else (True, False)):
-                if use_dask:
-                    remote.append(sweep_once(out, sizes[-1], scheduler=cluster.address))
-                else:
-                    local.append(sweep_once(out, sizes[-1], workers=cores))
+        rows = alternating(pairs, "embedded", "dask", lambda mode: sweep_once(
+            out, sizes[-1], workers=cores) if mode == "embedded" else sweep_once(
+            out, sizes[-1], scheduler=cluster.address))
+        local.extend(rows["embedded"])
+        remote.extend(rows["dask"])
     local_s = statistics.median(r["runs_time_s"] for r in local)
     remote_s = statistics.median(r["runs_time_s"] for r in remote)
     local_cpu = statistics.median(r["cpu_ms_per_scenario"] for r in local)
@@ -278,15 +277,22 @@ def graph(rate: float, duration: float, *, noop: bool, out: Path,
     return row
 
 
+def alternating(pairs: int, first: str, second: str,
+                run: Callable[[str], dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """``run`` of each of two modes in ``pairs`` pairs, each pair's order swapped (neither
+    always runs on a warmer machine): the rows by mode."""
+    rows: dict[str, list[dict[str, Any]]] = {first: [], second: []}
+    for i in range(pairs):
+        for mode in ((first, second) if i % 2 == 0 else (second, first)):
+            rows[mode].append(run(mode))
+    return rows
+
+
 def graph_full_corner(duration: float, pairs: int, out: Path) -> dict[str, Any]:
     """The graph with the full corner against the held-speed graph, 200 Hz, in ``pairs``
-    alternating pairs (each pair's order swapped: neither always runs on a warmer machine):
-    the median of the per-pair ratios of steps/s."""
-    runs: dict[str, list[dict[str, Any]]] = {"held": [], "full": []}
-    for i in range(pairs):
-        for mode in (("held", "full") if i % 2 == 0 else ("full", "held")):
-            runs[mode].append(graph(200.0, duration, noop=False, out=out,
-                                    longitudinal=mode == "full"))
+    alternating pairs: the median of the per-pair ratios of steps/s."""
+    runs = alternating(pairs, "held", "full", lambda mode: graph(
+        200.0, duration, noop=False, out=out, longitudinal=mode == "full"))
     ratios = [f["steps_per_s"] / h["steps_per_s"]
               for f, h in zip(runs["full"], runs["held"], strict=True)]
     return {"runs": runs, "full_over_held": ratios,
@@ -302,11 +308,8 @@ def multibody(params: VehicleParams, gains: Design, duration: float, *, reps: in
     multi = inprocess(params, gains, duration, reps, plant="multibody")
     full = inprocess(params, gains, duration, reps, plant="multibody", longitudinal=True)
     full["over_held"] = full["real_time_factor"] / multi["real_time_factor"]
-    runs: dict[str, list[dict[str, Any]]] = {"simple": [], "multibody": []}
-    for i in range(pairs):
-        order = ("simple", "multibody") if i % 2 == 0 else ("multibody", "simple")
-        for plant in order:
-            runs[plant].append(graph(200.0, duration, noop=False, out=out, plant=plant))
+    runs = alternating(pairs, "simple", "multibody", lambda plant: graph(
+        200.0, duration, noop=False, out=out, plant=plant))
     rate = {p: statistics.median(g["steps_per_s"] for g in rows) for p, rows in runs.items()}
     return {"inprocess": {"simple": simple, "multibody": multi,
                           "multibody_over_simple": multi["real_time_factor"]
