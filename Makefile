@@ -92,12 +92,18 @@ build: $(VENV_STAMP)
 	find install -name '*.nb[ic]' -delete
 	$(PY_ENV) python -m acm_vehicle_sim.engine.warmup
 
-test: setup lint
+# The build (colcon, then numba compiling every kernel) and the lint (mypy from a cold cache:
+# ≈ 30 s on a clean clone) each keep one core busy: side by side, each target's output whole.
+BUILD_AND_LINT := $(MAKE) --no-print-directory -j2 --output-sync=target build lint
+
+test: venv
+	$(BUILD_AND_LINT)
 	$(PY_ENV) python -m pytest tests -q --durations=20
 
 # Work in progress: the same set-up and lint, then the tests that start no node and take no
 # seconds each (markers graph and slow: tests/README.md).
-check: setup lint
+check: venv
+	$(BUILD_AND_LINT)
 	$(PY_ENV) python -m pytest tests -q -m "not graph and not slow"
 
 demo: setup

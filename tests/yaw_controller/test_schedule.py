@@ -1,7 +1,8 @@
 """Speed scheduling (yaw_controller/schedule.py): the grid designs themselves at grid speeds
 (90 km/h: today's), an interpolated controller close to the exact design in between, the
-60 km/h design below 60 km/h; and the scheduled controllers on the ice lane change at 60 and
-130 km/h."""
+60 km/h design below 60 km/h; the scheduled controllers on the ice lane change at 60 and
+130 km/h; and with free speed the schedule at every step: the bits of the design at the
+speed the wheels measure, Kr(v) with it."""
 
 from __future__ import annotations
 
@@ -11,12 +12,13 @@ import numpy as np
 import pytest
 
 from acm_vehicle_model import params as vp
-from acm_vehicle_model.reference_model import reference_for
+from acm_vehicle_model.reference_model import kr_at, kr_model, reference_for, reference_update
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios.manoeuvres import LaneChange
+from yaw_controller.controllers import CONTROLLERS, ControllerInput, create, law_gains
 from yaw_controller.design import design
 from yaw_controller.gains import Design
-from yaw_controller.schedule import GRID_KMH, interpolate, scheduled_design
+from yaw_controller.schedule import GRID_KMH, interpolate, run_design, scheduled_design
 
 PARAMS = vp.load()
 
@@ -104,3 +106,62 @@ def test_one_design_rule_with_or_without_a_user_controller() -> None:
     assert beside.design == run_design(alone.params, ["p"])
     assert beside.design != design(alone.params)  # off the grid: not the unscheduled one
     assert simulate(alone).digest == simulate(beside).digest
+
+
+SPEEDS_KMH = [30.0, 60.0, 64.9, 72.3, 90.0, 97.5, 130.0, 145.0]
+
+
+def test_the_free_speed_design_carries_the_grid_and_survives_its_file() -> None:
+    held, free = run_design(PARAMS, ["hinf"]), run_design(PARAMS, ["hinf"], free_speed=True)
+    assert held.schedule is None and free.schedule is not None
+    assert dataclasses.replace(free, schedule=None) == held  # the run speed's gains unchanged
+    assert free.schedule.speeds_kmh == list(GRID_KMH)
+    assert free.schedule.designs == [scheduled_design(at(g), with_hinf=True) for g in GRID_KMH]
+    assert Design.loads(free.dumps()) == free
+    with pytest.raises(ValueError, match="not a valid design"):
+        Design.loads(free.dumps().replace('"speeds_kmh"', '"speeds"'))
+
+
+@pytest.mark.parametrize("law", sorted(CONTROLLERS))
+def test_at_every_step_the_gains_are_the_design_at_the_speed_measured(law: str) -> None:
+    """A free-speed controller fed the wheel speed v gives, step for step, the bits of the
+    controller designed at v (held speed): its gains and Kr(v) there, on the grid, between
+    and beyond it."""
+    free = run_design(PARAMS, [law], free_speed=True)
+    rng = np.random.default_rng(7)
+    for kmh in SPEEDS_KMH:
+        v = kmh / 3.6
+        fixed = create(law, run_design(at(kmh), [law]), max_angle=0.1)
+        scheduled = create(law, free, max_angle=0.1)
+        # 4WS's bound on Δδf, the same 0.5° at every speed (not scheduled), is 1 ulp off
+        # where ``interpolate`` mixes it with itself
+        assert fixed.max_correction == pytest.approx(scheduled.max_correction, rel=1e-15)
+        fixed.max_correction = scheduled.max_correction
+        assert kr_at(np.array(kr_model(PARAMS)), v) == reference_for(at(kmh)).kr
+        for k in range(40):
+            r, front, rear = rng.normal(0.0, [0.1, 0.02, 0.005])
+            a = fixed.step(ControllerInput(k, r, front, rear))
+            b = scheduled.step(ControllerInput(k, r, front, rear, v))
+            assert (a.rear_command, a.front_correction, a.yaw_rate_desired) == (
+                b.rear_command, b.front_correction, b.yaw_rate_desired), (kmh, k)
+        assert np.array_equal(scheduled.gains, law_gains(law, fixed.law, fixed.design)[1])
+
+
+def test_while_the_car_slows_the_gains_and_kr_follow_the_speed() -> None:
+    """Braking from 130 to 15 km/h at 8 m/s² in 4 s under a steady δf: Ψ̇des is the
+    reference filter of Kr(v)·δf with v the speed the wheels measure at every step (Kr falls
+    with v), and the LQG gains are the design at v all the way down to 60 km/h, whose design
+    they keep below it."""
+    free = run_design(PARAMS, ["lqg"], free_speed=True)
+    core = create("lqg", free, max_angle=0.1)
+    model = np.array(kr_model(PARAMS))
+    dt, front, desired = free.dt, 0.01, 0.0
+    for k in range(round(4.0 / dt)):
+        v = 130.0 / 3.6 - 8.0 * k * dt
+        out = core.step(ControllerInput(k, 0.0, front, 0.0, v))
+        assert out.yaw_rate_desired == desired, k
+        desired = reference_update(core.ref_a, kr_at(model, v), desired, front)
+        if k % 50 == 0:
+            there = scheduled_design(PARAMS.with_overrides(speed=max(v, 60.0 / 3.6)))
+            assert np.array_equal(core.gains, law_gains("lqg", core.law, there)[1]), k
+    assert kr_at(model, v) < 0.5 * kr_at(model, 130.0 / 3.6)

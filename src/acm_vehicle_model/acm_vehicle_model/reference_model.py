@@ -13,6 +13,9 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+import numpy as np
+import numpy.typing as npt
+
 from .jit import kernel
 from .params import VehicleParams
 from .vehicle import constants
@@ -61,6 +64,29 @@ def reference_for(params: VehicleParams, tau_r: float = THESIS_TAU_R) -> Referen
         return ReferenceParams(THESIS_KR, tau_r)
     scale = single_track_yaw_gain(params, speed) / single_track_yaw_gain(params, THESIS_SPEED)
     return ReferenceParams(THESIS_KR * scale, tau_r)
+
+
+# Kr at any speed, as the kernels take it (``kr_model``): Kr at THESIS_SPEED, G there, the
+# wheelbase, the understeer gradient, THESIS_SPEED.
+N_KR_MODEL = 5
+
+
+def kr_model(params: VehicleParams) -> list[float]:
+    """``reference_for``'s Kr(v) of the vehicle ``params`` as numbers for ``kr_at`` (which
+    gives its very bits at every speed)."""
+    return [THESIS_KR, single_track_yaw_gain(params, THESIS_SPEED), params.body.wheelbase,
+            constants(params).understeer_gradient, THESIS_SPEED]
+
+
+@kernel
+def kr_at(model: npt.NDArray[np.float64], speed: float) -> float:
+    """Kr(``speed``) [1/s] of ``kr_model`` (``reference_for``'s arithmetic, in its order)."""
+    kr: float = model[0]
+    if speed == model[4]:
+        return kr
+    gain: float = speed / (model[2] + model[3] * speed * speed)  # single_track_yaw_gain
+    g90: float = model[1]
+    return kr * (gain / g90)
 
 
 @kernel

@@ -173,7 +173,8 @@ class YawControllerNode(LifecycleNode):
         return node_core.make_core(
             self.kind, self.params, design_file=self.design_file, p_gain=self.p_gain,
             kr=self.kr, tau_r=self.tau_r, handover_time=self.handover_time,
-            step_budget=self.step_budget, controller_path=self.controller_path)
+            step_budget=self.step_budget, controller_path=self.controller_path,
+            free_speed=self.longitudinal)
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None

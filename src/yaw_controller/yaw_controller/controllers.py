@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -17,7 +18,7 @@ import numpy.typing as npt
 from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.jit import kernel
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.reference_model import reference_update
+from acm_vehicle_model.reference_model import N_KR_MODEL, kr_at, reference_update
 
 from .gains import (
     FB_FRONT,
@@ -93,18 +94,69 @@ def speed_fade(s: Array, wheel_speed: float, dt: float) -> float:
     return min(1.0, max(0.0, (v - FADE_OFF) / (FADE_ON - FADE_OFF)))
 
 
+# A law's gains as one vector (``law_gains``; the kernels index it, a schedule interpolates
+# it whole): the static gain on ΔΨ̇, the feedforward gains (``Feedforward.vector``), then for
+# an estimate of n states L (n), beta_row (n), Bd (n × 2) and Ad (n × n), row by row.
+G_STATIC, G_FF = 0, 1
+G_ESTIMATE = G_FF + N_FEEDFORWARD
+
+
+def gain_size(n: int) -> int:
+    """The length of the gain vector of a law with an estimate of ``n`` states."""
+    return G_ESTIMATE + 4 * n + n * n
+
+
 @kernel
-def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_row: Array,
-                 ffc: Array, z: Array, s: Array, ref_a: float, ref_kr: float, decay: float,
-                 max_angle: float, max_correction: float, yaw_rate: float,
-                 front_command: float, rear_angle: float, fade: float = 1.0
+def schedule_gains(gains: Array, table: Array, speeds_kmh: Array, speed: float) -> None:
+    """``gains`` ← the table's rows (one per grid speed, NaN-padded beyond the grid) at
+    ``speed`` [m/s]: ``schedule.scheduled_design``'s interpolation, its arithmetic in its
+    order — linear in km/h between grid speeds, the end rows beyond the grid."""
+    kmh = speed * 3.6
+    last = 0
+    while last + 1 < speeds_kmh.shape[0] and not math.isnan(speeds_kmh[last + 1]):
+        last += 1
+    for i in range(last + 1):
+        if abs(kmh - speeds_kmh[i]) < 1e-9:  # on the grid: its design
+            gains[:] = table[i]
+            return
+    clamped = min(max(kmh, speeds_kmh[0]), speeds_kmh[last])
+    hi = 0
+    while speeds_kmh[hi] < clamped:
+        hi += 1
+    if speeds_kmh[hi] == clamped:
+        gains[:] = table[hi]
+        return
+    lo = max(hi - 1, 0)
+    w = (clamped - speeds_kmh[lo]) / (speeds_kmh[hi] - speeds_kmh[lo])
+    for i in range(gains.shape[0]):
+        gains[i] = (1.0 - w) * table[lo, i] + w * table[hi, i]
+
+
+@kernel
+def schedule(gains: Array, table: Array, speeds_kmh: Array, kr_model: Array, kr: float,
+             s: Array) -> float:
+    """At the reference speed in ``s`` (``speed_fade``'s) the table's gains into ``gains``
+    and Kr there (``kr_at``; ``kr_model`` NaN: ``kr``); with no table or no speed measured
+    (held speed) ``gains`` as they are and ``kr``."""
+    v = s[S_SPEED]
+    if speeds_kmh.shape[0] == 0 or math.isnan(speeds_kmh[0]) or math.isnan(v):
+        return kr
+    schedule_gains(gains, table, speeds_kmh, v)
+    return kr if math.isnan(kr_model[0]) else kr_at(kr_model, v)
+
+
+@kernel
+def control_step(law: int, g: Array, n: int, z: Array, s: Array, ref_a: float,
+                 ref_kr: float, decay: float, max_angle: float, max_correction: float,
+                 yaw_rate: float, front_command: float, rear_angle: float, fade: float = 1.0
                  ) -> tuple[float, float, float, float, float]:
     """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place;
     the law's own commands scaled by ``fade`` (``speed_fade``; the handover offsets not).
+    ``g``: the law's gains (``law_gains``), ``n`` the size of its estimate ``z``.
 
-    P: δr = P·ΔΨ̇ (``p_gain`` = P). LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then
+    P: δr = P·ΔΨ̇ (the static gain = P). LQG: δr = −L ẑ, β̂ = beta_row · ẑ, then
     ẑ ← Ad ẑ + Bd (δr_applied, ΔΨ̇). H∞: the same update with Bd = (0, b), L = c, and
-    δr = −(c x + d ΔΨ̇) (``p_gain`` = −d). FF: δr = k_ff·δf. 4WS: both axles from the
+    δr = −(c x + d ΔΨ̇) (the static gain = −d). FF: δr = k_ff·δf. 4WS: both axles from the
     single-track inverse of (β ≡ 0, Ψ̇des) and the front's yaw-rate feedback
     (``gains.Feedforward``). Every law adds its fading handover offsets; δr saturates at
     ±max_angle, Δδf at ±max_correction (0 for the rear-only laws unless a 4WS handover is
@@ -116,31 +168,32 @@ def control_step(law: int, p_gain: float, ad: Array, bd: Array, lq: Array, beta_
     raw_front = 0.0
     beta = math.nan
     if law == LQG_LAW or law == HINF_LAW:
-        n = z.shape[0]
-        raw = 0.0 if law == LQG_LAW else p_gain * error
+        lq, beta_row = G_ESTIMATE, G_ESTIMATE + n
+        bd, ad = G_ESTIMATE + 2 * n, G_ESTIMATE + 4 * n
+        raw = 0.0 if law == LQG_LAW else g[G_STATIC] * error
         beta = 0.0
         for i in range(n):
-            raw -= lq[i] * z[i]
-            beta += beta_row[i] * z[i]
+            raw -= g[lq + i] * z[i]
+            beta += g[beta_row + i] * z[i]
         z_next = np.empty(n)
         for i in range(n):
-            acc = bd[i, 0] * rear_angle + bd[i, 1] * error
+            acc = g[bd + 2 * i] * rear_angle + g[bd + 2 * i + 1] * error
             for j in range(n):
-                acc += ad[i, j] * z[j]
+                acc += g[ad + i * n + j] * z[j]
             z_next[i] = acc
         z[:] = z_next
         if law == HINF_LAW:
             beta = math.nan
     elif law == FF_LAW:
-        raw = ffc[FF_RATIO] * front_command
+        raw = g[G_FF + FF_RATIO] * front_command
     elif law == FWS_LAW:
         # the reference the commands act on (from step k+1) and its rate
-        rate = (ref_kr * front_command - desired_next) * ffc[FF_INV_TAU]
-        raw = ffc[FF_REAR_R] * desired_next + ffc[FF_REAR_RDOT] * rate
-        raw_front = (ffc[FF_FRONT_R] * desired_next + ffc[FF_FRONT_RDOT] * rate
-                     - front_command - ffc[FB_FRONT] * error)
+        rate = (ref_kr * front_command - desired_next) * g[G_FF + FF_INV_TAU]
+        raw = g[G_FF + FF_REAR_R] * desired_next + g[G_FF + FF_REAR_RDOT] * rate
+        raw_front = (g[G_FF + FF_FRONT_R] * desired_next + g[G_FF + FF_FRONT_RDOT] * rate
+                     - front_command - g[G_FF + FB_FRONT] * error)
     else:
-        raw = p_gain * error
+        raw = g[G_STATIC] * error
     s[S_DESIRED] = desired_next
     raw *= fade
     raw_front *= fade
@@ -165,6 +218,31 @@ def take_over(s: Array, previous_command: float, previous_correction: float) -> 
                          if math.isfinite(previous_correction) else 0.0)
 
 
+def law_gains(name: str, law: int, design: Design) -> tuple[int, list[float]]:
+    """(n, the gain vector) of ``law`` in ``design`` (ValueError if it lacks them)."""
+    ff = design.feedforward
+    if ff is None and law in (FF_LAW, FWS_LAW):
+        raise ValueError(f"controller {name}: the design has no feedforward gains (a design "
+                         "file from before them: rerun `acm-sim design`)")
+    ffc = ff.vector() if ff is not None else [0.0] * N_FEEDFORWARD
+    static = design.p_gain
+    estimate: list[Any] = [[], [], [], []]  # L, beta_row, Bd (n × 2), Ad (n × n)
+    if law == LQG_LAW:
+        estimate = [design.lq_gain, design.beta_row, design.estimator_b, design.estimator_a]
+    elif law == HINF_LAW:
+        h = design.hinf
+        if h is None:
+            raise ValueError("controller hinf: the design has no H∞ controller (a design "
+                             "file from before it: rerun `acm-sim design`)")
+        static = -h.d
+        estimate = [h.c, [0.0] * len(h.b), [(0.0, b) for b in h.b], h.a]
+    n = len(estimate[0])
+    gains = [static, *ffc, *(float(v) for part in estimate
+                             for v in np.asarray(part, dtype=np.float64).ravel())]
+    assert len(gains) == gain_size(n)
+    return n, gains
+
+
 class YawController:
     """One controller: its gains as the kernel takes them, its memory, input validation and
     the bumpless handover. The subclasses only choose the law."""
@@ -184,32 +262,26 @@ class YawController:
         self.max_angle = max_angle
         self.ref_a = math.exp(-design.dt / design.reference.tau_r)
         self.decay = math.exp(-design.dt / handover_time) if handover_time > 0.0 else 0.0
-        lqg = self.law == LQG_LAW
-        self.ad = np.array(design.estimator_a if lqg else np.zeros((0, 0)), dtype=np.float64)
-        self.bd = np.array(design.estimator_b if lqg else np.zeros((0, 2)), dtype=np.float64)
-        self.lq = np.array(design.lq_gain if lqg else [], dtype=np.float64)
-        self.beta_row = np.array(design.beta_row if lqg else [], dtype=np.float64)
-        # The kernel's static gain on ΔΨ̇: P's, or the H∞ controller's −d.
-        self.static_gain = design.p_gain
-        if self.law == HINF_LAW:
-            h = design.hinf
-            if h is None:
-                raise ValueError("controller hinf: the design has no H∞ controller (a design "
-                                 "file from before it: rerun `acm-sim design`)")
-            self.ad = np.array(h.a, dtype=np.float64).reshape(len(h.b), len(h.b))
-            self.bd = np.column_stack([np.zeros(len(h.b)), np.array(h.b, dtype=np.float64)])
-            self.lq = np.array(h.c, dtype=np.float64)
-            self.beta_row = np.zeros(len(h.b))
-            self.static_gain = -h.d
-        self.z = np.zeros(self.ad.shape[0])  # LQG estimate ẑ (empty for P)
+        self.n, gains = law_gains(self.name, self.law, design)
+        self.gains = np.array(gains, dtype=np.float64)
+        # The gain table a free-speed run schedules from (none: these gains throughout).
+        table = design.schedule
+        self.table = np.zeros((0, len(gains)))
+        self.speeds_kmh = np.zeros(0)
+        self.kr_model = np.full(N_KR_MODEL, math.nan)
+        if table is not None:
+            rows = [law_gains(self.name, self.law, d) for d in table.designs]
+            if any(n != self.n for n, _ in rows):
+                raise ValueError(f"controller {self.name}: the schedule's designs have "
+                                 "other estimate sizes than the run's")
+            self.table = np.array([row for _, row in rows], dtype=np.float64)
+            self.speeds_kmh = np.array(table.speeds_kmh, dtype=np.float64)
+            if table.kr_model is not None:
+                self.kr_model = np.array(table.kr_model, dtype=np.float64)
+        self.z = np.zeros(self.n)  # LQG estimate ẑ (empty for P)
         self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands, speed
         self.s[S_SPEED] = math.nan
         ff = design.feedforward
-        if ff is None and self.law in (FF_LAW, FWS_LAW):
-            raise ValueError(f"controller {self.name}: the design has no feedforward gains "
-                             "(a design file from before them: rerun `acm-sim design`)")
-        self.ffc = np.array(ff.vector() if ff is not None else [0.0] * N_FEEDFORWARD,
-                            dtype=np.float64)
         # Every law bounds Δδf: a 4WS correction fading out after a handover to P or LQG.
         self.max_correction = ff.max_correction if ff is not None else 0.0
         self.last: ControllerOutput | None = None
@@ -228,11 +300,12 @@ class YawController:
                 0.0 if last is None else last.front_correction)
             return self.last
         fade = speed_fade(self.s, float(inp.wheel_speed), self.design.dt)
+        kr = schedule(self.gains, self.table, self.speeds_kmh, self.kr_model,
+                      self.design.reference.kr, self.s)
         command, correction, desired, error, beta = control_step(
-            self.law, self.static_gain, self.ad, self.bd, self.lq, self.beta_row, self.ffc,
-            self.z, self.s, self.ref_a, self.design.reference.kr, self.decay, self.max_angle,
-            self.max_correction, float(inp.yaw_rate), float(inp.front_command),
-            float(inp.rear_angle), fade)
+            self.law, self.gains, self.n, self.z, self.s, self.ref_a, kr, self.decay,
+            self.max_angle, self.max_correction, float(inp.yaw_rate),
+            float(inp.front_command), float(inp.rear_angle), fade)
         self.last = ControllerOutput(inp.step, command, desired, error,
                                      beta if self.law == LQG_LAW else None, correction)
         return self.last

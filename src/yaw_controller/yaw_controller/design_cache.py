@@ -55,24 +55,25 @@ def code_version() -> str:
     return h.hexdigest()
 
 
-def key(params: VehicleParams, with_hinf: bool) -> str:
-    text = f"{code_version()}\n{with_hinf}\n{params!r}"
+def key(params: VehicleParams, with_hinf: bool, free_speed: bool = False) -> str:
+    text = f"{code_version()}\n{with_hinf}\n{params!r}" + ("\nfree speed" if free_speed else "")
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
-def stored_run_design(params: VehicleParams, controllers: Iterable[str | None]) -> Design:
-    """``run_design(params, controllers)``, from the cache when an earlier run made it (a
-    damaged entry is designed again and replaced)."""
+def stored_run_design(params: VehicleParams, controllers: Iterable[str | None], *,
+                      free_speed: bool = False) -> Design:
+    """``run_design(params, controllers, free_speed=...)``, from the cache when an earlier
+    run made it (a damaged entry is designed again and replaced)."""
     names = set(controllers)
     folder = cache_dir()
     if folder is None:
-        return run_design(params, names)
-    path = folder / f"{key(params, 'hinf' in names)}.json"
+        return run_design(params, names, free_speed=free_speed)
+    path = folder / f"{key(params, 'hinf' in names, free_speed)}.json"
     try:
         return Design.loads(path.read_text(), str(path))
     except (OSError, ValueError):
         pass
-    design = run_design(params, names)
+    design = run_design(params, names, free_speed=free_speed)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.part")

@@ -106,6 +106,23 @@ class HinfGains:
     weights: HinfWeights
 
 
+@dataclass(frozen=True)
+class GainSchedule:
+    """The gain table a run with free speed schedules from at every step (``schedule.py``):
+    the designs at the grid speeds and the reference's Kr(v) (``reference_model.kr_model``;
+    None: the design's Kr at every speed, as a Kr given by hand)."""
+
+    speeds_kmh: list[float]
+    designs: list[Design]
+    kr_model: list[float] | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.speeds_kmh) != len(self.designs) or not self.designs:
+            raise ValueError("schedule: one design per grid speed, at least one")
+        if any(b <= a for a, b in zip(self.speeds_kmh, self.speeds_kmh[1:], strict=False)):
+            raise ValueError(f"schedule: grid speeds must rise, got {self.speeds_kmh!r}")
+
+
 @dataclass
 class Design:
     """What a controller node needs, computed from the vehicle file (or loaded from JSON)."""
@@ -123,6 +140,8 @@ class Design:
     dc_gain_yaw: float = math.nan
     feedforward: Feedforward | None = None  # the ff and 4ws laws' (None in older files)
     hinf: HinfGains | None = None  # the hinf law's (None in older files)
+    # The gains at every speed, for runs whose speed is free (None: these gains throughout).
+    schedule: GainSchedule | None = None
 
     def save(self, path: Path) -> None:
         path.write_text(self.dumps())
@@ -148,6 +167,13 @@ class Design:
             raise ValueError(f"{name}: cannot read ({exc})") from None
         if not isinstance(doc, dict) or doc.pop("format", None) != DESIGN_FORMAT:
             raise ValueError(f"{name}: not an {DESIGN_FORMAT} file")
+        try:
+            return cls._from_dict(doc)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: not a valid design ({exc})") from None
+
+    @classmethod
+    def _from_dict(cls, doc: dict[str, Any]) -> Design:
         doc["reference"] = ReferenceParams(**doc["reference"])
         doc["weights"] = LqgWeights(**doc["weights"])
         if doc.get("feedforward") is not None:
@@ -155,4 +181,9 @@ class Design:
         if doc.get("hinf") is not None:
             hinf = doc["hinf"]
             doc["hinf"] = HinfGains(**{**hinf, "weights": HinfWeights(**hinf["weights"])})
+        if doc.get("schedule") is not None:
+            table = doc["schedule"]
+            doc["schedule"] = GainSchedule(
+                table["speeds_kmh"], [cls._from_dict(d) for d in table["designs"]],
+                table.get("kr_model"))
         return cls(**doc)

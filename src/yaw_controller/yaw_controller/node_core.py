@@ -48,9 +48,10 @@ def parse_schedule(items: list[str]) -> Schedule:
 
 def make_core(kind: str, params: VehicleParams, *, design_file: str, p_gain: float, kr: float,
               tau_r: float, handover_time: float, step_budget: float,
-              controller_path: str) -> YawController:
+              controller_path: str, free_speed: bool = False) -> YawController:
     """The controller core of the node's parameters (ParameterError, ValueError if there is
-    none): its design from ``design_file``, else from the vehicle (``kr`` 0: its Kr(v))."""
+    none): its design from ``design_file``, else from the vehicle (``kr`` 0: its Kr(v)),
+    with its grid if the speed is ``free_speed``."""
     if design_file:
         gains = Design.load(Path(design_file))
         if abs(gains.dt - params.simulation.dt) > 1e-12:
@@ -59,7 +60,8 @@ def make_core(kind: str, params: VehicleParams, *, design_file: str, p_gain: flo
     else:  # design from the vehicle file (imports python-control: slower start)
         from .schedule import scheduled_design
         ref = ReferenceParams(kr, tau_r) if kr != 0.0 else reference_for(params, tau_r)
-        gains = scheduled_design(params, ref=ref, p_gain=p_gain, with_hinf=kind == "hinf")
+        gains = scheduled_design(params, ref=ref, p_gain=p_gain, with_hinf=kind == "hinf",
+                                 with_schedule=free_speed)
     limit = params.actuator_rear.max_angle
     if user.is_user_spec(kind):  # imported and constructed now (configure fails else)
         return user.host(kind, gains, params, max_angle=limit, handover_time=handover_time,

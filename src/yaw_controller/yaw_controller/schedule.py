@@ -3,9 +3,11 @@ linearly in the speed in between; below 60 km/h the 60 km/h design, above 130 km
 130 km/h one. The reference is always the run speed's own Kr(v) (``reference_for``).
 
 At a grid speed the scheduled design *is* the design there (90 km/h: the thesis's), so only
-off-grid speeds differ from a design at the exact speed. The model keeps its speed constant
-over a run, so the interpolation happens once per run — what a car's gain table does at
-every sample, and what makes a sweep over random speeds cost eight designs, not one per row.
+off-grid speeds differ from a design at the exact speed. At held speed the interpolation
+happens once per run, which makes a sweep over random speeds cost eight designs, not one per
+row. A run whose speed is free (the full corner) carries the grid itself (``GainSchedule``)
+and interpolates at every step, at the speed its wheels measure, as a car's gain table does
+(``controllers.schedule_gains``: the bits of this module's interpolation at that speed).
 
 Interpolating the LQG's matrices entry by entry presumes that neighbouring designs share a
 state basis: ``minreal`` of the linearisation gives one that varies smoothly with the speed
@@ -24,37 +26,55 @@ from typing import Any
 import numpy as np
 
 from acm_vehicle_model.params import VehicleParams
-from acm_vehicle_model.reference_model import ReferenceParams, reference_for
+from acm_vehicle_model.reference_model import ReferenceParams, kr_model, reference_for
 
-from .gains import Design, Feedforward, HinfGains, LqgWeights
+from .gains import Design, Feedforward, GainSchedule, HinfGains, LqgWeights
 
 GRID_KMH: tuple[float, ...] = (60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.0)
 
 
-def run_design(params: VehicleParams, controllers: Iterable[str | None]) -> Design:
+def run_design(params: VehicleParams, controllers: Iterable[str | None], *,
+               free_speed: bool = False) -> Design:
     """The design a run uses when it is given none — the one rule every path follows
     (docs/control.md#the-design-a-run-uses): the speed-scheduled design for the vehicle the
     controllers know (``params``: the vehicle file at the run's μ and speed, without ``--set``
-    perturbations), with the H∞ synthesis only when one of ``controllers`` is hinf."""
-    return scheduled_design(params, with_hinf="hinf" in set(controllers))
+    perturbations), with the H∞ synthesis only when one of ``controllers`` is hinf; with its
+    grid (``GainSchedule``) when the run's speed is ``free_speed``."""
+    return scheduled_design(params, with_hinf="hinf" in set(controllers),
+                            with_schedule=free_speed)
 
 
 def cached_run_design(cache: dict[Any, Design], key: Hashable, params: VehicleParams,
-                      controllers: Iterable[str | None]) -> Design:
+                      controllers: Iterable[str | None], *, free_speed: bool = False) -> Design:
     """``run_design``, kept in ``cache`` under ``key`` (a speed, a μ); made again with the H∞
-    synthesis once a controller needs it (every other gain is the same bits either way)."""
+    synthesis or the grid once a controller or a run needs it (every other gain is the same
+    bits either way)."""
     names = set(controllers)
     held = cache.get(key)
-    if held is None or ("hinf" in names and held.hinf is None):
-        cache[key] = held = run_design(params, names)
+    if held is None or ("hinf" in names and held.hinf is None) or (
+            free_speed and held.schedule is None):
+        cache[key] = held = run_design(params, names, free_speed=free_speed)
     return held
 
 
 def scheduled_design(params: VehicleParams, *, ref: ReferenceParams | None = None,
                      p_gain: float = 1.3, weights: LqgWeights | None = None,
-                     with_hinf: bool = False) -> Design:
+                     with_hinf: bool = False, with_schedule: bool = False) -> Design:
     """The design for the speed of ``params`` from the grid designs (see the module); the
-    H∞ controller in it only ``with_hinf`` (``design.design``)."""
+    H∞ controller in it only ``with_hinf`` (``design.design``), the grid only
+    ``with_schedule`` (its Kr(v) the vehicle's unless ``ref`` gives a Kr)."""
+    design = _scheduled_design(params, ref, p_gain, weights, with_hinf)
+    if not with_schedule:
+        return design
+    table = GainSchedule(
+        list(GRID_KMH), [_grid_design(_at_grid(params, g), p_gain, weights, with_hinf)
+                         for g in GRID_KMH],
+        kr_model(params) if ref is None or ref.kr == reference_for(params).kr else None)
+    return dataclasses.replace(design, schedule=table)
+
+
+def _scheduled_design(params: VehicleParams, ref: ReferenceParams | None, p_gain: float,
+                      weights: LqgWeights | None, with_hinf: bool) -> Design:
     kmh = params.simulation.speed * 3.6
     reference = ref or reference_for(params)
     on_grid = [g for g in GRID_KMH if abs(kmh - g) < 1e-9]

@@ -35,7 +35,14 @@ import numpy as np
 
 from acm_vehicle_model.params import VehicleParams
 
-from .controllers import S_SPEED, ControllerInput, ControllerOutput, YawController, speed_fade
+from .controllers import (
+    S_SPEED,
+    ControllerInput,
+    ControllerOutput,
+    YawController,
+    schedule,
+    speed_fade,
+)
 from .gains import Design
 from .step_watchdog import DEFAULT_BUDGET, StepOverrun, Watchdog
 
@@ -195,11 +202,13 @@ class UserController(YawController):
                                 0.0 if self.last is None else self.last.yaw_rate_error)
         desired = self.desired
         error = inp.yaw_rate - desired
+        fade = speed_fade(self.s, float(inp.wheel_speed), self.dt)
+        kr = self.design.reference.kr
+        if self.table.shape[0]:  # free speed: Kr at the speed measured, as the built-in laws
+            kr = schedule(self.gains, self.table, self.speeds_kmh, self.kr_model, kr, self.s)
         # reference_update's arithmetic in Python, in its order (the same bits, a test; a
         # call into the compiled kernel from Python costs more than the whole step).
-        self.desired = (self.ref_a * desired
-                        + (1.0 - self.ref_a) * self.design.reference.kr * float(inp.front_command))
-        fade = speed_fade(self.s, float(inp.wheel_speed), self.dt)
+        self.desired = self.ref_a * desired + (1.0 - self.ref_a) * kr * float(inp.front_command)
         speed = float(self.s[S_SPEED]) if math.isfinite(self.s[S_SPEED]) else self.context.speed
         user_input = UserInput(inp.step, inp.step * self.dt, float(inp.yaw_rate),
                                float(inp.front_command), float(inp.rear_angle), desired, error,

@@ -24,7 +24,7 @@ from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.plant import PLANTS
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.vehicle import constants
-from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate
 from driver_scenarios.manoeuvres import get
 from driver_scenarios.manoeuvres.mu_split_braking import MuSplitBraking
 from driver_scenarios.manoeuvres.straight_braking import StraightBraking
@@ -130,6 +130,9 @@ def test_the_held_speed_run_has_no_wheel_columns_and_the_full_one_digests_its_wh
     ("straight_braking", {}), ("mu_split_braking", {}), ("braking_in_turn", {}),
     ("lane_change", {"longitudinal": True}),
     ("lane_change", {"longitudinal": True, "controller": "lqg", "abs_on": False}),
+    # the gains scheduled at every step while the car slows, on a table per controller
+    ("braking_in_turn", {"controller": "4ws", "swaps": (Swap(1.5, "hinf"),),
+                         "standby": ("p",)}),
     ("straight_braking", {"faults": ((Corner.FL, Fault.parse("dead@0.5")),
                                      (Corner.RR, Fault.parse("brake_stuck@1.5")))}),
     ("lane_change", {"longitudinal": True, "faults": ((Corner.RL, Fault.parse("brake_failed")),

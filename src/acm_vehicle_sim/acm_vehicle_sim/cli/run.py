@@ -43,7 +43,8 @@ def check_user_controllers(config: RunConfig) -> RunConfig:
         return config
     from yaw_controller.design_cache import stored_run_design
 
-    gains = config.design or stored_run_design(config.params, config.controllers)
+    gains = config.design or stored_run_design(config.params, config.controllers,
+                                               free_speed=config.full_corner)
     for name in config.controllers:
         if user.is_user_spec(name):
             user.host(name, gains, config.params,
@@ -84,7 +85,7 @@ def configure(args: argparse.Namespace) -> RunConfig:
         # Robustness: the controllers know the vehicle file, not the perturbation.
         from yaw_controller.design_cache import stored_run_design
         gains = stored_run_design(nominal, [args.controller, *(n for _, n in args.swap_at),
-                                            *args.standby])
+                                            *args.standby], free_speed=full)
     faults = tuple(args.fault)
     for corner, fault in faults:  # the corner module's own check (offset within range)
         try:
@@ -168,7 +169,8 @@ def run_command(args: argparse.Namespace) -> int:
         if config.controllers and config.design is None:
             from yaw_controller.design_cache import stored_run_design
             config = dataclasses.replace(
-                config, design=stored_run_design(config.params, config.controllers))
+                config, design=stored_run_design(config.params, config.controllers,
+                                                 free_speed=config.full_corner))
         result = simulate(config)
     summary = result.summarize()
     if isinstance(config.manoeuvre, ClosedLoop):

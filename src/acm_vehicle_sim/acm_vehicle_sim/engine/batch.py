@@ -43,12 +43,13 @@ class Vehicle:
     fault_step: IntArray  # (4,) first step the fault acts in
     law: IntArray  # (C,) per controller: P_LAW or LQG_LAW
     n_estimate: IntArray  # (C,) LQG estimate size (0 for P)
-    p_gain: Array  # (C,)
-    ad: Array  # (C, n, n), zero-padded to the largest n of the batch
-    bd: Array  # (C, n, 2)
-    lq: Array  # (C, n)
-    beta_row: Array  # (C, n)
-    ffc: Array  # (C, N_FEEDFORWARD) the ff and 4ws laws' gains (gains.Feedforward.vector)
+    gains: Array  # (C, W) each law's gain vector (controllers.law_gains), zero-padded
+    # Each controller's gain table for free speed (controllers.schedule): (C, G, W) the
+    # vectors at the grid speeds (C, G) [km/h], NaN-padded (none: all NaN); (C, N_KR_MODEL)
+    # its Kr(v) (reference_model.kr_model; NaN: the fixed Kr of ``ref``).
+    table: Array
+    speeds_kmh: Array
+    kr_model: Array
     ref: Array  # (C, 6): ref_a, Kr, handover decay, max angle, max front correction, dt
     handovers: IntArray  # (H, 3): step, controller becoming active, previous (-1: none)
     dt_ns: int
@@ -80,6 +81,10 @@ def pad_stack(values: Sequence[npt.ArrayLike], fill: float = 0, shape: tuple[int
     return out
 
 
+# Padding that means "none" (``Batch.stack``): a handover that never fires, no grid, no Kr(v).
+FILLS: dict[str, float] = {"handovers": -1, "speeds_kmh": np.nan, "kr_model": np.nan}
+
+
 @dataclass
 class Batch:
     """``Vehicle`` fields stacked over a leading vehicle axis (padded where sizes differ)."""
@@ -95,7 +100,7 @@ class Batch:
             raise ValueError(f"batch: every vehicle needs the same step count, got {steps}")
         # Padded handover rows never fire (step -1); padded controllers are never active.
         return cls({f.name: pad_stack([getattr(v, f.name) for v in vehicles],
-                                      fill=-1 if f.name == "handovers" else 0)
+                                      fill=FILLS.get(f.name, 0))
                     for f in fields(Vehicle)})
 
     def __len__(self) -> int:
@@ -126,8 +131,7 @@ def run_into(batch: Batch, series: Array, control: Array) -> tuple[Array, Array]
     control.fill(np.nan)
     _run_all(a["chassis"], a["corners"], a["actuators"], a["x0"], a["front"], a["yaw_noise"],
              a["fault_kind"], a["fault_value"], a["fault_step"], a["law"], a["n_estimate"],
-             a["p_gain"], a["ad"], a["bd"], a["lq"], a["beta_row"], a["ffc"], a["ref"],
-             a["handovers"],
+             a["gains"], a["table"], a["speeds_kmh"], a["kr_model"], a["ref"], a["handovers"],
              a["dt_ns"], a["substeps"], a["full"], a["wheels"], a["wheel_packs"],
              a["requests"], a["hold"], a["toe"], series, control)
     return series, control
@@ -136,14 +140,14 @@ def run_into(batch: Batch, series: Array, control: Array) -> tuple[Array, Array]
 @parallel_kernel
 def _run_all(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
              yaw_noise: Array, fault_kind: IntArray, fault_value: Array, fault_step: IntArray,
-             law: IntArray, n_estimate: IntArray, p_gain: Array, ad: Array, bd: Array,
-             lq: Array, beta_row: Array, ffc: Array, ref: Array, handovers: IntArray,
+             law: IntArray, n_estimate: IntArray, gains: Array, table: Array,
+             speeds_kmh: Array, kr_model: Array, ref: Array, handovers: IntArray,
              dt_ns: IntArray, substeps: IntArray, full: IntArray, wheels: Array,
              wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
              control: Array) -> None:
     for v in prange(x0.shape[0]):
         run_vehicle(chassis[v], corners[v], actuators[v], x0[v], front[v], yaw_noise[v],
                     fault_kind[v], fault_value[v], fault_step[v], law[v], n_estimate[v],
-                    p_gain[v], ad[v], bd[v], lq[v], beta_row[v], ffc[v], ref[v], handovers[v],
+                    gains[v], table[v], speeds_kmh[v], kr_model[v], ref[v], handovers[v],
                     dt_ns[v], substeps[v], full[v], wheels[v], wheel_packs[v], requests[v],
                     hold[v], toe[v], series[v], control[v])

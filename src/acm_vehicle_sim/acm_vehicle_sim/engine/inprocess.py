@@ -24,6 +24,7 @@ from acm_vehicle_model.actuator import corrected_command
 from acm_vehicle_model.corners import CORNERS, Corner, axle_angle
 from acm_vehicle_model.geometry import steer_angle_on_wire
 from acm_vehicle_model.params import VehicleParams
+from acm_vehicle_model.reference_model import N_KR_MODEL
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_model.rigid_body import chassis_params, initial_state
 from acm_vehicle_model.series import series_digest
@@ -41,8 +42,14 @@ from driver_scenarios.longitudinal import (
 from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from driver_scenarios.speed_hold import SpeedHold
 from yaw_controller import step_watchdog, user
-from yaw_controller.controllers import ControllerInput, YawController, create, rear_wheel_speed
-from yaw_controller.gains import N_FEEDFORWARD, Design
+from yaw_controller.controllers import (
+    ControllerInput,
+    YawController,
+    create,
+    gain_size,
+    rear_wheel_speed,
+)
+from yaw_controller.gains import Design
 
 from . import batch
 from .batch import Batch, Vehicle, pad_stack
@@ -118,7 +125,7 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
     design = config.design
     if design is None:
         from yaw_controller.schedule import run_design
-        design = run_design(config.params, config.controllers)
+        design = run_design(config.params, config.controllers, free_speed=config.full_corner)
     limit = config.params.actuator_rear.max_angle
     return {name: user.host(name, design, config.params, max_angle=limit,
                             handover_time=config.handover_time, budget=config.step_budget,
@@ -142,7 +149,8 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
     if hosted:  # Python code of the user's: it cannot run in the compiled engine
         raise ValueError(f"the compiled engine runs P and LQG only, not {hosted[0]!r} "
                          "(simulate_cores does)")
-    n = max((c.ad.shape[0] for c in cores), default=0)
+    n = max((c.n for c in cores), default=0)
+    grid = max((c.speeds_kmh.shape[0] for c in cores), default=0)
 
     full = config.full_corner
     toe: dict[str, Any] = ({"toe": config.front_toes()}
@@ -161,13 +169,11 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         fault_value=np.array([c.fault.value for c in corners]),
         fault_step=np.array([c.fault_step for c in corners]),
         law=np.array([c.law for c in cores], dtype=np.int64),
-        n_estimate=np.array([c.ad.shape[0] for c in cores], dtype=np.int64),
-        p_gain=np.array([c.static_gain for c in cores]),
-        ad=pad_stack([c.ad for c in cores], shape=(n, n)),
-        bd=pad_stack([c.bd for c in cores], shape=(n, 2)),
-        lq=pad_stack([c.lq for c in cores], shape=(n,)),
-        beta_row=pad_stack([c.beta_row for c in cores], shape=(n,)),
-        ffc=np.array([c.ffc for c in cores]).reshape(-1, N_FEEDFORWARD),
+        n_estimate=np.array([c.n for c in cores], dtype=np.int64),
+        gains=pad_stack([c.gains for c in cores], shape=(gain_size(n),)),
+        table=pad_stack([c.table for c in cores], shape=(grid, gain_size(n))),
+        speeds_kmh=pad_stack([c.speeds_kmh for c in cores], fill=math.nan, shape=(grid,)),
+        kr_model=np.array([c.kr_model for c in cores]).reshape(-1, N_KR_MODEL),
         ref=np.array([(c.ref_a, c.design.reference.kr, c.decay, c.max_angle, c.max_correction,
                        c.design.dt) for c in cores]).reshape(-1, 6),
         handovers=np.array(handovers(config, names, dt_ns), dtype=np.int64).reshape(-1, 3),

@@ -4,7 +4,8 @@
 Step k: the plant gives the corners its state (``corner_inputs``, as the chassis node
 publishes it); each corner answers (``corner_step``, as each corner node), its angle read as
 it comes off the wire (``steer_angle_on_wire``); each controller hands over where scheduled
-(``take_over``) and steps (``control_step``, as each controller node) on the gyro
+(``take_over``), schedules its gains (``schedule``) and steps (``control_step``, as each
+controller node) on the gyro
 (``gyro_reading``, as the chassis node) and the rear axle's angle (``axle_angle``); the
 commands of step k are accepted for step k+1 (``saturate_command``, as ``CornerModule``);
 the plant integrates with the loads held (``rk4_into``, as ``RigidBodyPlant``).
@@ -35,7 +36,14 @@ from acm_vehicle_model.series import record_row, record_wheels
 from acm_vehicle_sim.chassis.core import gyro_reading
 from driver_scenarios.longitudinal import toe_angles
 from driver_scenarios.speed_hold import hold_request
-from yaw_controller.controllers import N_MEMORY, S_SPEED, control_step, speed_fade, take_over
+from yaw_controller.controllers import (
+    N_MEMORY,
+    S_SPEED,
+    control_step,
+    schedule,
+    speed_fade,
+    take_over,
+)
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -46,8 +54,8 @@ N_CONTROL = 6
 @kernel
 def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, front: Array,
                 yaw_noise: Array, fault_kind: IntArray, fault_value: Array,
-                fault_step: IntArray, law: IntArray, n_estimate: IntArray, p_gain: Array,
-                ad: Array, bd: Array, lq: Array, beta_row: Array, ffc: Array, ref: Array,
+                fault_step: IntArray, law: IntArray, n_estimate: IntArray, gains: Array,
+                table: Array, speeds_kmh: Array, kr_model: Array, ref: Array,
                 handovers: IntArray, dt_ns: int, substeps: int, full: int, wheels: Array,
                 wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
                 control: Array) -> None:
@@ -70,7 +78,8 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     forces = np.empty((5, 3))
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
-    z = np.zeros((n_ctrl, ad.shape[1]))
+    z = np.zeros((n_ctrl, max(n_estimate.max() if n_ctrl else 0, 0)))
+    gains = gains.copy()  # scheduled at every step with free speed
     mem = np.zeros((n_ctrl, N_MEMORY))
     mem[:, S_SPEED] = math.nan
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
@@ -112,9 +121,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
         for c in range(n_ctrl):
             m = n_estimate[c]
             fade = speed_fade(mem[c], wheel_speed, ref[c, 5])  # the controller's own dt
+            kr = schedule(gains[c], table[c], speeds_kmh[c], kr_model[c], ref[c, 1], mem[c])
             command, correction, desired, error, beta = control_step(
-                law[c], p_gain[c], ad[c, :m, :m], bd[c, :m], lq[c, :m], beta_row[c, :m],
-                ffc[c], z[c, :m], mem[c], ref[c, 0], ref[c, 1], ref[c, 2], ref[c, 3],
+                law[c], gains[c], m, z[c, :m], mem[c], ref[c, 0], kr, ref[c, 2], ref[c, 3],
                 ref[c, 4], gyro, front[k], rear_angle, fade)
             last[c] = command
             last_correction[c] = correction

@@ -95,7 +95,8 @@ def run_graph(options: RunOptions,
                 from yaw_controller.design_cache import stored_run_design
                 design_file = run_dir / "design.json"
                 names = [*config.controllers, *(n for _, n in options.start_at)]
-                (config.design or stored_run_design(config.params, names)
+                (config.design or stored_run_design(config.params, names,
+                                                    free_speed=config.full_corner)
                  ).save(design_file)
             options = dataclasses.replace(options, design_file=design_file)
             specs = node_specs(options, result_file.resolve())

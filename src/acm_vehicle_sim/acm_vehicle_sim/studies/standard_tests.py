@@ -14,6 +14,7 @@ sine with dwell, throttle released at the start of steer), this one holds its sp
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
@@ -89,12 +90,13 @@ class Runner:
     def run(self, manoeuvre: Manoeuvre, *, mu: float, controller: str | None = None,
             duration: float | None = None) -> RunResult:
         params = self.at(mu)
-        design = None
+        config = RunConfig(params, manoeuvre, duration or manoeuvre.duration,
+                           controller=controller, plant=self.plant)
         if controller is not None:
             from yaw_controller.schedule import cached_run_design
-            design = cached_run_design(self._designs, mu, params, [controller])
-        return self._run(RunConfig(params, manoeuvre, duration or manoeuvre.duration,
-                                   controller=controller, design=design, plant=self.plant))
+            config = dataclasses.replace(config, design=cached_run_design(
+                self._designs, mu, params, [controller], free_speed=config.full_corner))
+        return self._run(config)
 
 
 def hand_wheel_at(result: RunResult, ay_level: float) -> float:

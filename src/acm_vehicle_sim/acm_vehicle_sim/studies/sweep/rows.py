@@ -194,10 +194,11 @@ def sweep(params: VehicleParams, manoeuvre: Manoeuvre, scenarios: Sequence[Scena
     designs = {} if designs is None else designs
     t0 = time.perf_counter()
     controllers = {s.controller for s in scenarios}
+    free_speed = RunConfig(params, manoeuvre, duration).full_corner
     for s in scenarios:
         if s.controller is not None:
             cached_run_design(designs, s.speed, params.with_overrides(speed=s.speed),
-                              controllers)
+                              controllers, free_speed=free_speed)
     t1 = time.perf_counter()
     configs = [RunConfig(params.with_overrides(mu=s.mu, speed=s.speed), manoeuvre, duration,
                          controller=s.controller, design=designs.get(s.speed))

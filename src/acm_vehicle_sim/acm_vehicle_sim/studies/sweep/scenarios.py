@@ -10,6 +10,7 @@ speed) and runs on the perturbed one.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import zlib
@@ -311,12 +312,12 @@ def config_of(nominal: VehicleParams, s: Scenario, designs: dict[float, Design])
     sets = perturbed(nominal, s.overrides)
     if sets:
         params = params.with_values(dict(sets))
-    gains = None
-    if s.controller is not None:
-        gains = cached_run_design(designs, s.speed, at_speed, [s.controller])
     m = manoeuvres.get(s.manoeuvre)
-    return RunConfig(params, m, m.duration, controller=s.controller, design=gains,
-                     plant=s.plant)
+    config = RunConfig(params, m, m.duration, controller=s.controller, plant=s.plant)
+    if s.controller is None:
+        return config
+    return dataclasses.replace(config, design=cached_run_design(
+        designs, s.speed, at_speed, [s.controller], free_speed=config.full_corner))
 
 
 def speed_kmh_text(speed: float) -> str:

@@ -191,7 +191,7 @@ def run_test(params: VehicleParams, case: TestCase, vehicle_file: Path | None,
         speed = config.params.simulation.speed
         if config.controller is not None:
             design = cached_run_design(designs, speed, params.with_overrides(speed=speed),
-                                       config.controllers)
+                                       config.controllers, free_speed=config.full_corner)
             config = dataclasses.replace(config, design=design)
             speeds.add(speed)
         result = simulate(config)
