@@ -7,7 +7,8 @@ frame and the tire's load F_z for the state of step k; it integrates its wheel o
 in ``wheel.substeps`` sub-steps, each:
 
   1. the tread deflections (``wheel.tread_update``), then the tire's forces for them
-     (``tire_combined.mf_combined_forces``) plus the low-speed damping on their rates;
+     (``tire_combined.mf_combined_at``, its load's factors once per step) plus the
+     low-speed damping on their rates;
   2. the signed torque request is blended into motor and brake demands (``blend``), and
      ABS and traction control cap them (``slip_control``);
   3. the motor and the brake move towards their commands (``drive``), or as a fault of
@@ -42,7 +43,8 @@ from acm_vehicle_model.tire_combined import (
     N_LONGITUDINAL,
     combined_weight,
     longitudinal_coefficients,
-    mf_combined_forces,
+    mf_combined_at,
+    mf_load_factors,
 )
 from acm_vehicle_model.wheel import low_speed_weight, spin_update, tread_update
 
@@ -169,6 +171,7 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     weight = low_speed_weight(vx, wp[K_VLOW])
     damping = weight * wp[K_DAMPING]
     cap_x, cap_y = _caps(load, mu, cp, wp, weight)
+    peak, b_y, b_x = mf_load_factors(load, mu, lateral, lon)  # the load is held
     t_roll = wp[K_ROLL] * load
     # Slip control: its set-point and its gains at this speed (the speed floored where the
     # slip's denominator would vanish).
@@ -198,7 +201,7 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
         kappa, alpha = u1 / sigma_x, math.atan(v1 / sigma_y)
         if shift != 0.0:
             alpha += shift
-        fx_tire, fy_tire = mf_combined_forces(kappa, alpha, load, mu, lateral, lon)
+        fx_tire, fy_tire = mf_combined_at(kappa, alpha, peak, b_y, b_x, lateral, lon)
         fx, fy = fx_tire, fy_tire
         if damping > 0.0:  # the damping too is friction: the sum stays within μ F_z
             fx = min(max(fx + damping * (u1 - u) / h, -mu * load), mu * load)

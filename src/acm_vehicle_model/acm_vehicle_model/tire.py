@@ -41,10 +41,17 @@ def mf_lateral_force(slip_angle: float, normal_force: float, mu: float, c: float
     if slip_angle == 0.0:
         return 0.0
     b = mf_cornering_stiffness(normal_force, ky1, ky2, fz0) / (c * peak)
-    # Past |Bα| = 1e15 the curve is flat to double precision; the clamp keeps inf out of it
-    # (a subnormal μ·Fz makes B infinite, a huge α overflows Bα).
-    ba = max(-_BA_LIMIT, min(_BA_LIMIT, b * slip_angle))
-    return peak * math.sin(c * math.atan(ba - e * (ba - math.atan(ba))))
+    return mf_curve(peak, b, c, e, slip_angle)
+
+
+@kernel
+def mf_curve(peak: float, b: float, c: float, e: float, x: float) -> float:
+    """D sin(C atan(B x − E(B x − atan(B x)))) with D = ``peak``: the curve itself, for a
+    caller that keeps B over several slips (the load held)."""
+    # Past |Bx| = 1e15 the curve is flat to double precision; the clamp keeps inf out of it
+    # (a subnormal μ·Fz makes B infinite, a huge slip overflows Bx).
+    bx = max(-_BA_LIMIT, min(_BA_LIMIT, b * x))
+    return peak * math.sin(c * math.atan(bx - e * (bx - math.atan(bx))))
 
 
 @kernel

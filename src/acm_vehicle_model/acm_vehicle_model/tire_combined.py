@@ -5,7 +5,7 @@ or load terms beyond those below): what a corner that drives and brakes adds to 
     Fx0 = D_x sin(C_x atan(B_x κ − E_x(B_x κ − atan(B_x κ)))),  D_x = μ·Fz, K_x = p_Kx1·Fz
     Fx  = G_xα(κ, α) · Fx0,   G_xα = cos(C_xα atan(B_xα α − E_xα(B_xα α − atan(B_xα α))))
     Fy  = G_yκ(κ, α) · Fy0,   G_yκ = cos(C_yκ atan(B_yκ κ − E_yκ(B_yκ κ − atan(B_yκ κ))))
-    B_xα = r_Bx1 cos(atan(r_Bx2 κ)),   B_yκ = r_By1 cos(atan(r_By2 α))
+    B_xα = r_Bx1 cos(atan(r_Bx2 κ)),   B_yκ = r_By1 cos(atan(r_By2 α))   (cos atan q = 1/√(1+q²))
 
 Fy0 is the pure-slip lateral force of ``tire.mf_lateral_force``; at κ = 0, G_yκ = 1 and Fy is
 Fy0 bit for bit. As for Fy0, μ enters only through the peak D_x = μ·Fz: the slip stiffness
@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from .jit import kernel
 from .params import Tire, TireLongitudinal
-from .tire import coefficients, mf_lateral_force, peak_argument
+from .tire import coefficients, mf_cornering_stiffness, mf_curve, peak_argument
 
 Array = npt.NDArray[np.float64]
 
@@ -45,8 +45,7 @@ def mf_longitudinal_force(slip: float, normal_force: float, mu: float, c: float,
     if not 0.0 < peak < math.inf or slip == 0.0:
         return 0.0
     b = kx1 * normal_force / (c * peak)
-    bk = max(-_BK_LIMIT, min(_BK_LIMIT, b * slip))
-    return peak * math.sin(c * math.atan(bk - e * (bk - math.atan(bk))))
+    return mf_curve(peak, b, c, e, slip)
 
 
 @kernel
@@ -56,7 +55,8 @@ def combined_weight(slip: float, other: float, b1: float, b2: float, c: float,
     force by the other direction's slip ``slip`` (x), ``other`` its own slip (y); in [0, 1]."""
     if slip == 0.0:
         return 1.0
-    b = b1 * math.cos(math.atan(b2 * other))
+    q = b2 * other
+    b = b1 / math.sqrt(1.0 + q * q)  # cos(atan(q)), without its two transcendentals
     bx = max(-_BK_LIMIT, min(_BK_LIMIT, b * slip))
     return max(0.0, math.cos(c * math.atan(bx - e * (bx - math.atan(bx)))))
 
@@ -66,11 +66,34 @@ def mf_combined_forces(kappa: float, alpha: float, normal_force: float, mu: floa
                        lateral: Array, lon: Array) -> tuple[float, float]:
     """(Fx, Fy) [N] for the slips (κ, α), the lateral coefficients ``lateral`` (C, E, p_Ky1,
     p_Ky2, Fz0: ``tire.coefficients``) and the longitudinal ones ``lon`` (L_* indices)."""
-    fy = mf_lateral_force(alpha, normal_force, mu, lateral[0], lateral[1], lateral[2],
-                          lateral[3], lateral[4])
+    peak, b_y, b_x = mf_load_factors(normal_force, mu, lateral, lon)
+    return mf_combined_at(kappa, alpha, peak, b_y, b_x, lateral, lon)
+
+
+@kernel
+def mf_load_factors(normal_force: float, mu: float, lateral: Array, lon: Array
+                    ) -> tuple[float, float, float]:
+    """(D = μ·Fz, B_y, B_x) of the load ``normal_force``, as ``mf_lateral_force`` and
+    ``mf_longitudinal_force`` compute them; D = 0 where the tire gives no force. A wheel
+    integrating several sub-steps at one load computes them once."""
+    peak = mu * normal_force
+    if not 0.0 < peak < math.inf:
+        return 0.0, 0.0, 0.0
+    b_y = mf_cornering_stiffness(normal_force, lateral[2], lateral[3], lateral[4]) / (
+        lateral[0] * peak)
+    return peak, b_y, lon[L_KX1] * normal_force / (lon[L_C] * peak)
+
+
+@kernel
+def mf_combined_at(kappa: float, alpha: float, peak: float, b_y: float, b_x: float,
+                   lateral: Array, lon: Array) -> tuple[float, float]:
+    """``mf_combined_forces`` from its load's ``mf_load_factors`` (the same bits)."""
+    if peak == 0.0:
+        return 0.0, 0.0
+    fy = 0.0 if alpha == 0.0 else mf_curve(peak, b_y, lateral[0], lateral[1], alpha)
     if kappa == 0.0:
         return 0.0, fy
-    fx = mf_longitudinal_force(kappa, normal_force, mu, lon[L_C], lon[L_E], lon[L_KX1])
+    fx = mf_curve(peak, b_x, lon[L_C], lon[L_E], kappa)
     fx *= combined_weight(alpha, kappa, lon[L_RBX1], lon[L_RBX2], lon[L_RCX1], lon[L_REX1])
     fy *= combined_weight(kappa, alpha, lon[L_RBY1], lon[L_RBY2], lon[L_RCY1], lon[L_REY1])
     return fx, fy

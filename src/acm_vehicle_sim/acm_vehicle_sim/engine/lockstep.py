@@ -80,6 +80,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     n_ctrl = law.shape[0]
     z = np.zeros((n_ctrl, max(n_estimate.max() if n_ctrl else 0, 0)))
     gains = gains.copy()  # scheduled at every step with free speed
+    # (the check outside the loop: a call with four array views costs the held engine 25 %)
+    scheduled = np.array([longitudinal and not math.isnan(speeds_kmh[c, 0])
+                          if speeds_kmh.shape[1] else False for c in range(n_ctrl)])
     mem = np.zeros((n_ctrl, N_MEMORY))
     mem[:, S_SPEED] = math.nan
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
@@ -121,7 +124,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
         for c in range(n_ctrl):
             m = n_estimate[c]
             fade = speed_fade(mem[c], wheel_speed, ref[c, 5])  # the controller's own dt
-            kr = schedule(gains[c], table[c], speeds_kmh[c], kr_model[c], ref[c, 1], mem[c])
+            kr = ref[c, 1]
+            if scheduled[c]:
+                kr = schedule(gains[c], table[c], speeds_kmh[c], kr_model[c], kr, mem[c])
             command, correction, desired, error, beta = control_step(
                 law[c], gains[c], m, z[c, :m], mem[c], ref[c, 0], kr, ref[c, 2], ref[c, 3],
                 ref[c, 4], gyro, front[k], rear_angle, fade)
