@@ -96,15 +96,19 @@ build: $(VENV_STAMP)
 # ≈ 30 s on a clean clone) each keep one core busy: side by side, each target's output whole.
 BUILD_AND_LINT := $(MAKE) --no-print-directory -j2 --output-sync=target build lint
 
+# Two pytest workers: the graph tests one after another on one, the rest on the other
+# (tests/conftest.py groups them; docs/testing.md).
+PYTEST_WORKERS := -n 2 --dist loadgroup
+
 test: venv
 	$(BUILD_AND_LINT)
-	$(PY_ENV) python -m pytest tests -q --durations=20
+	$(PY_ENV) python -m pytest tests -q $(PYTEST_WORKERS) --durations=20
 
 # Work in progress: the same set-up and lint, then the tests that start no node and take no
 # seconds each (markers graph and slow: tests/README.md).
 check: venv
 	$(BUILD_AND_LINT)
-	$(PY_ENV) python -m pytest tests -q -m "not graph and not slow"
+	$(PY_ENV) python -m pytest tests -q -n 2 -m "not graph and not slow"
 
 demo: setup
 	$(PY_ENV) acm-sim demo

@@ -84,8 +84,23 @@ def _graph_refused(item: pytest.Item) -> Iterator[None]:
         yield
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """With xdist (``make test``: ``-n 2 --dist loadgroup``) the graph tests run one after
+    another on one worker, as without it (a graph run's processes want both cores), while the
+    other tests share the second worker (docs/testing.md)."""
+    if config.pluginmanager.hasplugin("xdist"):
+        for item in items:
+            if item.get_closest_marker("graph"):
+                item.add_marker(pytest.mark.xdist_group("graph"))
+
+
+_RAN_GRAPH: list[bool] = []  # this process ran a graph test (it may have left DDS files)
+
+
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_setup(item: pytest.Item) -> Generator[None, None, None]:
+    if item.get_closest_marker("graph") and not _RAN_GRAPH:
+        _RAN_GRAPH.append(True)
     with _graph_refused(item):  # fixtures too, a module's included
         return (yield)
 
@@ -106,6 +121,8 @@ def no_fast_dds_files_left() -> Iterator[None]:
 
     start = time.time()
     yield
+    if not _RAN_GRAPH:  # no DDS participant here; another worker's may still be running
+        return
     removed = remove_orphan_shm(start)
     if removed:
         print(f"\nconftest: removed {len(removed)} Fast DDS files the suite left: "

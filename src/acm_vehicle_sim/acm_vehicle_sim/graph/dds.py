@@ -194,10 +194,10 @@ def port_locks(pid: int, shm_dir: Path = SHM_DIR) -> list[str]:
 
 
 class RetiredPorts:
-    """Holds the port locks of participants that died during a run while a node starts into
-    it, so that the new participant does not listen on a dead one's ports; released once it
-    has as many of its own (held for the whole run, a joiner twice got the run's history
-    only slowly and took over late; not traced further).
+    """Holds the port locks of participants that died during a run until a node started
+    into it has settled on ports of its own (``launcher.Graph.watch``), so that the new
+    participant does not listen on a dead one's ports (held for the whole run, a joiner
+    twice got the run's history only slowly and took over late; not traced further).
 
     Why: Fast DDS gives a new participant the first participant id whose port lock is free,
     and a SIGKILLed participant's lock is free at once. The run's other participants still
@@ -212,13 +212,15 @@ class RetiredPorts:
 
     def retire(self, locks: Iterable[str], timeout: float = 1.0) -> list[str]:
         """Take each lock (the dead process's own is released as its last fd closes: wait up
-        to ``timeout``); the ones not taken (gone, or held by a process that took them)."""
+        to ``timeout``); the ones not taken (held by a process that took them). A lock file
+        that is gone already — a live participant's clean-up of a dead port removes it — is
+        made again and taken: Fast DDS then still finds that participant id in use."""
         missed = []
         for path in locks:
             if path in self.fds:
                 continue
             try:
-                fd = os.open(path, os.O_RDONLY)
+                fd = os.open(path, os.O_RDONLY | os.O_CREAT, 0o666)
             except OSError:
                 missed.append(path)
                 continue

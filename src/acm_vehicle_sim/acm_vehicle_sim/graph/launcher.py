@@ -28,6 +28,11 @@ from .dds import RetiredPorts, port_locks, remove_orphan_shm
 from .errors import LaunchError
 from .forkserver import Child, ForkServer, ForkServerError, enabled
 
+# A node started into a run holds the dead nodes' port locks until its own have stayed the
+# same for this long (checked every 0.2 s while the run goes), or at most the deadline.
+JOIN_PORTS_SETTLE_S = 1.0
+JOIN_PORTS_DEADLINE_S = 10.0
+
 
 def resolve_executable(package: str, executable: str) -> Path:
     """``<prefix>/lib/<package>/<executable>`` from the ament index, as ``ros2 run`` does."""
@@ -109,6 +114,11 @@ class Graph:
         self.server: ForkServer | None = None
         self.server_log: IO[bytes] | None = None
         self.retired_ports = RetiredPorts()
+        # A node started after others died: (it, the dead ports' count, its start) until
+        # ``watch`` releases the dead ports' locks.
+        self.joining: tuple[Process, int, float] | None = None
+        self._joiner_ports: list[str] = []
+        self._settled_at = 0.0
         if enabled(env):
             self.server_log = open(run_dir / "forkserver.log", "wb")  # closed in stop()
             try:
@@ -136,7 +146,8 @@ class Graph:
                                 stdin=subprocess.DEVNULL, env=self.env, start_new_session=True)
 
     def watch(self) -> None:
-        """Note each running node's port locks, and which nodes have died."""
+        """Note each running node's port locks, and which nodes have died; release the dead
+        nodes' locks once the node started after them has settled on ports of its own."""
         for p in self.processes:
             if p.exited:
                 continue
@@ -144,30 +155,50 @@ class Graph:
                 p.ports = port_locks(p.popen.pid) or p.ports
             else:
                 p.exited = True
+        joining = self.joining
+        if joining is not None:
+            process, needed, since = joining
+            now = time.monotonic()
+            if process.exited or now > since + JOIN_PORTS_DEADLINE_S:
+                self._release()
+            elif len(process.ports) < needed or process.ports != self._joiner_ports:
+                self._joiner_ports = process.ports  # not yet all of them, or still changing
+                self.joining = (process, needed, since)
+                self._settled_at = now
+            elif now - self._settled_at >= JOIN_PORTS_SETTLE_S:
+                self._release()
+
+    def _release(self) -> None:
+        self.retired_ports.close()
+        self.joining = None
 
     def kill(self, process: Process) -> None:
-        """SIGKILL a node's process group, as anyone could."""
+        """SIGKILL a node's process group, as anyone could; its port locks are held from
+        then until the next node started has its own (``start``), so that no participant's
+        clean-up of the dead ports in between frees their ids."""
         self.watch()
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.popen.pid, signal.SIGKILL)
         with contextlib.suppress(subprocess.TimeoutExpired):
             process.popen.wait(5.0)
         self.watch()
+        self.retired_ports.retire(process.ports)
 
     def start(self, spec: NodeSpec) -> Process:
         """Start a node; one started into the run never takes a dead node's ports: their locks
-        are held (``dds.RetiredPorts``) until it has ports of its own."""
+        are held (``dds.RetiredPorts``) until it has as many of its own and has kept the same
+        ones for JOIN_PORTS_SETTLE_S (``watch``: a participant opens its ports one by one,
+        under load seconds apart)."""
         self.watch()
         dead = [p.ports for p in self.processes if p.exited]
         self.retired_ports.retire(port for ports in dead for port in ports)
-        try:
-            process = self._start(spec)
-            deadline = time.monotonic() + 5.0
-            while dead and len(port_locks(process.popen.pid)) < max(map(len, dead)) \
-                    and time.monotonic() < deadline and process.popen.poll() is None:
-                time.sleep(0.005)
-        finally:
-            self.retired_ports.close()
+        process = self._start(spec)
+        if dead:
+            self.joining = (process, max(map(len, dead)), time.monotonic())
+            self._joiner_ports = []
+            self._settled_at = time.monotonic()
+        else:
+            self._release()
         return process
 
     def _start(self, spec: NodeSpec) -> Process:
@@ -205,7 +236,7 @@ class Graph:
             _stop(group, timeout)
         for p in self.processes:
             p.log.close()
-        self.retired_ports.close()
+        self._release()
         if self.server is not None:
             self.server.close()
             self.server = None
