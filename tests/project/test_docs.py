@@ -51,6 +51,7 @@ FOREIGN_OPTIONS = {
     "--nworkers": "dask worker",
     "--hostfile": "dask ssh",
     "--strict": "mypy --strict (make lint)",
+    "--dist": "pytest-xdist's scheduling (make test)",
     "--controllers": "python -m acm_vehicle_sim.studies.standard_tests (its own argparse)",
 }
 # Bare *.md names in the code that are files the commands write, not documents.

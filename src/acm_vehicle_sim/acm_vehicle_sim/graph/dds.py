@@ -194,10 +194,10 @@ def port_locks(pid: int, shm_dir: Path = SHM_DIR) -> list[str]:
 
 
 class RetiredPorts:
-    """Holds the port locks of participants that died during a run until a node started
-    into it has settled on ports of its own (``launcher.Graph.watch``), so that the new
-    participant does not listen on a dead one's ports (held for the whole run, a joiner
-    twice got the run's history only slowly and took over late; not traced further).
+    """Holds the port locks of participants that died during a run while a node starts into
+    it, until it has settled on ports of its own (``launcher.Graph.watch``), so that the new
+    participant does not listen on a dead one's ports (held longer, the live participants'
+    own clean-up of the dead ports fails: docs/graph.md).
 
     Why: Fast DDS gives a new participant the first participant id whose port lock is free,
     and a SIGKILLed participant's lock is free at once. The run's other participants still

@@ -173,16 +173,13 @@ class Graph:
         self.joining = None
 
     def kill(self, process: Process) -> None:
-        """SIGKILL a node's process group, as anyone could; its port locks are held from
-        then until the next node started has its own (``start``), so that no participant's
-        clean-up of the dead ports in between frees their ids."""
+        """SIGKILL a node's process group, as anyone could."""
         self.watch()
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.popen.pid, signal.SIGKILL)
         with contextlib.suppress(subprocess.TimeoutExpired):
             process.popen.wait(5.0)
         self.watch()
-        self.retired_ports.retire(process.ports)
 
     def start(self, spec: NodeSpec) -> Process:
         """Start a node; one started into the run never takes a dead node's ports: their locks
