@@ -86,21 +86,27 @@ def _graph_refused(item: pytest.Item) -> Iterator[None]:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """With xdist (``make test``: ``-n 2 --dist loadgroup``) the graph tests run one after
-    another on one worker, as without it (a graph run's processes want both cores), while the
-    other tests share the second worker (docs/testing.md)."""
+    another on one worker, as without it (a graph run's processes want both cores), and the
+    other tests on the second worker, at a lower priority (docs/testing.md)."""
     if config.pluginmanager.hasplugin("xdist"):
         for item in items:
-            if item.get_closest_marker("graph"):
-                item.add_marker(pytest.mark.xdist_group("graph"))
+            group = "graph" if item.get_closest_marker("graph") else "in-process"
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 _RAN_GRAPH: list[bool] = []  # this process ran a graph test (it may have left DDS files)
+# Under xdist the worker of the in-process tests yields the CPU to the graph's nodes: their
+# wall-clock bounds are what a loaded machine breaks.
+IN_PROCESS_NICENESS = 10
 
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_setup(item: pytest.Item) -> Generator[None, None, None]:
-    if item.get_closest_marker("graph") and not _RAN_GRAPH:
-        _RAN_GRAPH.append(True)
+    if item.get_closest_marker("graph"):
+        if not _RAN_GRAPH:
+            _RAN_GRAPH.append(True)
+    elif not _RAN_GRAPH and "PYTEST_XDIST_WORKER" in os.environ and os.nice(0) == 0:
+        os.nice(IN_PROCESS_NICENESS)
     with _graph_refused(item):  # fixtures too, a module's included
         return (yield)
 

@@ -149,7 +149,8 @@ def test_a_silent_corner_stops_the_run_with_an_error_naming_it(graph: Graph,
     leftovers = [p.name for p in Path("/dev/shm").glob("*fastrtps_*")
                  if p.stat().st_mtime >= graph.started_at - 1.0]
     in_use = _shm_in_use(Path("/dev/shm"))
-    assert all(f"/dev/shm/{name}" in in_use for name in leftovers), "orphaned shm segments"
+    assert all(f"/dev/shm/{name}" in in_use for name in leftovers), (
+        "orphaned shm segments", sorted(n for n in leftovers if f"/dev/shm/{n}" not in in_use))
 
 
 def test_killing_the_chassis_ends_every_other_node(graph: Graph, tmp_path: Path) -> None:

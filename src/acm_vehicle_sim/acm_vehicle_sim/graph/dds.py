@@ -148,6 +148,28 @@ def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
     return removed
 
 
+def remove_orphan_shm_settled(since: float, timeout: float = 2.0,
+                              shm_dir: Path = SHM_DIR) -> list[str]:
+    """``remove_orphan_shm``, again every 0.1 s while files of the run (created since
+    ``since``) are still in use, up to ``timeout``: a process that has exited can hold its
+    segments a moment longer on a loaded machine (or another run at once holds its own)."""
+    removed = remove_orphan_shm(since, shm_dir)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and _recent_in_use(since, shm_dir):
+        time.sleep(0.1)
+        removed += remove_orphan_shm(since, shm_dir)
+    return removed
+
+
+def _recent_in_use(since: float, shm_dir: Path) -> bool:
+    in_use = _shm_in_use(shm_dir)
+    for path in shm_dir.glob("*fastrtps_*"):
+        with contextlib.suppress(OSError):
+            if path.stat().st_mtime >= since - 1.0 and str(path) in in_use:
+                return True
+    return False
+
+
 @contextlib.contextmanager
 def shm_cleaned() -> Iterator[None]:
     """For rclpy used in this process (a test, a tool): on exit, delete the Fast DDS files

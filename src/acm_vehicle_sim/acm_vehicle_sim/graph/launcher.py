@@ -24,7 +24,7 @@ from typing import IO
 
 from acm_vehicle_model.protocol import contract
 
-from .dds import RetiredPorts, port_locks, remove_orphan_shm
+from .dds import RetiredPorts, port_locks, remove_orphan_shm_settled
 from .errors import LaunchError
 from .forkserver import Child, ForkServer, ForkServerError, enabled
 
@@ -239,7 +239,7 @@ class Graph:
             self.server = None
         if self.server_log is not None:
             self.server_log.close()
-        remove_orphan_shm(self.started_at)
+        remove_orphan_shm_settled(self.started_at)
 
 
 def _stop(processes: Sequence[Process], timeout: float) -> None:
