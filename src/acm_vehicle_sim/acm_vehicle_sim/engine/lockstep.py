@@ -78,7 +78,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     forces = np.empty((5, 3))
     scratch = np.empty((5, N_STATES))
     n_ctrl = law.shape[0]
-    z = np.zeros((n_ctrl, max(n_estimate.max() if n_ctrl else 0, 0)))
+    z = np.zeros((n_ctrl, n_estimate.max() if n_ctrl else 0))
     gains = gains.copy()  # scheduled at every step with free speed
     # (the check outside the loop: a call with four array views costs the held engine 25 %)
     scheduled = np.array([longitudinal and not math.isnan(speeds_kmh[c, 0])

@@ -122,11 +122,30 @@ SHM_DIR = Path("/dev/shm")
 def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
     """Delete the Fast DDS shared-memory files created since ``since`` that no live process
     maps or holds open: a SIGKILLed participant cannot remove its own segments and ports."""
+    return _remove_orphans(since, shm_dir)[0]
+
+
+def remove_orphan_shm_settled(since: float, timeout: float = 2.0,
+                              shm_dir: Path = SHM_DIR) -> list[str]:
+    """``remove_orphan_shm``, again every 0.1 s while files of the run (created since
+    ``since``) are still in use, up to ``timeout``: a process that has exited can hold its
+    segments a moment longer on a loaded machine (or another run at once holds its own)."""
+    removed, held = _remove_orphans(since, shm_dir)
+    deadline = time.monotonic() + timeout
+    while held and time.monotonic() < deadline:
+        time.sleep(0.1)
+        more, held = _remove_orphans(since, shm_dir)
+        removed += more
+    return removed
+
+
+def _remove_orphans(since: float, shm_dir: Path) -> tuple[list[str], int]:
+    """(the files removed, how many of the candidates a process still holds)."""
     candidates = []
     try:
         entries = list(shm_dir.iterdir())
     except OSError:
-        return []
+        return [], 0
     for path in entries:
         name = path.name
         if not (name.startswith("fastrtps_") or name.startswith("sem.fastrtps_")):
@@ -137,7 +156,7 @@ def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
         except OSError:
             continue
     if not candidates:
-        return []
+        return [], 0
     in_use = _shm_in_use(shm_dir)
     removed = []
     for path in candidates:
@@ -145,29 +164,7 @@ def remove_orphan_shm(since: float, shm_dir: Path = SHM_DIR) -> list[str]:
             with contextlib.suppress(OSError):
                 path.unlink()
                 removed.append(path.name)
-    return removed
-
-
-def remove_orphan_shm_settled(since: float, timeout: float = 2.0,
-                              shm_dir: Path = SHM_DIR) -> list[str]:
-    """``remove_orphan_shm``, again every 0.1 s while files of the run (created since
-    ``since``) are still in use, up to ``timeout``: a process that has exited can hold its
-    segments a moment longer on a loaded machine (or another run at once holds its own)."""
-    removed = remove_orphan_shm(since, shm_dir)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and _recent_in_use(since, shm_dir):
-        time.sleep(0.1)
-        removed += remove_orphan_shm(since, shm_dir)
-    return removed
-
-
-def _recent_in_use(since: float, shm_dir: Path) -> bool:
-    in_use = _shm_in_use(shm_dir)
-    for path in shm_dir.glob("*fastrtps_*"):
-        with contextlib.suppress(OSError):
-            if path.stat().st_mtime >= since - 1.0 and str(path) in in_use:
-                return True
-    return False
+    return removed, len(candidates) - len(removed)
 
 
 @contextlib.contextmanager

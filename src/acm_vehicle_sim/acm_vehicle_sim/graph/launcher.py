@@ -163,7 +163,6 @@ class Graph:
                 self._release()
             elif len(process.ports) < needed or process.ports != self._joiner_ports:
                 self._joiner_ports = process.ports  # not yet all of them, or still changing
-                self.joining = (process, needed, since)
                 self._settled_at = now
             elif now - self._settled_at >= JOIN_PORTS_SETTLE_S:
                 self._release()
