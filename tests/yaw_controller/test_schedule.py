@@ -131,8 +131,8 @@ def test_at_every_step_the_gains_are_the_design_at_the_speed_measured(law: str) 
     rng = np.random.default_rng(7)
     for kmh in SPEEDS_KMH:
         v = kmh / 3.6
-        fixed = create(law, run_design(at(kmh), [law]), max_angle=0.1)
-        scheduled = create(law, free, max_angle=0.1)
+        fixed = create(law, run_design(at(kmh), [law]), max_angle=0.1, params=at(kmh))
+        scheduled = create(law, free, max_angle=0.1, params=PARAMS)
         # 4WS's bound on Δδf, the same 0.5° at every speed (not scheduled), is 1 ulp off
         # where ``interpolate`` mixes it with itself
         assert fixed.max_correction == pytest.approx(scheduled.max_correction, rel=1e-15)

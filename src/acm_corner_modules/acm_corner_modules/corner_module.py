@@ -48,6 +48,7 @@ from acm_vehicle_model.vehicle import constants
 from .corner_wheel import (
     W_ANGLE,
     W_OMEGA,
+    friction_of,
     initial_wheel,
     start_rolling,
     wheel_params,
@@ -354,7 +355,8 @@ class CornerModule:
         if fx is None:
             return CornerReport(step, self.angle, rate, fn, fy)
         return CornerReport(step, self.angle, rate, fn, fy, fx, float(self.wheel[W_OMEGA]),
-                            float(self.wheel[W_ANGLE]), self.health(step))
+                            float(self.wheel[W_ANGLE]), self.health(step),
+                            friction_of(self.wheel))
 
     def status(self, step: int) -> CornerStatus:
         age = self.command_age_steps(step)

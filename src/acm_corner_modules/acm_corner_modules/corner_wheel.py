@@ -38,8 +38,12 @@ from acm_vehicle_model.tire_combined import (
     L_KX1,
     L_RBX1,
     L_RBX2,
+    L_RBY1,
+    L_RBY2,
     L_RCX1,
+    L_RCY1,
     L_REX1,
+    L_REY1,
     N_LONGITUDINAL,
     combined_weight,
     longitudinal_coefficients,
@@ -55,8 +59,8 @@ Array = npt.NDArray[np.float64]
 
 # The wheel's state (one float64 vector per corner).
 (W_OMEGA, W_ANGLE, W_U, W_V, W_MOTOR, W_BRAKE, W_MU, W_ABS, W_TCS, W_FX, W_FY, W_KAPPA,
- W_ALPHA, W_VX, W_E_DRIVE, W_E_REGEN, W_E_BRAKE, W_E_ROLL, W_E_SLIP) = range(19)
-N_WHEEL_STATE = 19
+ W_ALPHA, W_VX, W_E_DRIVE, W_E_REGEN, W_E_BRAKE, W_E_ROLL, W_E_SLIP, W_MU_Y) = range(20)
+N_WHEEL_STATE = 20
 ENERGIES = {"drive": W_E_DRIVE, "regenerated": W_E_REGEN, "brake": W_E_BRAKE,
             "rolling": W_E_ROLL, "tire_slip": W_E_SLIP}
 
@@ -106,7 +110,7 @@ def wheel_params(params: VehicleParams, corner: Corner, *, abs_on: bool = True,
 def initial_wheel(wp: Array, speed: float) -> Array:
     """A wheel rolling freely at ``speed`` [m/s], its friction estimate at the ceiling."""
     w = np.zeros(N_WHEEL_STATE)
-    w[W_MU] = wp[K_MU_CEIL]
+    w[W_MU] = w[W_MU_Y] = wp[K_MU_CEIL]
     start_rolling(w, wp, speed)
     return w
 
@@ -195,7 +199,7 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     t_motor, t_brake = w[W_MOTOR], w[W_BRAKE]
     fx_sum = fy_sum = 0.0
     capped_abs = capped_tcs = 0
-    kappa = alpha = fx_tire = 0.0
+    kappa = alpha = fx_tire = fy_tire = 0.0
     for _ in range(n):
         u1, v1 = tread_update(u, v, omega, vx, vy, h, r_e, sigma_x, sigma_y, cap_x, cap_y)
         kappa, alpha = u1 / sigma_x, math.atan(v1 / sigma_y)
@@ -254,7 +258,15 @@ def wheel_phase(w: Array, wp: Array, cp: Array, vx: float, vy: float, fz: float,
     w[W_KAPPA], w[W_ALPHA] = kappa, alpha
     w[W_ABS], w[W_TCS] = capped_abs / n, capped_tcs / n
     w[W_MU] = _friction(w[W_MU], kappa, alpha, fx_tire, load, lon, wp)
+    w[W_MU_Y] = _friction_lateral(w[W_MU_Y], kappa, alpha, fy_tire, load, lateral, lon, wp)
     return w[W_FX], w[W_FY]
+
+
+@kernel
+def friction_of(w: Array) -> float:
+    """The corner's friction estimate as it reports it: the lower of the longitudinal and
+    the lateral one (each is the ceiling where its slip leaves μ unobservable)."""
+    return float(min(w[W_MU], w[W_MU_Y]))
 
 
 @kernel
@@ -266,6 +278,24 @@ def _friction(mu_hat: float, kappa: float, alpha: float, fx_tire: float, load: f
     if load > 0.0 and g > 0.05:
         estimate = friction_estimate(abs(kappa), abs(fx_tire) / (g * load), lon[L_C],
                                      lon[L_E], lon[L_KX1], mu_hat)
+        if not math.isnan(estimate):
+            return min(estimate, ceiling)
+    return min(ceiling, mu_hat + (ceiling - mu_hat) * float(wp[K_MU_RISE]))
+
+
+@kernel
+def _friction_lateral(mu_hat: float, kappa: float, alpha: float, fy_tire: float,
+                      load: float, lateral: Array, lon: Array, wp: Array) -> float:
+    """The lateral μ̂ after a step: the μ for which the pure-slip lateral curve
+    Fy0 = μ Fz S(K_y α/(C μ Fz)) (``tire.mf_lateral_force``) passes through the tread's slip
+    angle and its force |F_y|/G_yκ, else rising to the ceiling. The same inversion as the
+    longitudinal one, K_y(F_z)/F_z taking p_Kx1's place."""
+    ceiling = float(wp[K_MU_CEIL])
+    g = combined_weight(kappa, alpha, lon[L_RBY1], lon[L_RBY2], lon[L_RCY1], lon[L_REY1])
+    if load > 0.0 and g > 0.05:
+        stiffness = mf_cornering_stiffness(load, lateral[2], lateral[3], lateral[4])
+        estimate = friction_estimate(abs(alpha), abs(fy_tire) / (g * load), lateral[0],
+                                     lateral[1], stiffness / load, mu_hat)
         if not math.isnan(estimate):
             return min(estimate, ceiling)
     return min(ceiling, mu_hat + (ceiling - mu_hat) * float(wp[K_MU_RISE]))

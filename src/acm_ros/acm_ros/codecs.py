@@ -355,11 +355,12 @@ class CornerStateIO:
              ("steer_rate", "twist.0.angular.z"), ("lateral_force", "wrench.0.force.y"),
              ("normal_force", "wrench.0.force.z"))
     # The full corner's (wire order): the spin joint's angle (quaternion about y) and rate,
-    # F_x, and the health bits (the third entry's translation.x).
+    # F_x, the health bits and the friction estimate (the third entry's translation.x, .y).
     FULL_SLOTS = (*STAMP_SLOTS, *_xyz("contact_", "transforms.0.translation"),
                   ("qz", "transforms.0.rotation.z"), ("qw", "transforms.0.rotation.w"),
                   ("spin_qy", "transforms.1.rotation.y"), ("spin_qw", "transforms.1.rotation.w"),
-                  ("health", "transforms.2.translation.x"), ("steer_rate", "twist.0.angular.z"),
+                  ("health", "transforms.2.translation.x"),
+                  ("friction", "transforms.2.translation.y"), ("steer_rate", "twist.0.angular.z"),
                   ("wheel_speed", "twist.1.angular.y"), ("longitudinal_force", "wrench.0.force.x"),
                   ("lateral_force", "wrench.0.force.y"), ("normal_force", "wrench.0.force.z"))
 
@@ -378,7 +379,7 @@ class CornerStateIO:
         if self.longitudinal:
             return self.codec.encode(
                 *stamp, *self.contact, qz, qw, *messages.spin_quaternion(report.wheel_angle),
-                float(report.health), report.steer_rate, report.wheel_speed,
+                float(report.health), report.friction, report.steer_rate, report.wheel_speed,
                 report.longitudinal_force, report.lateral_force, report.normal_force)
         return self.codec.encode(*stamp, *self.contact, qz, qw, report.steer_rate,
                                  report.lateral_force, report.normal_force)
@@ -394,7 +395,8 @@ class CornerStateIO:
         return CornerReport(_step(v, dt_ns), steer_angle((0.0, 0.0, v.qz, v.qw)),
                             v.steer_rate, v.normal_force, v.lateral_force,
                             v.longitudinal_force, v.wheel_speed,
-                            2.0 * math.atan2(v.spin_qy, v.spin_qw), messages.health_bits(v.health))
+                            2.0 * math.atan2(v.spin_qy, v.spin_qw), messages.health_bits(v.health),
+                            v.friction)
 
 
 class DriverCommandIO:

@@ -153,6 +153,7 @@ def corner_msg(corner: str, report: CornerReport, dt_ns: int,
         msg.joint_names.append(contract.health_entry(corner))
         health = Transform()
         health.translation.x = float(report.health)
+        health.translation.y = report.friction
         msg.transforms.append(health)
         msg.twist.append(Twist())
         msg.wrench.append(Wrench())
@@ -172,10 +173,11 @@ def corner_report(msg: MultiDOFJointState, dt_ns: int) -> CornerReport:
         return report
     spin = msg.transforms[1].rotation
     health = msg.transforms[2].translation.x if len(msg.transforms) > 2 else 0.0
+    friction = msg.transforms[2].translation.y if len(msg.transforms) > 2 else math.nan
     return dataclasses.replace(report, longitudinal_force=force.x,
                                wheel_speed=msg.twist[1].angular.y,
                                wheel_angle=2.0 * math.atan2(spin.y, spin.w),
-                               health=health_bits(health))
+                               health=health_bits(health), friction=friction)
 
 
 def health_bits(value: float) -> int:

@@ -50,6 +50,8 @@ class CornerReport:
     wheel_speed: float = 0.0  # Ω [rad/s], positive rolling forward
     wheel_angle: float = 0.0  # ∫Ω dt [rad]
     health: int = 0  # the fault's health bits (acm_corner_modules.faults H_*), 0: healthy
+    # The corner's friction estimate μ̂ (``corner_wheel.friction_of``; NaN at held speed).
+    friction: float = float("nan")
 
 
 @dataclass(frozen=True, slots=True)

@@ -31,6 +31,38 @@ from .gains import (
     N_FEEDFORWARD,
     Design,
 )
+from .stability import (
+    C_FN,
+    C_FX,
+    C_FY,
+    C_HEALTH,
+    C_MU,
+    C_OMEGA,
+    C_REQUEST,
+    C_STEER,
+    ESC_LAW,
+    ICC_LAW,
+    N_CORNER_IN,
+    N_STABILITY,
+    STABILITY_LAWS,
+    TV_LAW,
+    V_BOUNDED,
+    V_HEADING_MAX,
+    V_IZ,
+    V_K_HEADING,
+    V_MU_GIVEN,
+    V_SPEED,
+    allocate,
+    allocate_icc,
+    beta_bound,
+    beta_update,
+    esc_engaged,
+    rate_bound,
+    release,
+    stability_vector,
+    vehicle_friction,
+    yaw_moment,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -44,6 +76,10 @@ class ControllerInput:
     # The speed the rear wheels measure (the full corner: the faster one's Ω·R_e) [m/s];
     # NaN at held speed, where the controllers act at their design speed throughout.
     wheel_speed: float = math.nan
+    # The four corners' states (FL..RR) of this step, and the driver's wheel-torque requests
+    # of this step [N·m] (the full corner; zeros at held speed): the stability laws' inputs.
+    corners: Sequence[CornerReport] = ()
+    requests: Sequence[float] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,15 +92,21 @@ class ControllerOutput:
     # Δδf [rad] the front corners add to the driver's δf from step k+1 (four-wheel-steering
     # laws); 0 for the rear-only laws, whose graph publishes none.
     front_correction: float = 0.0
+    # ΔT_i [N·m] each corner adds to the driver's torque request from step k+1 (FL..RR; the
+    # stability laws, and any law while a handover from one fades them out).
+    torques: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
-# Control laws as the kernel selects them.
+# Control laws as the kernel selects them (ESC_LAW, TV_LAW, ICC_LAW: ``stability``).
 P_LAW, LQG_LAW, FF_LAW, FWS_LAW, HINF_LAW = 0, 1, 2, 3, 4
 # Controller memory besides the LQG estimate (float64 vector, these indices): Ψ̇des, the
 # fading handover offsets and last raw commands of the rear command and the front correction,
-# the reference speed (NaN until the wheels measure one).
+# the reference speed (NaN until the wheels measure one); the stability laws' body-slip and
+# friction estimates, ESC's engagement, the four torque changes in force (S_TORQUE..+3) and
+# ICC's steering offsets on the front and the rear (S_STEER, +1) and its heading error.
 S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW, S_SPEED = range(6)
-N_MEMORY = 6
+S_BETA, S_MU, S_ACTIVE, S_TORQUE, S_STEER, S_HEADING = 6, 7, 8, 9, 13, 15
+N_MEMORY = 16
 
 # Towards standstill every law fades out (docs/control.md#towards-standstill): its commands
 # scale with (v − FADE_OFF)/(FADE_ON − FADE_OFF) clamped to [0, 1], v the reference speed:
@@ -148,8 +190,8 @@ def schedule(gains: Array, table: Array, speeds_kmh: Array, kr_model: Array, kr:
 @kernel
 def control_step(law: int, g: Array, n: int, z: Array, s: Array, ref_a: float,
                  ref_kr: float, decay: float, max_angle: float, max_correction: float,
-                 yaw_rate: float, front_command: float, rear_angle: float, fade: float = 1.0
-                 ) -> tuple[float, float, float, float, float]:
+                 yaw_rate: float, front_command: float, rear_angle: float, fade: float = 1.0,
+                 bound: float = math.inf) -> tuple[float, float, float, float, float]:
     """One step of any law: (δr, Δδf, Ψ̇des, ΔΨ̇, β̂); updates ``z`` and ``s`` in place;
     the law's own commands scaled by ``fade`` (``speed_fade``; the handover offsets not).
     ``g``: the law's gains (``law_gains``), ``n`` the size of its estimate ``z``.
@@ -160,11 +202,14 @@ def control_step(law: int, g: Array, n: int, z: Array, s: Array, ref_a: float,
     single-track inverse of (β ≡ 0, Ψ̇des) and the front's yaw-rate feedback
     (``gains.Feedforward``). Every law adds its fading handover offsets; δr saturates at
     ±max_angle, Δδf at ±max_correction (0 for the rear-only laws unless a 4WS handover is
-    fading out); β̂ is NaN but for LQG.
+    fading out); β̂ is NaN but for LQG. ``bound``: the friction bound on the reference
+    (``stability.rate_bound``; inf: the thesis's linear reference, bit for bit). ESC and
+    torque vectoring steer nothing; ICC steers as 4WS does, on the bounded reference.
     """
     desired = s[S_DESIRED]
     error = yaw_rate - desired
     desired_next = reference_update(ref_a, ref_kr, desired, front_command)
+    desired_next = max(-bound, min(bound, desired_next))
     raw_front = 0.0
     beta = math.nan
     if law == LQG_LAW or law == HINF_LAW:
@@ -186,9 +231,12 @@ def control_step(law: int, g: Array, n: int, z: Array, s: Array, ref_a: float,
             beta = math.nan
     elif law == FF_LAW:
         raw = g[G_FF + FF_RATIO] * front_command
-    elif law == FWS_LAW:
+    elif law == ESC_LAW or law == TV_LAW:
+        raw = 0.0
+    elif law == FWS_LAW or law == ICC_LAW:
         # the reference the commands act on (from step k+1) and its rate
-        rate = (ref_kr * front_command - desired_next) * g[G_FF + FF_INV_TAU]
+        target = max(-bound, min(bound, ref_kr * front_command))
+        rate = (target - desired_next) * g[G_FF + FF_INV_TAU]
         raw = g[G_FF + FF_REAR_R] * desired_next + g[G_FF + FF_REAR_RDOT] * rate
         raw_front = (g[G_FF + FF_FRONT_R] * desired_next + g[G_FF + FF_FRONT_RDOT] * rate
                      - front_command - g[G_FF + FB_FRONT] * error)
@@ -218,10 +266,91 @@ def take_over(s: Array, previous_command: float, previous_correction: float) -> 
                          if math.isfinite(previous_correction) else 0.0)
 
 
+@kernel
+def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, ci: Array,
+                    torques: Array, ref_a: float, ref_kr: float, decay: float,
+                    max_angle: float, max_correction: float, yaw_rate: float,
+                    front_command: float, rear_angle: float, fade: float, speed: float,
+                    dt: float) -> tuple[float, float, float, float, float]:
+    """``control_step`` with the friction-bounded reference where asked (``sv[V_BOUNDED]``,
+    and always for the stability laws) and the stability laws' torque changes into
+    ``torques`` (FL..RR [N·m]; any other law returns torques a handover left to zero at the
+    actuators' rate). ``sv``: ``stability.stability_vector``; ``ci``: the corners' inputs
+    (``stability.C_*``, NaN where a plant has none); ``speed`` the reference speed v̂ (NaN:
+    held, the run's). β̂ is the LQG's estimate, or the stability laws' kinematic one."""
+    stability = law == ESC_LAW or law == TV_LAW or law == ICC_LAW
+    v = sv[V_SPEED] if math.isnan(speed) else speed
+    mu = math.nan
+    bound = math.inf
+    if stability or sv[V_BOUNDED] != 0.0:
+        mu = vehicle_friction(sv, ci)
+        s[S_MU] = mu
+        bound = rate_bound(sv, mu, v)
+    command, correction, desired, error, beta = control_step(
+        law, g, n, z, s, ref_a, ref_kr, decay, max_angle, max_correction, yaw_rate,
+        front_command, rear_angle, fade, bound)
+    last = s[S_TORQUE:S_TORQUE + 4]
+    if not stability:
+        if last[0] != 0.0 or last[1] != 0.0 or last[2] != 0.0 or last[3] != 0.0:
+            release(sv, last, torques)
+            last[:] = torques
+        else:
+            torques[:] = 0.0
+        return command, correction, desired, error, beta
+    if math.isnan(ci[0, C_FN]):  # no corner states (held speed): no torques
+        release(sv, last, torques)
+        last[:] = torques
+        return command, correction, desired, error, math.nan
+    s[S_BETA] = beta_update(sv, ci, s[S_BETA], yaw_rate, v, dt)
+    moment, excess = yaw_moment(sv, error, s[S_BETA], beta_bound(sv, mu))
+    if law == ICC_LAW:
+        # the total yaw moment that gives Ψ̈ = dΨ̇des/dt plus the corrections of the yaw
+        # rate's and the heading's errors (∫ΔΨ̇: a disturbance's moment is made up for in
+        # full), and the lateral force as it is (the 4WS law steers the car's path)
+        heading = max(-sv[V_HEADING_MAX], min(sv[V_HEADING_MAX], s[S_HEADING] + error * dt))
+        s[S_HEADING] = heading if fade > 0.0 else 0.0
+        target = sv[V_IZ] * ((s[S_DESIRED] - desired) / dt - sv[V_K_HEADING] * heading) + moment
+        lateral = 0.0
+        for i in range(4):
+            lateral += ci[i, C_FX] * math.sin(ci[i, C_STEER]) + ci[i, C_FY] * math.cos(
+                ci[i, C_STEER])
+        steer = s[S_STEER:S_STEER + 2]
+        allocate_icc(sv, ci, target, lateral, last, steer, command, torques)
+        for i in range(4):
+            torques[i] *= fade
+        last[:] = torques
+        s[S_RAW] += fade * steer[1]
+        s[S_FRONT_RAW] += fade * steer[0]
+        command = max(-max_angle, min(max_angle, command + fade * steer[1]))
+        return command, correction + fade * steer[0], desired, error, s[S_BETA]
+    engaged = True
+    if law == ESC_LAW:
+        engaged = esc_engaged(sv, s[S_ACTIVE] != 0.0, error, excess, v)
+        s[S_ACTIVE] = 1.0 if engaged else 0.0
+    if engaged and fade > 0.0:
+        allocate(law, sv, ci, moment * fade, last, torques, moment * yaw_rate < 0.0)
+    else:
+        release(sv, last, torques)
+    last[:] = torques
+    return command, correction, desired, error, s[S_BETA]
+
+
+def corner_inputs(corners: Sequence[CornerReport], requests: Sequence[float]) -> Array:
+    """The stability laws' per-corner inputs (``stability.C_*``) from the corner states and
+    the driver's requests of a step (NaN rows where there are none: held speed)."""
+    ci = np.full((4, N_CORNER_IN), math.nan)
+    for i, r in enumerate(corners):
+        ci[i, C_STEER], ci[i, C_FX], ci[i, C_FY], ci[i, C_FN] = (
+            r.steer_angle, r.longitudinal_force, r.lateral_force, r.normal_force)
+        ci[i, C_MU], ci[i, C_HEALTH], ci[i, C_OMEGA] = r.friction, r.health, r.wheel_speed
+        ci[i, C_REQUEST] = requests[i] if requests else 0.0
+    return ci
+
+
 def law_gains(name: str, law: int, design: Design) -> tuple[int, list[float]]:
     """(n, the gain vector) of ``law`` in ``design`` (ValueError if it lacks them)."""
     ff = design.feedforward
-    if ff is None and law in (FF_LAW, FWS_LAW):
+    if ff is None and law in (FF_LAW, FWS_LAW, ICC_LAW):
         raise ValueError(f"controller {name}: the design has no feedforward gains (a design "
                          "file from before them: rerun `acm-sim design`)")
     ffc = ff.vector() if ff is not None else [0.0] * N_FEEDFORWARD
@@ -253,7 +382,9 @@ class YawController:
     # correction topic, and the front corners wait for it).
     steers_front = False
 
-    def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1) -> None:
+    def __init__(self, design: Design, *, max_angle: float, handover_time: float = 0.1,
+                 params: VehicleParams | None = None, bounded: bool = False,
+                 friction: float = math.nan) -> None:
         if not (math.isfinite(handover_time) and handover_time >= 0.0):
             raise ValueError(f"handover_time: must be >= 0 s, got {handover_time!r}")
         if not (math.isfinite(max_angle) and max_angle > 0.0):
@@ -281,6 +412,19 @@ class YawController:
         self.z = np.zeros(self.n)  # LQG estimate ẑ (empty for P)
         self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands, speed
         self.s[S_SPEED] = math.nan
+        self.s[S_MU] = math.nan
+        # The stability laws' constants (and the bounded reference's, for any law).
+        if params is None:
+            if self.law in STABILITY_LAWS or bounded:
+                raise ValueError(f"controller {self.name}: needs the vehicle's parameters")
+            self.sv = np.zeros(N_STABILITY)
+            self.sv[V_SPEED] = self.sv[V_MU_GIVEN] = math.nan
+        else:
+            if self.law in STABILITY_LAWS and params.brake is None:
+                raise ValueError(f"controller {self.name}: acts on the wheel torques, so it "
+                                 "needs the full corner (the vehicle file's motor and brake)")
+            self.sv = stability_vector(params, bounded=bounded, friction=friction)
+        self.bounded = bounded
         ff = design.feedforward
         # Every law bounds Δδf: a 4WS correction fading out after a handover to P or LQG.
         self.max_correction = ff.max_correction if ff is not None else 0.0
@@ -302,20 +446,29 @@ class YawController:
         fade = speed_fade(self.s, float(inp.wheel_speed), self.design.dt)
         kr = schedule(self.gains, self.table, self.speeds_kmh, self.kr_model,
                       self.design.reference.kr, self.s)
-        command, correction, desired, error, beta = control_step(
-            self.law, self.gains, self.n, self.z, self.s, self.ref_a, kr, self.decay,
+        torques = np.zeros(4)
+        command, correction, desired, error, beta = controller_step(
+            self.law, self.gains, self.n, self.z, self.s, self.sv,
+            corner_inputs(inp.corners, inp.requests), torques, self.ref_a, kr, self.decay,
             self.max_angle, self.max_correction, float(inp.yaw_rate),
-            float(inp.front_command), float(inp.rear_angle), fade)
-        self.last = ControllerOutput(inp.step, command, desired, error,
-                                     beta if self.law == LQG_LAW else None, correction)
+            float(inp.front_command), float(inp.rear_angle), fade, float(inp.wheel_speed),
+            self.design.dt)
+        estimate = beta if self.law == LQG_LAW or self.law in STABILITY_LAWS else None
+        self.last = ControllerOutput(inp.step, command, desired, error, estimate, correction,
+                                     (float(torques[0]), float(torques[1]),
+                                      float(torques[2]), float(torques[3])))
         return self.last
 
 
     def handover(self, previous_command: float | None,
-                 previous_correction: float | None = None) -> None:
-        """Becoming active: start from the commands in force, fade to our own law."""
+                 previous_correction: float | None = None,
+                 previous_torques: Sequence[float] | None = None) -> None:
+        """Becoming active: start from the commands in force, fade to our own law (the
+        torque changes in force move to ours at the actuators' rate)."""
         take_over(self.s, math.nan if previous_command is None else float(previous_command),
                   math.nan if previous_correction is None else float(previous_correction))
+        self.s[S_TORQUE:S_TORQUE + 4] = (0.0, 0.0, 0.0, 0.0) if previous_torques is None \
+            else tuple(float(t) for t in previous_torques)
 
 
 class PController(YawController):
@@ -350,6 +503,33 @@ class FourWheelSteeringController(YawController):
     steers_front = True
 
 
+class EscController(YawController):
+    """Electronic stability control: a corrective yaw moment from the yaw-rate error on the
+    friction-bounded reference and the body slip beyond its bound, made by individual wheel
+    braking (and the drive cut), engaged with hysteresis (``stability``)."""
+
+    name = "esc"
+    law = ESC_LAW
+
+
+class TorqueVectoringController(YawController):
+    """Torque vectoring: the same yaw moment, always engaged, from the in-wheel motors at a
+    constant total drive force (``stability``)."""
+
+    name = "tv"
+    law = TV_LAW
+
+
+class IccController(YawController):
+    """Integrated chassis control: four-wheel steering on the friction-bounded reference,
+    and the yaw moment allocated over the four wheel torques within each corner's friction
+    circle, a corner without drive and brake made up for by the others (``stability``)."""
+
+    name = "icc"
+    law = ICC_LAW
+    steers_front = True
+
+
 class HinfController(YawController):
     """Mixed-sensitivity H∞ on the rear: δr = −K(z)·ΔΨ̇ (``design.hinf``, docs/control.md)."""
 
@@ -359,22 +539,26 @@ class HinfController(YawController):
 
 CONTROLLERS: dict[str, type[YawController]] = {
     "p": PController, "lqg": LqgController, "ff": FeedforwardController,
-    "4ws": FourWheelSteeringController, "hinf": HinfController}
+    "4ws": FourWheelSteeringController, "hinf": HinfController, "esc": EscController,
+    "tv": TorqueVectoringController, "icc": IccController}
 
 
-def create(name: str, design: Design, *, max_angle: float,
-           handover_time: float = 0.1) -> YawController:
+def create(name: str, design: Design, *, max_angle: float, handover_time: float = 0.1,
+           params: VehicleParams | None = None, bounded: bool = False,
+           friction: float = math.nan) -> YawController:
     try:
         cls = CONTROLLERS[name]
     except KeyError:
         raise ValueError(f"controller: unknown {name!r}; choose one of "
                          f"{', '.join(CONTROLLERS)}") from None
-    return cls(design, max_angle=max_angle, handover_time=handover_time)
+    return cls(design, max_angle=max_angle, handover_time=handover_time, params=params,
+               bounded=bounded, friction=friction)
 
 
 def warm_up(name: str, design: Design, params: VehicleParams) -> None:
     """Step a throwaway controller so that its kernel is compiled/loaded before a run."""
-    core = create(name, design, max_angle=params.actuator_rear.max_angle)
+    core = create(name, design, max_angle=params.actuator_rear.max_angle,
+                  params=params if params.brake is not None else None)
     core.handover(0.0)
     core.step(ControllerInput(0, 0.0, 0.0, 0.0))
     core.step(ControllerInput(1, 0.0, 0.0, 0.0, 20.0))  # the full corner's speed fade

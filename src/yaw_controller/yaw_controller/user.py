@@ -234,9 +234,11 @@ class UserController(YawController):
         return self._output(inp.step, self.command, error, desired)
 
     def handover(self, previous_command: float | None,
-                 previous_front_correction: float | None = None) -> None:
+                 previous_front_correction: float | None = None,
+                 previous_torques: Sequence[float] | None = None) -> None:
         """Becoming active: continue from the command in force (the rear-only laws' front
-        correction is 0), fade to the user's law."""
+        correction is 0), fade to the user's law (which commands no wheel torques: a stability
+        law's torque changes end with the handover)."""
         if previous_command is None or not math.isfinite(previous_command):
             self.anchor = None
             self.offset = (0.0, 0.0)

@@ -32,7 +32,7 @@ def spin_joint(corner: str) -> str:
 
 def health_entry(corner: str) -> str:
     """The full corner's health entry (its third in the corner state; not a joint: its
-    transform's translation.x carries the health bits)."""
+    transform's translation.x carries the health bits, .y the friction estimate μ̂)."""
     return f"{corner}_health"
 
 
@@ -112,7 +112,7 @@ def corner_state(corner: str) -> Topic:
                  "θ = 2·atan2(q_y, q_w), twist[1].angular.y = its spin Ω; and joint_names[2] "
                  "= <c>_health, not a joint: transforms[2].translation.x = the health bits, "
                  "0 healthy, 1 steering lost, 2 steering slow, 4 drive lost, 8 brake lost, "
-                 "16 brake stuck)",
+                 "16 brake stuck; translation.y = the corner's friction estimate μ̂)",
                  f"{BASE_FRAME} -> {wheel_frame(corner)}", f"corner_{corner}")
 
 

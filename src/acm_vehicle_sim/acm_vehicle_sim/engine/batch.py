@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from acm_vehicle_model.jit import parallel_kernel, prange
 from acm_vehicle_model.series import N_COLUMNS, N_FULL_COLUMNS
+from yaw_controller.stability import N_STABILITY
 
 from .lockstep import N_CONTROL, run_vehicle
 
@@ -64,6 +65,10 @@ class Vehicle:
     # The driver's front toe per step [rad] (the fronts steer δf ∓ toe: maximum toe braking);
     # none past its end.
     toe: Array = field(default_factory=lambda: np.zeros(1))
+    # Each controller's stability constants (C, N_STABILITY: yaw_controller.stability), and
+    # each corner's health bits once its fault acts (from ``fault_step`` on).
+    stability: Array = field(default_factory=lambda: np.zeros((0, N_STABILITY)))
+    fault_health: IntArray = field(default_factory=lambda: np.zeros(4, dtype=np.int64))
 
 
 def pad_stack(values: Sequence[npt.ArrayLike], fill: float = 0, shape: tuple[int, ...] = ()
@@ -133,7 +138,8 @@ def run_into(batch: Batch, series: Array, control: Array) -> tuple[Array, Array]
              a["fault_kind"], a["fault_value"], a["fault_step"], a["law"], a["n_estimate"],
              a["gains"], a["table"], a["speeds_kmh"], a["kr_model"], a["ref"], a["handovers"],
              a["dt_ns"], a["substeps"], a["full"], a["wheels"], a["wheel_packs"],
-             a["requests"], a["hold"], a["toe"], series, control)
+             a["requests"], a["hold"], a["toe"], a["stability"], a["fault_health"], series,
+             control)
     return series, control
 
 
@@ -143,11 +149,11 @@ def _run_all(chassis: Array, corners: Array, actuators: Array, x0: Array, front:
              law: IntArray, n_estimate: IntArray, gains: Array, table: Array,
              speeds_kmh: Array, kr_model: Array, ref: Array, handovers: IntArray,
              dt_ns: IntArray, substeps: IntArray, full: IntArray, wheels: Array,
-             wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
-             control: Array) -> None:
+             wheel_packs: Array, requests: Array, hold: Array, toe: Array, stability: Array,
+             fault_health: IntArray, series: Array, control: Array) -> None:
     for v in prange(x0.shape[0]):
         run_vehicle(chassis[v], corners[v], actuators[v], x0[v], front[v], yaw_noise[v],
                     fault_kind[v], fault_value[v], fault_step[v], law[v], n_estimate[v],
                     gains[v], table[v], speeds_kmh[v], kr_model[v], ref[v], handovers[v],
                     dt_ns[v], substeps[v], full[v], wheels[v], wheel_packs[v], requests[v],
-                    hold[v], toe[v], series[v], control[v])
+                    hold[v], toe[v], stability[v], fault_health[v], series[v], control[v])

@@ -43,6 +43,7 @@ from driver_scenarios.manoeuvres import Manoeuvre, crosswind, spec
 from driver_scenarios.speed_hold import SpeedHold
 from yaw_controller import step_watchdog, user
 from yaw_controller.controllers import (
+    CONTROLLERS,
     ControllerInput,
     YawController,
     create,
@@ -50,6 +51,7 @@ from yaw_controller.controllers import (
     rear_wheel_speed,
 )
 from yaw_controller.gains import Design
+from yaw_controller.stability import N_STABILITY, STABILITY_LAWS
 
 from . import batch
 from .batch import Batch, Vehicle, pad_stack
@@ -88,6 +90,9 @@ class RunConfig:
     longitudinal: bool = False
     abs_on: bool = True
     tcs_on: bool = True
+    # Controllers that track the friction-bounded reference (stability.rate_bound) instead
+    # of the thesis's linear one (the stability laws always do).
+    bounded: Sequence[str] = field(default_factory=tuple)
 
     @property
     def full_corner(self) -> bool:
@@ -122,6 +127,12 @@ class RunConfig:
 def make_controllers(config: RunConfig) -> dict[str, YawController]:
     if not config.controllers:
         return {}
+    torques = [n for n in config.controllers if n in CONTROLLERS
+               and CONTROLLERS[n].law in STABILITY_LAWS]
+    if torques and not config.full_corner:
+        raise ValueError(f"controller {torques[0]}: acts on the wheel torques, so it needs "
+                         "the full corner (--longitudinal, or a scenario that drives or "
+                         "brakes)")
     design = config.design
     if design is None:
         from yaw_controller.schedule import run_design
@@ -131,7 +142,8 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
                             handover_time=config.handover_time, budget=config.step_budget,
                             path=config.controller_path)
             if user.is_user_spec(name) else
-            create(name, design, max_angle=limit, handover_time=config.handover_time)
+            create(name, design, max_angle=limit, handover_time=config.handover_time,
+                   params=config.params, bounded=name in config.bounded)
             for name in config.controllers}
 
 
@@ -177,6 +189,8 @@ def vehicle(config: RunConfig, controllers: dict[str, YawController], *,
         ref=np.array([(c.ref_a, c.design.reference.kr, c.decay, c.max_angle, c.max_correction,
                        c.design.dt) for c in cores]).reshape(-1, 6),
         handovers=np.array(handovers(config, names, dt_ns), dtype=np.int64).reshape(-1, 3),
+        stability=np.array([c.sv for c in cores]).reshape(-1, N_STABILITY),
+        fault_health=np.array([c.fault.health for c in corners], dtype=np.int64),
         dt_ns=dt_ns,
         substeps=params.simulation.physics_substeps,
         **(full_corner_inputs(config, corners) if full else {}),
@@ -309,12 +323,17 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
             name, previous = events[k]
             last = controllers[previous].last if previous is not None else None
             controllers[name].handover(None if last is None else last.rear_command,
-                                       None if last is None else last.front_correction)
+                                       None if last is None else last.front_correction,
+                                       None if last is None else last.torques)
             active = name
+        # the driver's wheel-torque requests of step k, from its odometry
+        asked = requests(k, chassis.wire_state()) if requests is not None and k < steps \
+            else (0.0, 0.0, 0.0, 0.0)
         gyro = chassis.imu().angular_velocity[2]
         inp = ControllerInput(k, gyro, float(front[k]),
                               axle_angle(reports[2].steer_angle, reports[3].steer_angle),
-                              rear_wheel_speed(reports, params) if full else math.nan)
+                              rear_wheel_speed(reports, params) if full else math.nan,
+                              reports, asked)
         for name in names:
             out = controllers[name].step(inp)
             if name == active:
@@ -322,7 +341,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                              out.rear_command,
                              out.yaw_rate_desired, out.yaw_rate_error,
                              math.nan if out.beta_estimate is None else out.beta_estimate,
-                             out.front_correction])
+                             out.front_correction, *out.torques])
         if k == steps:
             break
         correction = 0.0 if active is None or rear is not None else \
@@ -332,8 +351,10 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
         for c, angle in zip(corners[:2], own, strict=True):
             c.set_command(corrected_command(angle, correction), k)
         if requests is not None:
-            for c, torque in zip(corners, requests(k, chassis.wire_state()), strict=True):
-                c.set_torque_request(torque, k)
+            changes = (0.0,) * 4 if active is None or rear is not None else \
+                controllers[active].last.torques  # type: ignore[union-attr]
+            for c, torque, change in zip(corners, asked, changes, strict=True):
+                c.set_torque_request(torque + change if change != 0.0 else torque, k)
         if rear is not None:
             for c in corners[2:]:
                 c.set_command(float(rear[k]), k)

@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acm_corner_modules.corner_module import corner_step, full_corner_step
-from acm_corner_modules.corner_wheel import K_RE, W_OMEGA
+from acm_corner_modules.corner_wheel import K_RE, W_OMEGA, friction_of
 from acm_vehicle_model.actuator import corrected_command, saturate_command
 from acm_vehicle_model.corners import axle_angle
 from acm_vehicle_model.geometry import steer_angle_on_wire
@@ -38,17 +38,31 @@ from driver_scenarios.longitudinal import toe_angles
 from driver_scenarios.speed_hold import hold_request
 from yaw_controller.controllers import (
     N_MEMORY,
+    S_MU,
     S_SPEED,
-    control_step,
+    S_TORQUE,
+    controller_step,
     schedule,
     speed_fade,
     take_over,
 )
+from yaw_controller.stability import (
+    C_FN,
+    C_FX,
+    C_FY,
+    C_HEALTH,
+    C_MU,
+    C_OMEGA,
+    C_REQUEST,
+    C_STEER,
+    N_CORNER_IN,
+)
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf.
-N_CONTROL = 6
+# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf, and
+# the torque changes ΔT of the four corners (FL..RR).
+N_CONTROL = 10
 
 
 @kernel
@@ -57,7 +71,8 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 fault_step: IntArray, law: IntArray, n_estimate: IntArray, gains: Array,
                 table: Array, speeds_kmh: Array, kr_model: Array, ref: Array,
                 handovers: IntArray, dt_ns: int, substeps: int, full: int, wheels: Array,
-                wheel_packs: Array, requests: Array, hold: Array, toe: Array, series: Array,
+                wheel_packs: Array, requests: Array, hold: Array, toe: Array,
+                stability: Array, fault_health: IntArray, series: Array,
                 control: Array) -> None:
     """One vehicle's run (the inputs of ``engine.Vehicle``): ``series`` (steps + 1,
     N_COLUMNS, or N_FULL_COLUMNS with the full corner) and ``control`` (steps + 1,
@@ -85,8 +100,12 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                           if speeds_kmh.shape[1] else False for c in range(n_ctrl)])
     mem = np.zeros((n_ctrl, N_MEMORY))
     mem[:, S_SPEED] = math.nan
+    mem[:, S_MU] = math.nan
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
     last_correction = np.full(n_ctrl, math.nan)  # and its front correction
+    last_torques = np.zeros((n_ctrl, 4))  # and its torque changes
+    ci = np.full((4, N_CORNER_IN), math.nan)  # the corners' inputs of the stability laws
+    driver = np.zeros(4)  # the driver's torque requests of the step
     active = -1
     h = 0
     for k in range(steps + 1):
@@ -114,8 +133,26 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
             new, previous = handovers[h, 1], handovers[h, 2]
             take_over(mem[new], last[previous] if previous >= 0 else math.nan,
                       last_correction[previous] if previous >= 0 else math.nan)
+            for i in range(4):
+                mem[new, S_TORQUE + i] = last_torques[previous, i] if previous >= 0 else 0.0
             active = new
             h += 1
+        if longitudinal:  # the driver's wheel-torque requests of step k, from its odometry
+            if math.isnan(requests[k, 0]):  # no pedal: it holds the speed
+                torque, integral = hold_request(hold[0], integral, velocity[0], hold[2],
+                                                hold[3], hold[4])
+                driver[:] = torque
+            else:
+                driver[:] = requests[k]
+        for i in range(4):  # as the corner states carry them
+            ci[i, C_STEER], ci[i, C_FN], ci[i, C_FY] = loads[i, 0], loads[i, 1], loads[i, 2]
+            if longitudinal:
+                ci[i, C_FX], ci[i, C_OMEGA] = loads[i, 3], wheels[i, W_OMEGA]
+                ci[i, C_MU] = friction_of(wheels[i])
+                ci[i, C_HEALTH] = fault_health[i] if k >= fault_step[i] else 0
+                ci[i, C_REQUEST] = driver[i]
+            else:
+                ci[i, C_FX] = ci[i, C_OMEGA] = ci[i, C_HEALTH] = ci[i, C_REQUEST] = 0.0
         rear_angle = axle_angle(loads[2, 0], loads[3, 0])
         gyro = gyro_reading(x[11], yaw_noise[k])
         # the rear wheels' speed (ControllerInput.wheel_speed), as the rear corners report it
@@ -127,15 +164,17 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
             kr = ref[c, 1]
             if scheduled[c]:
                 kr = schedule(gains[c], table[c], speeds_kmh[c], kr_model[c], kr, mem[c])
-            command, correction, desired, error, beta = control_step(
-                law[c], gains[c], m, z[c, :m], mem[c], ref[c, 0], kr, ref[c, 2], ref[c, 3],
-                ref[c, 4], gyro, front[k], rear_angle, fade)
+            command, correction, desired, error, beta = controller_step(
+                law[c], gains[c], m, z[c, :m], mem[c], stability[c], ci, last_torques[c],
+                ref[c, 0], kr, ref[c, 2], ref[c, 3], ref[c, 4], gyro, front[k], rear_angle,
+                fade, wheel_speed, ref[c, 5])
             last[c] = command
             last_correction[c] = correction
             if c == active:
                 control[k, 0] = c
                 control[k, 1], control[k, 2], control[k, 3] = command, desired, error
                 control[k, 4], control[k, 5] = beta, correction
+                control[k, 6:10] = last_torques[c]
         if k == steps:
             break
         # The commands of step k, in force from step k+1.
@@ -148,12 +187,9 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
         if active >= 0:
             for i in range(2, 4):
                 commands[i] = saturate_command(last[active], actuators[i, 2])
-        if longitudinal:  # the driver's wheel-torque requests of step k, from its odometry
-            if math.isnan(requests[k, 0]):  # no pedal: it holds the speed
-                torque, integral = hold_request(hold[0], integral, velocity[0], hold[2],
-                                                hold[3], hold[4])
-                torques[:] = torque
-            else:
-                torques[:] = requests[k]
+        if longitudinal:  # the driver's requests and the active controller's changes
+            for i in range(4):  # (a change of 0 leaves the request's bits, −0.0 too)
+                change = last_torques[active, i] if active >= 0 else 0.0
+                torques[i] = driver[i] + change if change != 0.0 else driver[i]
         # Plant: integrate to k+1 with the loads of step k held.
         rk4_into(chassis, x, loads, dt, substeps, forces, scratch)
