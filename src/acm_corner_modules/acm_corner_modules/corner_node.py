@@ -126,6 +126,14 @@ class CornerNode(Node):
             friction=friction if friction > 0.0 else None)
         self.torques: Inbox[float] = Inbox("wheel-torque requests from the driver",
                                            self.longitudinal, 1)
+        # In a graph with a controller that acts on the wheel torques (ESC, torque
+        # vectoring, ICC): the active controller's change of each step, added to the driver's
+        # request (from the step after the first activation, like the correction).
+        self.torque_changes: Inbox[float] = Inbox(
+            "wheel-torque changes from the yaw controller",
+            self.longitudinal and bool(self.declare_parameter("wait_for_torque_change",
+                                                              False).value),
+            int(self.declare_parameter("torque_change_from_step", 1).value))
         self.module.set_fault(Fault.parse(str(self.declare_parameter("fault", "none").value)))
         # noop: middleware ceiling (acm-sim bench), the same messages with constants.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -162,6 +170,10 @@ class CornerNode(Node):
                 subs.append(self.create_subscription(
                     JointState, contract.FRONT_STEER_CMD.name, self.on_torque, lockstep,
                     raw=True))
+        if self.torque_changes.waits:
+            self.change_io = codecs.TorqueChangeIO()
+            self.create_subscription(JointState, contract.WHEEL_TORQUES.name,
+                                     self.on_torque_change, lockstep, raw=True)
         if self.waits_for_correction:
             self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
             self.create_subscription(JointState, contract.FRONT_CORRECTION.name,
@@ -210,6 +222,11 @@ class CornerNode(Node):
         step, requests = self.torque_io.decode_torques(data, self.dt_ns)
         self.heard(self.torques, step, requests[self.index])
 
+    def on_torque_change(self, data: bytes) -> None:
+        self.idle.touch()
+        step, changes = self.change_io.decode(data, self.dt_ns)
+        self.heard(self.torque_changes, step, changes[self.index])
+
     def on_correction(self, data: bytes) -> None:
         self.idle.touch()
         correction = self.correction_io.decode(data, self.dt_ns)
@@ -252,8 +269,17 @@ class CornerNode(Node):
             if self.awaits(self.torques, state.step, timed_out, "torque_timeout",
                            "not waiting until they return (watchdog: no torque)"):
                 return
+            if self.awaits(self.torque_changes, state.step, timed_out, "torque_change_timeout",
+                           "the driver's requests alone until changes return"):
+                return
             torque = self.torques.take(previous)
+            change = self.torque_changes.take(previous)
             if torque is not None:
+                if change is not None and change != 0.0:
+                    if math.isfinite(change):
+                        torque = torque + change
+                    else:
+                        self.module.rejected_commands += 1
                 self.module.set_torque_request(torque, previous)
             correction = corrections.take(previous)
             command = commands.take(previous)

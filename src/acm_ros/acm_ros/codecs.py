@@ -424,6 +424,27 @@ class DriverCommandIO:
         return _step(v, dt_ns), (v.effort_0, v.effort_1, v.effort_2, v.effort_3)
 
 
+class TorqueChangeIO:
+    """A controller's four torque changes <-> serialised sensor_msgs/JointState
+    (``messages.torque_change_msg``, ``contract.WHEEL_TORQUES``)."""
+
+    SLOTS = (*STAMP_SLOTS, *[(f"effort_{i}", f"effort.{i}") for i in range(4)])
+
+    def __init__(self) -> None:
+        self.codec = RawCodec("wheel_torques", messages.torque_change_msg(0, (0.0,) * 4, 1),
+                              self.SLOTS)
+
+    def encode(self, step: int, changes: Sequence[float], dt_ns: int) -> bytes:
+        return self.codec.encode(*split_ns(step * dt_ns), *changes)
+
+    def decode(self, data: bytes, dt_ns: int) -> tuple[int, tuple[float, ...]]:
+        """(step, the changes in corner order; NaN for a corner another layout leaves out)."""
+        v = self.codec.decode(data)
+        if v is None:
+            return messages.torque_requests(self.codec.fallback(data), dt_ns)
+        return _step(v, dt_ns), (v.effort_0, v.effort_1, v.effort_2, v.effort_3)
+
+
 class WheelsIO:
     """The multibody plant's four WheelState <-> serialised MultiDOFJointState
     (``messages.wheels_msg``, ``contract.WHEELS``): every value a float64 slot, γ in

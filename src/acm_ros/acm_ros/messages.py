@@ -208,6 +208,19 @@ def driver_msg(command: SteerCommand, left: float, right: float, requests: Seque
     return msg
 
 
+def torque_change_msg(step: int, changes: Sequence[float], dt_ns: int) -> JointState:
+    """A controller's torque changes (``contract.WHEEL_TORQUES``): an entry per corner
+    (``<c>_spin_joint``, corner order), the change in its effort, its position 0."""
+    from acm_vehicle_model.corners import CORNERS  # corners -> numba: only when asked
+
+    msg = JointState()
+    msg.header.stamp = stamp(step * dt_ns)
+    msg.name = [contract.spin_joint(c.label) for c in CORNERS]
+    msg.position = [0.0] * len(CORNERS)
+    msg.effort = [float(t) for t in changes]
+    return msg
+
+
 def torque_requests(msg: JointState, dt_ns: int) -> tuple[int, tuple[float, ...]]:
     """(step, the four requests in corner order) of a JointState; a corner it names no
     effort for gets NaN (rejected downstream)."""

@@ -78,6 +78,11 @@ class YawControllerNode(LifecycleNode):
         self.front_correction = bool(self.declare_parameter("front_correction", False).value)
         # The full corner: the rear corners' states carry their wheels' spin (the speed fade).
         self.longitudinal = bool(self.declare_parameter("longitudinal", False).value)
+        # A graph with a controller that acts on the wheel torques: every corner's state and
+        # the driver's requests come in, the active controller publishes its changes.
+        self.wheel_torques = bool(self.declare_parameter("wheel_torques", False).value)
+        # The friction-bounded reference instead of the thesis's (the stability laws always).
+        self.bounded_reference = bool(self.declare_parameter("bounded_reference", False).value)
         self.params = runtime.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -97,10 +102,13 @@ class YawControllerNode(LifecycleNode):
         self.last_output: ControllerOutput | None = None
         self.last_command_seen: SteerCommand | None = None
         self.last_correction_seen: SteerCommand | None = None
+        self.last_torques_seen: tuple[int, tuple[float, ...]] | None = None
         self.command_sub: Subscription | None = None  # watch_commands
+        self.torques_sub: Subscription | None = None
         self.correction_sub: Subscription | None = None
         self.scheduled_handover: float | None = None  # set while a scheduled activation runs
         self.scheduled_correction = math.nan
+        self.scheduled_torques: tuple[float, ...] | None = None
         self.catching_up, self.replayed = False, 0  # a joiner replaying the history
 
     # --- lifecycle ---------------------------------------------------------------------------
@@ -116,6 +124,8 @@ class YawControllerNode(LifecycleNode):
         self.correction_pub = self.create_lifecycle_publisher(
             JointState, contract.FRONT_CORRECTION.name, lockstep) if self.front_correction \
             else None
+        self.torques_pub = self.create_lifecycle_publisher(
+            JointState, contract.WHEEL_TORQUES.name, lockstep) if self.wheel_torques else None
         self.signal_pub = self.create_publisher(
             Vector3Stamped, contract.controller_signals(self.get_name()).name, lockstep)
         self.active_pub = self.create_publisher(
@@ -125,8 +135,11 @@ class YawControllerNode(LifecycleNode):
         self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT, wheels=("fl", "fr"))
         self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
+        corners = ("fl", "fr", "rl", "rr") if self.wheel_torques else ("rl", "rr")
         self.corner_io = {c: codecs.CornerStateIO(c, longitudinal=self.longitudinal)
-                          for c in ("rl", "rr")}
+                          for c in corners}
+        self.driver_io = codecs.DriverCommandIO()
+        self.torques_io = codecs.TorqueChangeIO()
         self.rolling_radius = (self.params.wheel.rolling_radius
                                if self.longitudinal and self.params.wheel is not None else None)
         self.signal_io = codecs.Vector3IO()
@@ -135,7 +148,7 @@ class YawControllerNode(LifecycleNode):
             self.create_subscription(JointState, contract.FRONT_STEER_CMD.name, self.on_front,
                                      lockstep, raw=True)]
         self.watch_commands(True)
-        for corner in ("rl", "rr"):
+        for corner in corners:
             subs.append(self.create_subscription(
                 MultiDOFJointState, contract.corner_state(corner).name,
                 lambda data, c=corner: self.on_rear_angle(c, data), lockstep, raw=True))
@@ -158,6 +171,10 @@ class YawControllerNode(LifecycleNode):
             self.command_sub = self.create_subscription(
                 JointState, contract.REAR_STEER_CMD.name, self.on_rear_command,
                 runtime.qos(contract.LOCKSTEP_QOS), raw=True)
+            if self.wheel_torques:
+                self.torques_sub = self.create_subscription(
+                    JointState, contract.WHEEL_TORQUES.name, self.on_torque_changes,
+                    runtime.qos(contract.LOCKSTEP_QOS), raw=True)
             if self.front_correction:
                 self.correction_sub = self.create_subscription(
                     JointState, contract.FRONT_CORRECTION.name, self.on_front_correction,
@@ -168,26 +185,32 @@ class YawControllerNode(LifecycleNode):
             if self.correction_sub is not None:
                 self.destroy_subscription(self.correction_sub)
                 self.correction_sub = None
+            if self.torques_sub is not None:
+                self.destroy_subscription(self.torques_sub)
+                self.torques_sub = None
 
     def make_core(self) -> YawController:
         return node_core.make_core(
             self.kind, self.params, design_file=self.design_file, p_gain=self.p_gain,
             kr=self.kr, tau_r=self.tau_r, handover_time=self.handover_time,
             step_budget=self.step_budget, controller_path=self.controller_path,
-            free_speed=self.longitudinal)
+            free_speed=self.longitudinal, bounded=self.bounded_reference)
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         assert self.core is not None
         result = super().on_activate(state)
         if self.scheduled_handover is not None:  # take over the commands of the step before
-            self.core.handover(self.scheduled_handover, self.scheduled_correction)
+            self.core.handover(self.scheduled_handover, self.scheduled_correction,
+                               self.scheduled_torques)
             self.scheduled_handover = None
             pending = None
         else:
             previous = self.last_command_seen
             correction = self.last_correction_seen
+            torques = self.last_torques_seen
             self.core.handover(None if previous is None else previous.angle,
-                               None if correction is None else correction.angle)
+                               None if correction is None else correction.angle,
+                               None if torques is None else torques[1])
             out = self.last_output  # answered at once if the previous controller left it
             pending = out if out is not None and (previous is None or previous.step < out.step) \
                 else None
@@ -227,13 +250,30 @@ class YawControllerNode(LifecycleNode):
 
     def on_front(self, data: bytes) -> None:
         cmd = self.front_io.decode(data, self.dt_ns)
+        if self.wheel_torques:  # the driver's requests, stored before they complete a step
+            step, requests = self.driver_io.decode_torques(data, self.dt_ns)
+            for i, torque in enumerate(requests):
+                self.store(step, f"{node_core.REQUESTS}_{i}", torque)
+            self.store(step, node_core.REQUESTS, 0.0)
         self.store(cmd.step, "front", cmd.angle)
 
     def on_rear_angle(self, corner: str, data: bytes) -> None:
         report = self.corner_io[corner].decode(data, self.dt_ns)
         if self.rolling_radius is not None:  # first: the angle may complete the step
             self.store(report.step, f"{corner}_speed", report.wheel_speed * self.rolling_radius)
+        if self.wheel_torques:
+            for key, value in node_core.corner_values(corner, report):
+                self.store(report.step, key, value)
         self.store(report.step, corner, report.steer_angle)
+
+    def on_torque_changes(self, data: bytes) -> None:
+        step, changes = self.torques_io.decode(data, self.dt_ns)
+        if self.last_torques_seen is None or step >= self.last_torques_seen[0]:
+            self.last_torques_seen = (step, changes)
+        if node_core.takes_over(self.schedule, step + 1):
+            for i, change in enumerate(changes):
+                self.store(step + 1, f"{node_core.PREVIOUS_TORQUES}_{i}", change)
+            self.store(step + 1, node_core.PREVIOUS_TORQUES, 0.0)
 
     def on_rear_command(self, data: bytes) -> None:
         cmd = self.rear_io.decode(data, self.dt_ns)
@@ -251,7 +291,7 @@ class YawControllerNode(LifecycleNode):
 
     def complete_steps(self) -> list[int]:
         return node_core.complete_steps(self.inputs, self.schedule, self.active,
-                                        self.front_correction)
+                                        self.front_correction, self.wheel_torques)
 
     def try_step(self) -> None:
         if self.guard.refused is not None or self.core is None:
@@ -328,9 +368,12 @@ class YawControllerNode(LifecycleNode):
         self.catching_up = False
         in_force = node_core.in_force(self.last_command_seen, step, v)
         correction = self.last_correction_seen
+        torques = self.last_torques_seen
         if self.active:
             self.core.handover(in_force, correction.angle if correction is not None
-                               and correction.step >= step - 1 else None)
+                               and correction.step >= step - 1 else None,
+                               torques[1] if torques is not None and torques[0] >= step - 1
+                               else None)
         self.get_logger().info(
             f"joined the lockstep at step {step} after replaying {self.replayed} steps of "
             f"history; taking over from {math.degrees(in_force):.4f} deg")
@@ -343,6 +386,8 @@ class YawControllerNode(LifecycleNode):
             if state == "active" and not self.active:
                 self.scheduled_handover, self.scheduled_correction = \
                     node_core.scheduled_handover(values, self.last_command_seen, takes_over)
+                self.scheduled_torques = node_core.previous_torques(values) if takes_over \
+                    else None
                 self.trigger_activate()
                 self.scheduled_handover = None
             elif state == "inactive" and self.active:
@@ -392,6 +437,8 @@ class YawControllerNode(LifecycleNode):
         if self.correction_pub is not None:
             self.correction_pub.publish(self.correction_io.encode(
                 SteerCommand(out.step, out.front_correction), self.dt_ns))
+        if self.torques_pub is not None:
+            self.torques_pub.publish(self.torques_io.encode(out.step, out.torques, self.dt_ns))
 
 
 def main(args: list[str] | None = None) -> None:

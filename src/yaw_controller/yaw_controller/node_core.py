@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 
 from acm_vehicle_model.corners import axle_angle
-from acm_vehicle_model.exchange import SteerCommand
+from acm_vehicle_model.exchange import CornerReport, SteerCommand
 from acm_vehicle_model.params import VehicleParams
 from acm_vehicle_model.reference_model import ReferenceParams, reference_for
 
@@ -21,8 +21,15 @@ from .gains import Design
 
 STEP_INPUTS = ("r", "front", "rl", "rr")
 _STEP_KEYS = frozenset(STEP_INPUTS)  # a subset test per message: the hot path
+# A graph whose controllers act on the wheel torques: every corner's state and the driver's
+# requests too (each corner's fields stored before its angle, the requests before REQUESTS).
+TORQUE_INPUTS = ("fl", "fr", "requests")
+_TORQUE_KEYS = frozenset((*STEP_INPUTS, *TORQUE_INPUTS))
+CORNER_FIELDS = ("fx", "fy", "fn", "mu", "health", "omega")
+REQUESTS = "requests"
 PREVIOUS = "previous"  # input key: the previous controller's command of the step before
 PREVIOUS_CORRECTION = "previous_correction"  # and its front correction (front_correction)
+PREVIOUS_TORQUES = "previous_torques"  # and its torque changes (wheel_torques; + _0.._3)
 
 Inputs = dict[int, dict[str, float]]  # exchange step -> input key -> value
 Schedule = dict[int, tuple[str, bool]]  # exchange step -> (lifecycle state, takes over)
@@ -48,10 +55,12 @@ def parse_schedule(items: list[str]) -> Schedule:
 
 def make_core(kind: str, params: VehicleParams, *, design_file: str, p_gain: float, kr: float,
               tau_r: float, handover_time: float, step_budget: float,
-              controller_path: str, free_speed: bool = False) -> YawController:
+              controller_path: str, free_speed: bool = False,
+              bounded: bool = False) -> YawController:
     """The controller core of the node's parameters (ParameterError, ValueError if there is
     none): its design from ``design_file``, else from the vehicle (``kr`` 0: its Kr(v)),
-    with its grid if the speed is ``free_speed``."""
+    with its grid if the speed is ``free_speed``; ``bounded``: the friction-bounded
+    reference."""
     if design_file:
         gains = Design.load(Path(design_file))
         if abs(gains.dt - params.simulation.dt) > 1e-12:
@@ -67,7 +76,8 @@ def make_core(kind: str, params: VehicleParams, *, design_file: str, p_gain: flo
         return user.host(kind, gains, params, max_angle=limit, handover_time=handover_time,
                          budget=step_budget,
                          path=[d for d in controller_path.split(os.pathsep) if d])
-    core = create(kind, gains, max_angle=limit, handover_time=handover_time)
+    core = create(kind, gains, max_angle=limit, handover_time=handover_time, params=params,
+                  bounded=bounded)
     warm_up(kind, gains, params)  # kernel loaded now, not at the first step
     return core
 
@@ -78,20 +88,38 @@ def takes_over(schedule: Schedule, step: int) -> bool:
 
 
 def complete(step: int, values: dict[str, float], schedule: Schedule, active: bool,
-             front_correction: bool) -> bool:
-    """Whether ``step`` can be answered: all of STEP_INPUTS there, and for a scheduled
-    takeover by an inactive controller the previous one's command (and correction)."""
-    if not values.keys() >= _STEP_KEYS:
+             front_correction: bool, wheel_torques: bool = False) -> bool:
+    """Whether ``step`` can be answered: all of STEP_INPUTS there (and TORQUE_INPUTS in a
+    graph with wheel torques), and for a scheduled takeover by an inactive controller the
+    previous one's command (and correction, and torque changes)."""
+    if not values.keys() >= (_TORQUE_KEYS if wheel_torques else _STEP_KEYS):
         return False
     takes = not active and takes_over(schedule, step)
     return not takes or (PREVIOUS in values and (
-        not front_correction or PREVIOUS_CORRECTION in values))
+        not front_correction or PREVIOUS_CORRECTION in values) and (
+        not wheel_torques or PREVIOUS_TORQUES in values))
 
 
 def complete_steps(inputs: Inputs, schedule: Schedule, active: bool,
-                   front_correction: bool) -> list[int]:
+                   front_correction: bool, wheel_torques: bool = False) -> list[int]:
     """The steps of ``inputs`` that can be answered (``complete``)."""
-    return [s for s, v in inputs.items() if complete(s, v, schedule, active, front_correction)]
+    return [s for s, v in inputs.items()
+            if complete(s, v, schedule, active, front_correction, wheel_torques)]
+
+
+def corner_values(corner: str, report: CornerReport) -> list[tuple[str, float]]:
+    """The input keys and values of a corner's state that the stability laws read (its
+    angle apart: the caller stores it last, it completes the corner)."""
+    return [(f"{corner}_fx", report.longitudinal_force), (f"{corner}_fy", report.lateral_force),
+            (f"{corner}_fn", report.normal_force), (f"{corner}_mu", report.friction),
+            (f"{corner}_health", float(report.health)), (f"{corner}_omega", report.wheel_speed)]
+
+
+def previous_torques(values: dict[str, float]) -> tuple[float, ...] | None:
+    """The previous controller's torque changes a scheduled takeover stored, if any."""
+    if PREVIOUS_TORQUES not in values:
+        return None
+    return tuple(values[f"{PREVIOUS_TORQUES}_{i}"] for i in range(4))
 
 
 def pop_step(inputs: Inputs, step: int) -> dict[str, float]:
@@ -123,10 +151,17 @@ def newest_inputs(inputs: Inputs) -> dict[str, int | None]:
 
 def core_input(step: int, v: dict[str, float]) -> ControllerInput:
     """The core's input of ``step``; with the full corner the rear wheels' speed too (the
-    faster one's, as ``controllers.rear_wheel_speed``)."""
+    faster one's, as ``controllers.rear_wheel_speed``), and in a graph with wheel torques
+    every corner's state and the driver's requests."""
     speed = max(v["rl_speed"], v["rr_speed"]) if "rl_speed" in v and "rr_speed" in v \
         else math.nan
-    return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]), speed)
+    if REQUESTS not in v:
+        return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]), speed)
+    corners = [CornerReport(step, v[c], 0.0, v[f"{c}_fn"], v[f"{c}_fy"], v[f"{c}_fx"],
+                            v[f"{c}_omega"], 0.0, int(v[f"{c}_health"]), v[f"{c}_mu"])
+               for c in ("fl", "fr", "rl", "rr")]
+    return ControllerInput(step, v["r"], v["front"], axle_angle(v["rl"], v["rr"]), speed,
+                           corners, tuple(v[f"{REQUESTS}_{i}"] for i in range(4)))
 
 
 def scheduled_handover(values: dict[str, float], seen: SteerCommand | None,

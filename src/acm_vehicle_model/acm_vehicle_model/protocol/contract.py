@@ -85,6 +85,14 @@ FRONT_CORRECTION = Topic("/yaw_controller/front_correction", "sensor_msgs/msg/Jo
                          "rad (position[0] = Δδf, added to the driver's δf)", "-",
                          "yaw controller")
 
+# Only in a graph with a controller that acts on the wheel torques (ESC, torque vectoring,
+# ICC; active or standby): the active controller's torque change ΔT of each corner and step,
+# which each corner adds to the driver's request from step k+1; without it the corners take
+# the driver's requests alone, exactly as before.
+WHEEL_TORQUES = Topic("/yaw_controller/wheel_torques", "sensor_msgs/msg/JointState",
+                      "N*m (name[i] = <c>_spin_joint in corner order, effort[i] = ΔT_i: > 0 "
+                      "drives more or brakes less, < 0 brakes more)", "-", "yaw controller")
+
 
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                     "status of each corner module: fallback, fault, rejected/saturated/missed "
@@ -214,4 +222,4 @@ def lockstep_topics() -> list[str]:
     """Every topic a lockstep node publishes or reads, on either plant: the run-membership
     checks watch them."""
     return [*per_step_topics("multibody"), REAR_STEER_CMD.name,
-            FRONT_CORRECTION.name, READY.name]
+            FRONT_CORRECTION.name, WHEEL_TORQUES.name, READY.name]

@@ -14,7 +14,7 @@ from typing import Any
 from acm_corner_modules.corner_module import CornerModule
 from acm_vehicle_model.params import ParameterError, VehicleParams, load
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, simulate
+from acm_vehicle_sim.engine.inprocess import RunConfig, Swap, acts_on_torques, simulate
 from acm_vehicle_sim.graph.options import RunOptions, check_run_length
 from acm_vehicle_sim.graph.run import run_graph
 from acm_vehicle_sim.studies.output import (
@@ -94,6 +94,8 @@ def configure(args: argparse.Namespace) -> RunConfig:
             raise ParameterError(f"--fault {corner.label}: {exc}") from None
     _check_within_run(duration, ("--swap-at", [t for t, _ in args.swap_at]),
                       ("--fault", [f.start for _, f in faults]))
+    check_wheel_torques(full, [args.controller, *(n for _, n in args.swap_at), *args.standby,
+                               *(n for _, n in getattr(args, "start_at", ()))])
     return check_user_controllers(RunConfig(
         params, manoeuvre, duration, gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
         controller=None if args.controller == "none" else args.controller,
@@ -101,7 +103,16 @@ def configure(args: argparse.Namespace) -> RunConfig:
         faults=faults, standby=tuple(args.standby), plant=args.plant,
         step_budget=args.step_budget, controller_path=user_controller_path(),
         longitudinal=args.longitudinal, abs_on=not args.no_abs,
-        tcs_on=not args.no_traction_control))
+        tcs_on=not args.no_traction_control, bounded_reference=args.bounded_reference))
+
+
+def check_wheel_torques(full: bool, names: list[str]) -> None:
+    """A controller that acts on the wheel torques runs with the full corner only."""
+    for name in names:
+        if acts_on_torques(name) and not full:
+            raise ParameterError(f"controller {name}: acts on the wheel torques, so it needs "
+                                 "the full corner (--longitudinal, or a scenario that drives "
+                                 "or brakes)")
 
 
 def check_full_corner(plant: str, params: VehicleParams) -> None:

@@ -90,9 +90,10 @@ class RunConfig:
     longitudinal: bool = False
     abs_on: bool = True
     tcs_on: bool = True
-    # Controllers that track the friction-bounded reference (stability.rate_bound) instead
-    # of the thesis's linear one (the stability laws always do).
-    bounded: Sequence[str] = field(default_factory=tuple)
+    # Every controller of the run tracks the friction-bounded reference
+    # (yaw_controller.stability.rate_bound) instead of the thesis's linear one (the stability
+    # laws always do).
+    bounded_reference: bool = False
 
     @property
     def full_corner(self) -> bool:
@@ -115,6 +116,11 @@ class RunConfig:
                          for k in range(self.steps + 1)])
 
     @property
+    def wheel_torques(self) -> bool:
+        """Whether a controller of the run acts on the wheel torques (a stability law)."""
+        return any(acts_on_torques(name) for name in self.controllers)
+
+    @property
     def controllers(self) -> list[str]:
         """Every controller of the run, in start order."""
         names = [] if self.controller is None else [self.controller]
@@ -124,11 +130,15 @@ class RunConfig:
         return names
 
 
+def acts_on_torques(name: str) -> bool:
+    """Whether controller ``name`` commands wheel-torque changes (ESC, TV, ICC)."""
+    return name in CONTROLLERS and CONTROLLERS[name].law in STABILITY_LAWS
+
+
 def make_controllers(config: RunConfig) -> dict[str, YawController]:
     if not config.controllers:
         return {}
-    torques = [n for n in config.controllers if n in CONTROLLERS
-               and CONTROLLERS[n].law in STABILITY_LAWS]
+    torques = [n for n in config.controllers if acts_on_torques(n)]
     if torques and not config.full_corner:
         raise ValueError(f"controller {torques[0]}: acts on the wheel torques, so it needs "
                          "the full corner (--longitudinal, or a scenario that drives or "
@@ -143,7 +153,7 @@ def make_controllers(config: RunConfig) -> dict[str, YawController]:
                             path=config.controller_path)
             if user.is_user_spec(name) else
             create(name, design, max_angle=limit, handover_time=config.handover_time,
-                   params=config.params, bounded=name in config.bounded)
+                   params=config.params, bounded=config.bounded_reference)
             for name in config.controllers}
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from acm_corner_modules.faults import Fault
 from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.protocol import contract
-from acm_vehicle_sim.engine.inprocess import RunConfig, activations, schedules
+from acm_vehicle_sim.engine.inprocess import RunConfig, activations, acts_on_torques, schedules
 from driver_scenarios.closed_loop import ClosedLoop
 from driver_scenarios.longitudinal import friction
 from driver_scenarios.manoeuvres import spec
@@ -58,11 +58,14 @@ def node_specs(options: RunOptions, result_file: Path) -> list[NodeSpec]:
     front: dict[str, object] = {"wait_for_front_correction": corrected,
                                 "front_correction_from_step": rear_command_from_step(config)}
     full = config.full_corner
+    torques: dict[str, object] = ({"wait_for_torque_change": True,
+                                   "torque_change_from_step": rear_command_from_step(config)}
+                                  if wheel_torques(options) else {})
     corners = [NodeSpec(f"corner_{c.label}", "acm_corner_modules", "corner_module",
                         {**common, "corner": c.label, "plant": config.plant,
                          **(front if c.is_front else rear),
                          "fault": _fault_param(faults.get(c)),
-                         **(full_corner_params(config, c) if full else {})})
+                         **(full_corner_params(config, c) if full else {}), **torques})
                for c in CORNERS]
     schedule = schedules(config)
     controllers = [controller_spec(name, options,
@@ -134,11 +137,22 @@ def steers_front(options: RunOptions) -> bool:
                else CONTROLLERS[name].steers_front for name in names if name)
 
 
+def wheel_torques(options: RunOptions) -> bool:
+    """Whether a controller of the run (active, standby or started later) acts on the wheel
+    torques: then every controller node publishes its changes when active, reads every
+    corner's state and the driver's requests, and the corners wait for the changes
+    (``contract.WHEEL_TORQUES``)."""
+    names = [*options.config.controllers, *(name for _, name in options.start_at)]
+    return any(acts_on_torques(name) for name in names if name)
+
+
 def controller_spec(name: str, options: RunOptions, initial_state: str, *,
                     schedule: Sequence[str] = (), join: bool = False) -> NodeSpec:
     parameters: dict[str, object] = {**common_params(options), "controller": name,
                                      "initial_state": initial_state, "join": join,
-                                     "front_correction": steers_front(options)}
+                                     "front_correction": steers_front(options),
+                                     "wheel_torques": wheel_torques(options),
+                                     "bounded_reference": options.config.bounded_reference}
     if options.config.full_corner:
         parameters["longitudinal"] = True
     if schedule:
@@ -164,6 +178,8 @@ def step_topics(options: RunOptions) -> list[str]:
             names.append(contract.REAR_STEER_CMD.name)
             if steers_front(options):
                 names.append(contract.FRONT_CORRECTION.name)
+            if wheel_torques(options):
+                names.append(contract.WHEEL_TORQUES.name)
     return names
 
 
