@@ -56,6 +56,7 @@ from .stability import (
     allocate_icc,
     beta_bound,
     beta_update,
+    error_rate,
     esc_engaged,
     rate_bound,
     release,
@@ -103,10 +104,12 @@ P_LAW, LQG_LAW, FF_LAW, FWS_LAW, HINF_LAW = 0, 1, 2, 3, 4
 # fading handover offsets and last raw commands of the rear command and the front correction,
 # the reference speed (NaN until the wheels measure one); the stability laws' body-slip and
 # friction estimates, ESC's engagement, the four torque changes in force (S_TORQUE..+3) and
-# ICC's steering offsets on the front and the rear (S_STEER, +1) and its heading error.
+# ICC's steering offsets on the front and the rear (S_STEER, +1) and its heading error, the
+# last yaw-rate error and its filtered rate (NaN: none yet).
 S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW, S_SPEED = range(6)
 S_BETA, S_MU, S_ACTIVE, S_TORQUE, S_STEER, S_HEADING = 6, 7, 8, 9, 13, 15
-N_MEMORY = 16
+S_ERROR, S_ERROR_RATE = 16, 17
+N_MEMORY = 18
 
 # Towards standstill every law fades out (docs/control.md#towards-standstill): its commands
 # scale with (v − FADE_OFF)/(FADE_ON − FADE_OFF) clamped to [0, 1], v the reference speed:
@@ -302,7 +305,11 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
         last[:] = torques
         return command, correction, desired, error, math.nan
     s[S_BETA] = beta_update(sv, ci, s[S_BETA], yaw_rate, v, dt)
-    moment, excess = yaw_moment(sv, error, s[S_BETA], beta_bound(sv, mu))
+    s[S_ERROR_RATE] = error_rate(sv, s[S_ERROR_RATE], error, s[S_ERROR], dt)
+    s[S_ERROR] = error
+    # (ICC has the heading error's integral instead of the rate's damping)
+    damping = s[S_ERROR_RATE] if law != ICC_LAW else 0.0
+    moment, excess = yaw_moment(sv, error, damping, s[S_BETA], beta_bound(sv, mu))
     if law == ICC_LAW:
         # the total yaw moment that gives Ψ̈ = dΨ̇des/dt plus the corrections of the yaw
         # rate's and the heading's errors (∫ΔΨ̇: a disturbance's moment is made up for in
@@ -333,6 +340,10 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
         release(sv, last, torques)
     last[:] = torques
     return command, correction, desired, error, s[S_BETA]
+
+
+NO_CORNERS = np.full((4, N_CORNER_IN), math.nan)  # read only: a law that reads none
+NO_CORNERS.flags.writeable = False
 
 
 def corner_inputs(corners: Sequence[CornerReport], requests: Sequence[float]) -> Array:
@@ -412,7 +423,7 @@ class YawController:
         self.z = np.zeros(self.n)  # LQG estimate ẑ (empty for P)
         self.s = np.zeros(N_MEMORY)  # Ψ̇des, handover offsets, last raw commands, speed
         self.s[S_SPEED] = math.nan
-        self.s[S_MU] = math.nan
+        self.s[S_MU] = self.s[S_ERROR] = math.nan
         # The stability laws' constants (and the bounded reference's, for any law).
         if params is None:
             if self.law in STABILITY_LAWS or bounded:
@@ -447,9 +458,11 @@ class YawController:
         kr = schedule(self.gains, self.table, self.speeds_kmh, self.kr_model,
                       self.design.reference.kr, self.s)
         torques = np.zeros(4)
+        reads = self.law in STABILITY_LAWS or self.bounded
+        ci = corner_inputs(inp.corners, inp.requests) if reads and inp.corners else NO_CORNERS
         command, correction, desired, error, beta = controller_step(
-            self.law, self.gains, self.n, self.z, self.s, self.sv,
-            corner_inputs(inp.corners, inp.requests), torques, self.ref_a, kr, self.decay,
+            self.law, self.gains, self.n, self.z, self.s, self.sv, ci, torques, self.ref_a,
+            kr, self.decay,
             self.max_angle, self.max_correction, float(inp.yaw_rate),
             float(inp.front_command), float(inp.rear_angle), fade, float(inp.wheel_speed),
             self.design.dt)

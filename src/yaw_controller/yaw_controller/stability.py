@@ -52,13 +52,16 @@ V_X, V_Y, V_BRAKE = 20, 24, 28  # four each: corner positions from the CG, brake
 # beyond the 4WS command and both axles' steps per exchange step, the rear's range.
 V_KY1, V_KY2, V_FZ0, V_FRONT_MAX, V_FRONT_STEP, V_REAR_MAX, V_REAR_STEP = range(32, 39)
 V_K_HEADING, V_HEADING_MAX = 39, 40  # ICC's gain on the heading error and its bound
-N_STABILITY = 41
+V_K_D, V_D_TAU = 41, 42  # the yaw-rate error's derivative gain and its filter
+N_STABILITY = 43
 
 # Tuning (docs/control.md#stability-control has each one's reason).
 RATE_FACTOR = 0.85  # Rajamani eq. 8.13
 BETA_FACTOR = 0.02  # [s²/m] Rajamani eq. 8.16: β_max = atan(0.02·μ·g)
 K_YAW = 8.0  # [1/s] the yaw-rate error's gain (TUMFTM's kp)
 K_BETA = 25.0  # [1/s²] the body slip's excess (TUMFTM's)
+K_D = 0.6  # [-] the yaw-rate error's rate (TUMFTM's kd)
+DERIVATIVE_TAU = 0.02  # [s] its filter
 YAW_ON, YAW_OFF = 0.04, 0.026  # [rad/s] ESC's activation hysteresis (TUMFTM at 25 m/s)
 BETA_LEAK = 2.0  # [s] the kinematic β estimate's washout
 MIN_SPEED = 5.0  # [m/s] below it ESC does not act (the fade takes the rest away)
@@ -115,6 +118,7 @@ def stability_vector(params: VehicleParams, *, bounded: bool = False,
     v[V_REAR_MAX] = params.actuator_rear.max_angle
     v[V_REAR_STEP] = ICC_RATE_SHARE * params.actuator_rear.max_rate * dt
     v[V_K_HEADING], v[V_HEADING_MAX] = K_HEADING, HEADING_MAX
+    v[V_K_D], v[V_D_TAU] = K_D, DERIVATIVE_TAU
     return v
 
 
@@ -169,12 +173,25 @@ def beta_update(v: Array, ci: Array, beta: float, yaw_rate: float, speed: float,
 
 
 @kernel
-def yaw_moment(v: Array, error: float, beta: float, beta_max: float) -> tuple[float, float]:
-    """(M_z [N·m], the body slip's excess over its bound [rad]): M_z = I_z·(−k_r·ΔΨ̇ +
-    k_β·(β̂ − clamp(β̂, ±β_max))) — a yaw rate above the reference and a slip beyond the
-    bound both turn the car back (ISO 8855: M_z > 0 turns left)."""
+def yaw_moment(v: Array, error: float, error_rate: float, beta: float,
+               beta_max: float) -> tuple[float, float]:
+    """(M_z [N·m], the body slip's excess over its bound [rad]): M_z = I_z·(−k_r·ΔΨ̇ −
+    k_d·dΔΨ̇/dt + k_β·(β̂ − clamp(β̂, ±β_max))) — a yaw rate above the reference, one
+    running away from it and a slip beyond the bound all turn the car back (ISO 8855:
+    M_z > 0 turns left)."""
     excess = beta - max(-beta_max, min(beta_max, beta))
-    return v[V_IZ] * (-v[V_K_R] * error + v[V_K_BETA] * excess), excess
+    return v[V_IZ] * (-v[V_K_R] * error - v[V_K_D] * error_rate
+                      + v[V_K_BETA] * excess), excess
+
+
+@kernel
+def error_rate(v: Array, rate: float, error: float, last: float, dt: float) -> float:
+    """dΔΨ̇/dt through a first-order filter of time constant ``DERIVATIVE_TAU`` (``rate``
+    the last value, ``last`` the last error; NaN: none yet)."""
+    if math.isnan(last):
+        return 0.0
+    a = math.exp(-dt / v[V_D_TAU])
+    return float(a * rate + (1.0 - a) * (error - last) / dt)
 
 
 @kernel

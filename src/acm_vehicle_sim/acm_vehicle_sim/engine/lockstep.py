@@ -38,6 +38,7 @@ from driver_scenarios.longitudinal import toe_angles
 from driver_scenarios.speed_hold import hold_request
 from yaw_controller.controllers import (
     N_MEMORY,
+    S_ERROR,
     S_MU,
     S_SPEED,
     S_TORQUE,
@@ -101,6 +102,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
     mem = np.zeros((n_ctrl, N_MEMORY))
     mem[:, S_SPEED] = math.nan
     mem[:, S_MU] = math.nan
+    mem[:, S_ERROR] = math.nan
     last = np.full(n_ctrl, math.nan)  # each controller's command of the step before
     last_correction = np.full(n_ctrl, math.nan)  # and its front correction
     last_torques = np.zeros((n_ctrl, 4))  # and its torque changes

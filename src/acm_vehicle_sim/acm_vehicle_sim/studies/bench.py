@@ -192,7 +192,9 @@ def print_report(r: dict[str, Any]) -> None:
     print_sweeps(r["sweeps"])
     print("\ncontroller step (YawController.step):")
     for kind, s in r["controller_step"].items():
-        print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs")
+        print(f"  {kind:>4}: median {s['median_us']:.1f} µs, p99 {s['p99_us']:.1f} µs"
+              + (f" ({s['iterations_max']} iterations at most; the exchange period is "
+                 f"{s['exchange_period_us']:.0f} µs)" if "iterations_max" in s else ""))
     load = r["under_load"]
     print(f"\nunder load ({load['hogs']} busy loops, load average "
           f"{load['load_average_1min_after']:.1f} after):")

@@ -8,6 +8,7 @@ model, batch sweeps, `acm-sim sweep` embedded and on a local Dask cluster, the n
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import platform
 import resource
@@ -21,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from acm_vehicle_model.corners import CORNERS
+from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.params import VehicleParams, load
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from acm_vehicle_sim.graph.dds import TUNING_ENV
@@ -28,8 +31,9 @@ from acm_vehicle_sim.graph.forkserver import ENV as FORKSERVER_ENV
 from acm_vehicle_sim.graph.options import RunOptions
 from acm_vehicle_sim.graph.run import run_graph
 from driver_scenarios.manoeuvres import get
-from yaw_controller.controllers import CONTROLLERS, ControllerInput, create
+from yaw_controller.controllers import CONTROLLERS, ControllerInput, corner_inputs, create
 from yaw_controller.gains import Design
+from yaw_controller.stability import STABILITY_LAWS, allocate_icc, stability_vector
 
 from .dask_cluster import local_cluster
 from .sweep.rows import sweep
@@ -51,14 +55,44 @@ def machine() -> dict[str, Any]:
             "load_average_1min": os.getloadavg()[0]}
 
 
+def stability_inputs(params: VehicleParams, n: int) -> list[ControllerInput]:
+    """``n`` controller inputs with every corner's state, from the series of the sine with
+    dwell under ICC (coasting, 270° hand-wheel: forces at the friction limit; μ̂ 0.9, the
+    driver coasting), repeated as needed."""
+    from acm_vehicle_sim.studies.standard_tests import SPEED, ratio_of
+    from driver_scenarios.manoeuvres.sine_with_dwell import SineWithDwellCoasting
+
+    at = params.with_overrides(speed=SPEED, mu=0.9)
+    m = SineWithDwellCoasting(amplitude=math.radians(270.0) / ratio_of(at))
+    result = simulate(RunConfig(at, m, m.duration, controller="icc"))
+    col = result.column
+    rows = [[col(f"{c.label}_{f}") for f in ("steer_angle", "normal_force", "lateral_force",
+                                              "longitudinal_force", "wheel_speed")]
+            for c in CORNERS]
+    out = []
+    for k in range(n):
+        i = k % len(result.series)
+        corners = [CornerReport(k, r[0][i], 0.0, r[1][i], r[2][i], r[3][i], r[4][i], 0.0, 0,
+                                0.9) for r in rows]
+        out.append(ControllerInput(k, float(col("r")[i]), float(result.front[i]),
+                                   0.5 * (corners[2].steer_angle + corners[3].steer_angle),
+                                   SPEED, corners, (0.0,) * 4))
+    return out
+
+
 def controller_steps(gains: Design, params: VehicleParams, n: int) -> dict[str, Any]:
-    """Per-call time of ``YawController.step`` [µs] on a realistic input sequence."""
+    """Per-call time of ``YawController.step`` [µs] on a realistic input sequence: the
+    thesis's laws on random small inputs, the stability laws (which read every corner) on
+    the sine with dwell's (``stability_inputs``); and ICC's allocation alone
+    (``allocation_icc``)."""
     out: dict[str, Any] = {}
     rng = np.random.default_rng(0)
-    inputs = [ControllerInput(k, float(r), float(f), float(d)) for k, (r, f, d) in
-              enumerate(rng.normal(0.0, 0.01, size=(n, 3)).tolist())]
+    plain = [ControllerInput(k, float(r), float(f), float(d)) for k, (r, f, d) in
+             enumerate(rng.normal(0.0, 0.01, size=(n, 3)).tolist())]
+    corners = stability_inputs(params, n)
     for kind in CONTROLLERS:
-        core = create(kind, gains, max_angle=params.actuator_rear.max_angle)
+        core = create(kind, gains, max_angle=params.actuator_rear.max_angle, params=params)
+        inputs = corners if core.law in STABILITY_LAWS else plain
         core.step(inputs[0])
         times = []
         clock = time.perf_counter_ns
@@ -69,7 +103,28 @@ def controller_steps(gains: Design, params: VehicleParams, n: int) -> dict[str, 
         us = np.asarray(times) * 1e-3
         out[kind] = {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
                      "calls": n}
+    out["allocation_icc"] = allocation_steps(params, corners)
     return out
+
+
+def allocation_steps(params: VehicleParams, inputs: list[ControllerInput]) -> dict[str, Any]:
+    """Per-call time of ICC's allocation (``stability.allocate_icc``) [µs] on ``inputs``,
+    and its iterations: a moment of 3 kN·m asked at every step, from torques and offsets
+    of 0 (a cold start each call: the solver's worst case)."""
+    sv = stability_vector(params)
+    out = np.zeros(4)
+    times, iterations = [], []
+    clock = time.perf_counter_ns
+    for inp in inputs:
+        ci = corner_inputs(inp.corners, inp.requests)
+        last, steer = np.zeros(4), np.zeros(2)
+        t0 = clock()
+        iterations.append(allocate_icc(sv, ci, 3000.0, 0.0, last, steer, 0.0, out))
+        times.append(clock() - t0)
+    us = np.asarray(times[1:]) * 1e-3  # the first call loads the kernel
+    return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+            "calls": len(us), "iterations_max": int(max(iterations)),
+            "exchange_period_us": params.simulation.dt * 1e6}
 
 
 def inprocess(params: VehicleParams, gains: Design, duration: float, reps: int,

@@ -23,6 +23,8 @@ from acm_vehicle_model.params import load
 from acm_vehicle_model.results import RunResult
 from acm_vehicle_sim.engine.inprocess import RunConfig, simulate
 from driver_scenarios import manoeuvres
+from yaw_controller.gains import Design
+from yaw_controller.schedule import cached_run_design
 
 from .card_tests import TESTS, Case, Runner, Verdict
 
@@ -70,7 +72,11 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     progress = Progress(sum(TESTS[n].runs(quick) for n in names) * len(cases))
     run = runner or (_graph_runner(out) if graph else simulate)
 
+    designs: dict[Any, Design] = {}
+
     def counted(config: RunConfig) -> RunResult:
+        if config.wheel_torques and not config.full_corner:
+            config = with_wheels(config, designs)
         result = run(replace(config, controller_path=controller_path))
         progress.step(f"{manoeuvres.spec(config.manoeuvre)}, {config.plant}")
         return result
@@ -86,6 +92,17 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     return 0
 
 
+def with_wheels(config: RunConfig, designs: dict[Any, Design]) -> RunConfig:
+    """A held-speed test's run for a controller that acts on the wheel torques: the full
+    corner, the driver holding the test's speed (``standard_tests.md``), its design with the
+    gain schedule (kept in ``designs`` per μ and speed)."""
+    p = config.params
+    design = cached_run_design(designs, (p.environment.friction_coefficient,
+                                         p.simulation.speed), p, config.controllers,
+                               free_speed=True)
+    return replace(config, longitudinal=True, design=design)
+
+
 def _graph_runner(out: Path) -> Runner:
     from acm_vehicle_sim.graph.options import RunOptions
     from acm_vehicle_sim.graph.run import run_graph
@@ -98,7 +115,9 @@ def write_report(out: Path, verdicts: Sequence[Verdict], *, graph: bool, quick: 
     lines = ["# Report card", "",
              f"Runs {'through the node graph (bags in runs/)' if graph else 'in-process'}"
              f"{', quick amplitude set' if quick else ''}. Tests and thresholds: "
-             "docs/standard_tests.md.", ""]
+             "docs/standard_tests.md. A controller that acts on the wheel torques (esc, tv, "
+             "icc) runs the held-speed tests with the full corner, the driver holding the "
+             "speed.", ""]
     for name in dict.fromkeys(v.test for v in verdicts):
         rows = [v for v in verdicts if v.test == name]
         lines += [f"## {TESTS[name].title}", ""]
