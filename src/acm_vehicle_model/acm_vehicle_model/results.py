@@ -43,8 +43,9 @@ class RunResult:
     # The driver's δf command per step [rad] (the controllers' input, Ψ̇des comes from it).
     front: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # Active controller's outputs per step: t, index, δr cmd, Ψ̇des, ΔΨ̇, β̂ (NaN but for
-    # LQG), Δδf (the front correction; 0 for the rear-only laws).
-    control: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    # LQG and the stability laws), Δδf (the front correction; 0 for the rear-only laws), the
+    # four corners' torque changes ΔT (FL..RR), the friction estimate μ̂ (NaN: none read).
+    control: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     events: list[dict[str, Any]] = field(default_factory=list)  # scripted swaps, kills, starts
     rear_commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # step, δr
     bag: Path | None = None  # the run's rosbag2 recording (graph runs)

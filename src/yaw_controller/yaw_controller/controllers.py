@@ -96,6 +96,8 @@ class ControllerOutput:
     # ΔT_i [N·m] each corner adds to the driver's torque request from step k+1 (FL..RR; the
     # stability laws, and any law while a handover from one fades them out).
     torques: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    # The car's friction estimate μ̂ the law used (NaN: one that reads none).
+    friction: float = math.nan
 
 
 # Control laws as the kernel selects them (ESC_LAW, TV_LAW, ICC_LAW: ``stability``).
@@ -469,7 +471,8 @@ class YawController:
         estimate = beta if self.law == LQG_LAW or self.law in STABILITY_LAWS else None
         self.last = ControllerOutput(inp.step, command, desired, error, estimate, correction,
                                      (float(torques[0]), float(torques[1]),
-                                      float(torques[2]), float(torques[3])))
+                                      float(torques[2]), float(torques[3])),
+                                     float(self.s[S_MU]))
         return self.last
 
 

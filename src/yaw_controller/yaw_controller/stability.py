@@ -407,6 +407,8 @@ def allocate_icc(v: Array, ci: Array, moment: float, lateral: float, last: Array
     u[4], u[5] = steer[0] / STEER_SCALE, steer[1] / STEER_SCALE
     iterations = box_qp(h_mat, f, lo, hi, u, MAX_ITERATIONS)
     for i in range(4):
-        out[i] = u[i] * f_ref * rl - ci[i, C_REQUEST]
+        gone = (int(ci[i, C_HEALTH]) & (H_DRIVE_LOST | H_BRAKE_LOST)) == (
+            H_DRIVE_LOST | H_BRAKE_LOST)
+        out[i] = 0.0 if gone else u[i] * f_ref * rl - ci[i, C_REQUEST]
     steer[0], steer[1] = u[4] * STEER_SCALE, u[5] * STEER_SCALE
     return iterations

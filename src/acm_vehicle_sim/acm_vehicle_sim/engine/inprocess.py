@@ -351,7 +351,7 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                              out.rear_command,
                              out.yaw_rate_desired, out.yaw_rate_error,
                              math.nan if out.beta_estimate is None else out.beta_estimate,
-                             out.front_correction, *out.torques])
+                             out.front_correction, *out.torques, out.friction])
         if k == steps:
             break
         correction = 0.0 if active is None or rear is not None else \

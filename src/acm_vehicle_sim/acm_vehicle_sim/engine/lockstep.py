@@ -61,9 +61,10 @@ from yaw_controller.stability import (
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf, and
-# the torque changes ΔT of the four corners (FL..RR).
-N_CONTROL = 10
+# Controller row per step: active controller index (-1: none), δr, Ψ̇des, ΔΨ̇, β̂, Δδf, the
+# torque changes ΔT of the four corners (FL..RR), and the friction estimate μ̂ it used (NaN:
+# a law that reads none).
+N_CONTROL = 11
 
 
 @kernel
@@ -177,6 +178,7 @@ def run_vehicle(chassis: Array, corners: Array, actuators: Array, x0: Array, fro
                 control[k, 1], control[k, 2], control[k, 3] = command, desired, error
                 control[k, 4], control[k, 5] = beta, correction
                 control[k, 6:10] = last_torques[c]
+                control[k, 10] = mem[c, S_MU]
         if k == steps:
             break
         # The commands of step k, in force from step k+1.
