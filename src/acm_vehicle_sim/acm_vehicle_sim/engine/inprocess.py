@@ -336,8 +336,9 @@ def simulate_cores(config: RunConfig, *, rear: np.ndarray | None = None) -> RunR
                                        None if last is None else last.front_correction,
                                        None if last is None else last.torques)
             active = name
-        # the driver's wheel-torque requests of step k, from its odometry
-        asked = requests(k, chassis.wire_state()) if requests is not None and k < steps \
+        # the driver's wheel-torque requests of step k, from its odometry (the last step's
+        # too, as the driver node sends them: the controllers' outputs of it are recorded)
+        asked = requests(k, chassis.wire_state()) if requests is not None \
             else (0.0, 0.0, 0.0, 0.0)
         gyro = chassis.imu().angular_velocity[2]
         inp = ControllerInput(k, gyro, float(front[k]),
