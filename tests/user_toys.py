@@ -87,3 +87,24 @@ class FrontSteering:
 
     def step(self, inp: UserInput) -> tuple[float, float]:
         return self.gain * inp.yaw_rate_error, 0.01
+
+
+class EasesTheYawingSide:
+    """A user's stability law on the wheel torques: a yaw rate above the reference takes
+    braking off the left wheels, below it off the right (100 N·m per °/s of ΔΨ̇, at most
+    the driver's braking: the host moves the changes at the actuators' rate); at RAISE_AT
+    it raises (the host holds, then fades the torques out)."""
+
+    acts_on_torques = True
+
+    def __init__(self, context: UserContext) -> None:
+        self.gain = 100.0 * 180.0 / 3.141592653589793  # N·m per rad/s
+
+    def step(self, inp: UserInput) -> tuple[float, float, tuple[float, ...]]:
+        if inp.step == RAISE_AT:
+            raise ZeroDivisionError("scripted")
+        assert len(inp.corners) == 4 and len(inp.requests) == 4
+        ease = [min(self.gain * abs(inp.yaw_rate_error), max(-r, 0.0)) for r in inp.requests]
+        left = inp.yaw_rate_error > 0.0
+        return 0.0, 0.0, (ease[0] if left else 0.0, 0.0 if left else ease[1],
+                          ease[2] if left else 0.0, 0.0 if left else ease[3])

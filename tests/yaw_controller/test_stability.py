@@ -10,8 +10,8 @@ import pytest
 from scipy.optimize import minimize
 
 from acm_corner_modules.corner_wheel import W_MU_Y, friction_of
-from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model import tire
+from acm_vehicle_model.corners import CORNERS, Corner
 from acm_vehicle_model.params import load
 from yaw_controller.allocation import box_qp
 from yaw_controller.controllers import NO_CORNERS

@@ -309,3 +309,28 @@ def test_an_external_controller_is_alone_and_named_like_a_node(tmp_path: Path) -
             run_options("lane_change", "--external-controller", "ext_p", *extra, out=tmp_path)
     with pytest.raises(ParameterError, match="is not a ROS node name"):
         run_options("lane_change", "--external-controller", "ext-p", out=tmp_path)
+
+
+def test_a_user_class_commands_the_wheel_torques_through_the_host() -> None:
+    """A class with ``acts_on_torques = True`` gets every corner's state and the driver's
+    requests; its torque changes reach the corners at the actuators' rate (200 N·m a step),
+    they bring the μ-split's yaw down against the car without, a failed step holds them; a
+    run at held speed refuses it in one line; the compiled engine leaves it to the cores."""
+    from driver_scenarios.manoeuvres.mu_split_braking import MuSplitBraking
+    from yaw_controller.stability import V_TORQUE_STEP, stability_vector
+
+    params = load().with_overrides(speed=100.0 / 3.6, mu=0.9)
+    m = MuSplitBraking(duration=3.0)
+    spec = "tests.user_toys:EasesTheYawingSide"
+    run = simulate(RunConfig(params, m, m.duration, controller=spec))
+    none = simulate(RunConfig(params, m, m.duration))
+    torques = run.control[:, 7:11]
+    assert np.max(torques[:, 0]) > 1000.0  # the left front braked less (μ 0.9 there)
+    assert np.max(np.abs(np.diff(torques, axis=0))) <= stability_vector(params)[
+        V_TORQUE_STEP] + 1e-9
+    k = user_toys.RAISE_AT
+    assert np.array_equal(torques[k], torques[k - 1])  # the failed step holds them
+    assert np.max(np.abs(run.column("yaw"))) < 0.5 * np.max(np.abs(none.column("yaw")))
+    assert [f["kind"] for f in run.fallbacks] == ["raised"]
+    with pytest.raises(ValueError, match="needs the full corner"):
+        simulate(RunConfig(params, get("lane_change"), 1.0, controller=spec))

@@ -2,11 +2,14 @@
 
 The user writes a class with a constructor taking a ``UserContext`` and one method,
 ``step(inp: UserInput)``, returning the rear angle [rad] (a float) or ``(rear, front
-correction)`` (a ``UserCommand`` or any pair of floats). ``UserController`` hosts it behind
-the ``YawController`` interface, so the controller node and the in-process simulation
-(``simulate_cores``) drive it like P and LQG. The host does what the built-in laws do
-around their law — input validation, Ψ̇des from δf alone and ΔΨ̇, saturation at the rear
-actuator's limit, the bumpless handover — and isolates the user's code:
+correction)`` (a ``UserCommand`` or any pair of floats), or — a class with
+``acts_on_torques = True``, with the full corner — ``(rear, front correction, torques)``, the
+four corners' wheel-torque changes [N·m] added to the driver's requests. ``UserController``
+hosts it behind the ``YawController`` interface, so the controller node and the in-process
+simulation (``simulate_cores``) drive it like P and LQG. The host does what the built-in
+laws do around their law — input validation, Ψ̇des from δf alone and ΔΨ̇, saturation at the
+rear actuator's limit, the torque changes' rate, the bumpless handover — and isolates the
+user's code:
 
 - a step that raises, returns a non-finite number or something that is not a command, or
   overruns its budget is a *failed step*: the host repeats the last command (rear and
@@ -33,6 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from acm_vehicle_model.exchange import CornerReport
 from acm_vehicle_model.params import VehicleParams
 
 from .controllers import (
@@ -44,6 +48,7 @@ from .controllers import (
     speed_fade,
 )
 from .gains import Design
+from .stability import V_TORQUE_STEP, stability_vector
 from .step_watchdog import DEFAULT_BUDGET, StepOverrun, Watchdog
 
 HOLD_TIME = 0.1  # s of consecutive failed steps during which the last command is held
@@ -84,6 +89,11 @@ class UserInput:
     # The reference speed [m/s]: the rear wheels' (full corner; the host fades the commands
     # out towards standstill as the built-in laws', docs/control.md), else the run's.
     speed: float = math.nan
+    # A class that acts on the torques (full corner): the four corners' states of step k
+    # (FL..RR: angle, forces, spin, health bits, friction estimate μ̂) and the driver's
+    # wheel-torque requests of step k [N·m]; empty for any other class.
+    corners: tuple[CornerReport, ...] = ()
+    requests: tuple[float, ...] = ()
 
 
 class UserCommand(NamedTuple):
@@ -91,6 +101,9 @@ class UserCommand(NamedTuple):
 
     rear: float  # δr [rad], applied by the rear corners from step k+1
     front_correction: float = 0.0  # Δδf [rad] added to the driver's δf from step k+1
+    # ΔT_i [N·m] each corner adds to the driver's request from step k+1 (FL..RR; a class
+    # with ``acts_on_torques = True``): > 0 drives more or brakes less
+    torques: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -155,15 +168,25 @@ def construct(cls: type, context: UserContext) -> Any:
                                   ) from None
 
 
-def command_of(value: object) -> tuple[float, float] | str:
-    """(rear, front correction) from what a user step returned, or why it is no command."""
+def _number(value: object) -> bool:
+    return isinstance(value, int | float | np.floating | np.integer) and not isinstance(
+        value, bool)
+
+
+def command_of(value: object) -> tuple[float, ...] | str:
+    """(rear, front correction[, the four torque changes]) from what a user step returned,
+    or why it is no command."""
     if isinstance(value, bool):
         return f"returned a bool ({value!r}), not an angle"
     if isinstance(value, int | float):
         return float(value), 0.0
     if isinstance(value, tuple | list) and len(value) == 2 \
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+            and all(_number(v) for v in value):
         return float(value[0]), float(value[1])
+    if isinstance(value, tuple | list) and len(value) == 3 and _number(value[0]) \
+            and _number(value[1]) and isinstance(value[2], tuple | list | np.ndarray) \
+            and len(value[2]) == 4 and all(_number(v) for v in value[2]):
+        return float(value[0]), float(value[1]), *(float(v) for v in value[2])
     if isinstance(value, np.generic) and value.dtype.kind in "fiu":  # np.float32, np.int64
         return float(value), 0.0
     return f"returned {_one_line(repr(value), 80)} ({type(value).__name__}), not a command"
@@ -182,6 +205,10 @@ class UserController(YawController):
         self.hold_steps = round(HOLD_TIME / design.dt)
         cls = load_class(name, path)
         self.steers_front = bool(getattr(cls, "steers_front", False))
+        self.acts_on_torques = bool(getattr(cls, "acts_on_torques", False))
+        # the torque changes move at most by the actuators' step (the brake's rate)
+        self.torque_step = float(stability_vector(params)[V_TORQUE_STEP])
+        self.torques = (0.0, 0.0, 0.0, 0.0)  # in force: the host's last output
         self.context = UserContext(name, params, design, design.dt, params.simulation.speed,
                                    max_angle, budget)
         self.user = construct(cls, self.context)
@@ -210,16 +237,21 @@ class UserController(YawController):
         # call into the compiled kernel from Python costs more than the whole step).
         self.desired = self.ref_a * desired + (1.0 - self.ref_a) * kr * float(inp.front_command)
         speed = float(self.s[S_SPEED]) if math.isfinite(self.s[S_SPEED]) else self.context.speed
+        wheels = self.acts_on_torques and bool(inp.corners)
         user_input = UserInput(inp.step, inp.step * self.dt, float(inp.yaw_rate),
                                float(inp.front_command), float(inp.rear_angle), desired, error,
-                               speed)
+                               speed, tuple(inp.corners) if wheels else (),
+                               tuple(float(t) for t in inp.requests) if wheels else ())
         answer = self._ask(user_input)
         if answer is None:
             self.failed_in_a_row += 1
             if self.failed_in_a_row > self.hold_steps:  # held long enough: fade to neutral
                 self.command = (self.command[0] * self.decay, self.command[1] * self.decay)
+                self.torques = self._towards((0.0, 0.0, 0.0, 0.0))
             self.anchor = self.command  # the next good step continues from here
         else:
+            asked = answer[2:6] if wheels and len(answer) == 6 else (0.0, 0.0, 0.0, 0.0)
+            self.torques = self._towards(tuple(fade * t for t in asked))
             self.failed_in_a_row = 0
             # a class that does not steer the front has no correction of its own (its graph
             # carries none); a 4WS correction it took over still fades out
@@ -236,9 +268,10 @@ class UserController(YawController):
     def handover(self, previous_command: float | None,
                  previous_front_correction: float | None = None,
                  previous_torques: Sequence[float] | None = None) -> None:
-        """Becoming active: continue from the command in force (the rear-only laws' front
-        correction is 0), fade to the user's law (which commands no wheel torques: a stability
-        law's torque changes end with the handover)."""
+        """Becoming active: continue from the commands in force (the rear-only laws' front
+        correction is 0), fade to the user's law (the torque changes at the actuators' rate)."""
+        self.torques = (0.0, 0.0, 0.0, 0.0) if previous_torques is None else tuple(
+            float(t) for t in previous_torques)  # type: ignore[assignment]
         if previous_command is None or not math.isfinite(previous_command):
             self.anchor = None
             self.offset = (0.0, 0.0)
@@ -248,7 +281,7 @@ class UserController(YawController):
         self.anchor = (float(previous_command), float(front))
 
     # --- isolation ------------------------------------------------------------------------
-    def _ask(self, inp: UserInput) -> tuple[float, float] | None:
+    def _ask(self, inp: UserInput) -> tuple[float, ...] | None:
         """The user's commands for ``inp``, or None after recording why not."""
         try:
             value = self.watchdog.call(self.user.step, inp)
@@ -302,6 +335,13 @@ class UserController(YawController):
     def _clip(self, value: float) -> float:
         return max(-self.max_angle, min(self.max_angle, value))
 
+    def _towards(self, target: Sequence[float]) -> tuple[float, float, float, float]:
+        """The torque changes in force moved towards ``target`` by at most a step each."""
+        step = self.torque_step
+        a, b, c, d = (now + max(-step, min(step, want - now))
+                      for now, want in zip(self.torques, target, strict=True))
+        return a, b, c, d
+
     def _clip_front(self, value: float) -> float:
         """Δδf within the design's correction bound (0.5°)."""
         return max(-self.max_correction, min(self.max_correction, value))
@@ -310,7 +350,7 @@ class UserController(YawController):
                 desired: float | None = None) -> ControllerOutput:
         self.last = ControllerOutput(step, command[0],
                                      self.desired if desired is None else desired, error, None,
-                                     front_correction=command[1])
+                                     front_correction=command[1], torques=self.torques)
         return self.last
 
 
@@ -319,6 +359,13 @@ def steers_front(name: str, path: Sequence[str] = ()) -> bool:
     ``steers_front = True`` (the graph then carries the correction topic, and the front
     corners wait for it; without it, a correction it returns is not applied)."""
     return bool(getattr(load_class(name, path), "steers_front", False))
+
+
+def acts_on_torques(name: str, path: Sequence[str] = ()) -> bool:
+    """Whether user controller ``name`` commands wheel-torque changes: its class says so
+    with ``acts_on_torques = True`` (it then needs the full corner; the graph carries the
+    torque changes, and every corner waits for them)."""
+    return bool(getattr(load_class(name, path), "acts_on_torques", False))
 
 
 def host(name: str, design: Design, params: VehicleParams, *, max_angle: float,

@@ -24,6 +24,8 @@ pytestmark = pytest.mark.graph  # starts ROS nodes (tests/README.md)
     ("straight_braking:pedal=0.35", "--speed-kmh", "100", "--duration", "2.5",
      "--controller", "icc", "--swap-at", "1.8:esc", "--fault", "0:rl:dead",
      "--plant", "multibody"),
+    ("mu_split_braking", "--speed-kmh", "100", "--duration", "2.5", "--controller",
+     "tests.user_toys:EasesTheYawingSide", "--swap-at", "2.2:tv"),  # a user class's torques
 ])
 def test_the_stability_laws_through_the_graph_are_the_in_process_run(
         tmp_path: Path, argv: tuple[str, ...]) -> None:
@@ -31,7 +33,9 @@ def test_the_stability_laws_through_the_graph_are_the_in_process_run(
     graph = run_graph(options)
     inproc = simulate(options.config)
     assert graph.digest == inproc.digest
-    assert not graph.fallbacks
+    # none but a user class's scripted failure, at the step the in-process run has it
+    assert [(f["step"], f["kind"]) for f in graph.fallbacks] == [
+        (f["step"], f["kind"]) for f in inproc.fallbacks]
     assert graph.bag is not None
     from bag_tools.bag_reader import read_messages
 

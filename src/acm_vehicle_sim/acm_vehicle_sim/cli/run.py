@@ -109,7 +109,7 @@ def configure(args: argparse.Namespace) -> RunConfig:
 def check_wheel_torques(full: bool, names: list[str]) -> None:
     """A controller that acts on the wheel torques runs with the full corner only."""
     for name in names:
-        if acts_on_torques(name) and not full:
+        if name != "none" and acts_on_torques(name, user_controller_path()) and not full:
             raise ParameterError(f"controller {name}: acts on the wheel torques, so it needs "
                                  "the full corner (--longitudinal, or a scenario that drives "
                                  "or brakes)")

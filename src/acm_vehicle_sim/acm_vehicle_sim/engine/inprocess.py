@@ -118,7 +118,7 @@ class RunConfig:
     @property
     def wheel_torques(self) -> bool:
         """Whether a controller of the run acts on the wheel torques (a stability law)."""
-        return any(acts_on_torques(name) for name in self.controllers)
+        return any(acts_on_torques(name, self.controller_path) for name in self.controllers)
 
     @property
     def controllers(self) -> list[str]:
@@ -130,15 +130,18 @@ class RunConfig:
         return names
 
 
-def acts_on_torques(name: str) -> bool:
-    """Whether controller ``name`` commands wheel-torque changes (ESC, TV, ICC)."""
+def acts_on_torques(name: str, path: Sequence[str] = ()) -> bool:
+    """Whether controller ``name`` commands wheel-torque changes (ESC, TV, ICC, a user
+    class that says so; its module looked up first in ``path``)."""
+    if user.is_user_spec(name):
+        return user.acts_on_torques(name, path)
     return name in CONTROLLERS and CONTROLLERS[name].law in STABILITY_LAWS
 
 
 def make_controllers(config: RunConfig) -> dict[str, YawController]:
     if not config.controllers:
         return {}
-    torques = [n for n in config.controllers if acts_on_torques(n)]
+    torques = [n for n in config.controllers if acts_on_torques(n, config.controller_path)]
     if torques and not config.full_corner:
         raise ValueError(f"controller {torques[0]}: acts on the wheel torques, so it needs "
                          "the full corner (--longitudinal, or a scenario that drives or "

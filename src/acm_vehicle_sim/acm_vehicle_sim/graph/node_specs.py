@@ -143,7 +143,7 @@ def wheel_torques(options: RunOptions) -> bool:
     corner's state and the driver's requests, and the corners wait for the changes
     (``contract.WHEEL_TORQUES``)."""
     names = [*options.config.controllers, *(name for _, name in options.start_at)]
-    return any(acts_on_torques(name) for name in names if name)
+    return any(acts_on_torques(name, options.config.controller_path) for name in names if name)
 
 
 def controller_spec(name: str, options: RunOptions, initial_state: str, *,
