@@ -3,7 +3,8 @@
 Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller, μ 0.07 with
 P, LQG (the thesis's four), the zero-sideslip feedforward, four-wheel steering and H∞ — on the
 nonlinear model (through the graph, or in-process) and on the
-linear model in-process. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
+linear model in-process; and the same with the full corner (the driver holding the speed)
+for the laws that act on the wheel torques, ESC, TV and ICC. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
 path deviation from the μ 0.7 reference path, final Y.
 """
 
@@ -40,6 +41,10 @@ from .output import write_bag_report
 RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "p"),
                                               (0.07, "lqg"), (0.07, "ff"), (0.07, "4ws"),
                                               (0.07, "hinf"))
+# The laws that act on the wheel torques, on the same lane change with the full corner (the
+# driver holding the speed), against the same car without a controller.
+WHEEL_RUNS: tuple[tuple[float, str | None], ...] = ((0.7, None), (0.07, None), (0.07, "esc"),
+                                                    (0.07, "tv"), (0.07, "icc"))
 
 
 def _linear_row(run: LinearRun, reference: LinearRun | None, ref: ReferenceParams,
@@ -68,6 +73,15 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
                                controller=controller, design=gains, plant=name)
             runs.append(_nonlinear_run(config, out, inprocess))
             nonlinear.append(_row(runs[-1], runs[0] if runs[:-1] else None))
+    wheels: list[dict[str, Any]] = []
+    for name in plants:
+        runs = []
+        for mu, controller in WHEEL_RUNS:
+            config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration,
+                               controller=controller, plant=name, longitudinal=True)
+            runs.append(_nonlinear_run(config, out, inprocess))
+            wheels.append({**_row(runs[-1], runs[0] if runs[:-1] else None),
+                           "mode": f"{runs[-1].mode}, full corner"})
     lin_results: list[LinearRun] = []
     for mu, controller in RUNS:
         config = RunConfig(params.with_overrides(mu=mu), lc, lc.duration,
@@ -79,7 +93,7 @@ def evaluate(out: Path, *, as_json: bool, inprocess: bool, plant: str = "simple"
                        "plant": "linear",
                        **_linear_row(lin_run, lin_results[0] if lin_results[:-1] else None,
                                      gains.reference, front_cmd)})
-    report: dict[str, Any] = {"nonlinear": nonlinear, "linear": linear}
+    report: dict[str, Any] = {"nonlinear": nonlinear, "linear": linear, "wheel_torques": wheels}
     cuts = {name: _cuts(rows) for name, rows in _by_plant(nonlinear).items()}
     report["rms_cut_p"] = cuts[plant]["p"]
     report["rms_cut_lqg"] = cuts[plant]["lqg"]
@@ -162,13 +176,13 @@ def plant_comparison(results: dict[str, list[Any]]) -> list[dict[str, Any]]:
 
 
 def print_table(report: dict[str, Any]) -> None:
-    header = (f"{'plant':<10} {'model':<10} {'mu':>5} {'ctrl':>6} "
+    header = (f"{'plant':<10} {'model':<22} {'mu':>5} {'ctrl':>6} "
               + " ".join(f"{h:>12}" for _, h in EVALUATION_COLUMNS))
     print(header)
     rows = [*report["nonlinear"], *report.get("retuned_lqg", {}).get("runs", []),
-            *report["linear"]]
+            *report["linear"], *report["wheel_torques"]]
     for row in rows:
-        print(f"{row['plant']:<10} {row['mode']:<10} {row['mu']:>5g} {row['controller']:>6} "
+        print(f"{row['plant']:<10} {row['mode']:<22} {row['mu']:>5g} {row['controller']:>6} "
               + " ".join(f"{row[k]:>12.4f}" for k, _ in EVALUATION_COLUMNS))
     for plant, cut in report["rms_cut"].items():
         print(f"RMS ΔΨ̇ cut on ice, {plant} plant: "
