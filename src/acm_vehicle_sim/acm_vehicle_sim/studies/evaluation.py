@@ -4,8 +4,8 @@ Runs: μ 0.7 without controller (the reference path), μ 0.07 without controller
 P, LQG (the thesis's four), the zero-sideslip feedforward, four-wheel steering and H∞ — on the
 nonlinear model (through the graph, or in-process) and on the
 linear model in-process; and the same with the full corner (the driver holding the speed)
-for the laws that act on the wheel torques, ESC, TV and ICC. Metrics per run: peak Ψ̇, RMS ΔΨ̇, peak |β|, peak |δr|, maximum
-path deviation from the μ 0.7 reference path, final Y.
+for the laws that act on the wheel torques, ESC, TV and ICC. Metrics per run: peak Ψ̇, RMS
+ΔΨ̇, peak |β|, peak |δr|, maximum path deviation from the μ 0.7 reference path, final Y.
 """
 
 from __future__ import annotations
