@@ -30,6 +30,9 @@ def refused(proc: subprocess.CompletedProcess[str], *needles: str) -> None:
     (["--seed", "-1"], "--seed"),
     (["--fault", "2:rl:offset:1e308"], "exceeds the actuator's range"),
     (["--swap-at", "30:lqg"], "after the end of the run"),
+    (["--controller", "esc"], "needs the full corner"),  # held speed: no wheel torques
+    (["--controller", "p", "--swap-at", "4:icc"], "needs the full corner"),
+    (["--bounded-reference", "--controller", "p"], "friction estimate"),
 ])
 def test_absurd_numbers_are_refused_in_one_line(argv: list[str], needle: str) -> None:
     t0 = time.monotonic()
@@ -47,6 +50,7 @@ def test_absurd_numbers_are_refused_in_one_line(argv: list[str], needle: str) ->
     (["--controller", "p", "--swap-at", "0:lqg"], "lands on step 0"),
     (["--controller", "p", "--swap-at", "3.999:lqg", "--swap-at", "4:p"], "same step 800"),
     (["--controller", "p", "--kill-at", "3", "--swap-at", "4:lqg"], "put swaps first"),
+    (["--controller", "p", "--kill-at", "3", "--start-at", "4:tv"], "needs the full corner"),
 ])
 def test_bad_run_options_are_refused_before_the_graph_starts(
         argv: list[str], needle: str, tmp_path: Path) -> None:

@@ -18,7 +18,9 @@ def test_bench_smoke_reports_every_figure(tmp_path: Path) -> None:
                          capture_output=True, text=True, timeout=420, check=True).stdout
     report = json.loads(out)
     assert report["smoke"] is True
-    assert set(report["controller_step"]) == {"p", "lqg", "ff", "4ws", "hinf"}
+    assert set(report["controller_step"]) == {"p", "lqg", "ff", "4ws", "hinf", "esc", "tv",
+                                              "icc", "allocation_icc"}
+    assert report["controller_step"]["allocation_icc"]["iterations_max"] >= 1
     for figure in (report["inprocess"]["real_time_factor"],
                    report["inprocess_full_corner"]["real_time_factor"],
                    report["inprocess"]["speedup_vs_commonroad_mb"],

@@ -96,6 +96,10 @@ def configure(args: argparse.Namespace) -> RunConfig:
                       ("--fault", [f.start for _, f in faults]))
     check_wheel_torques(full, [args.controller, *(n for _, n in args.swap_at), *args.standby,
                                *(n for _, n in getattr(args, "start_at", ()))])
+    if args.bounded_reference and not full:
+        raise ParameterError("--bounded-reference: the bound comes from the corners' friction "
+                             "estimate, which the full corner makes (--longitudinal, or a "
+                             "scenario that drives or brakes)")
     return check_user_controllers(RunConfig(
         params, manoeuvre, duration, gyro_noise_std=args.gyro_noise, noise_seed=args.seed,
         controller=None if args.controller == "none" else args.controller,
