@@ -220,3 +220,37 @@ def test_the_friction_estimate_finds_the_road_where_the_tires_are_not_linear(
     assert np.count_nonzero(hard) > 20
     assert np.median(np.abs(estimate[hard] / expected - 1.0)) < 0.03, np.median(
         estimate[hard])
+
+
+def reference_speed(run: RunResult) -> np.ndarray:
+    """v̂ per step as the controllers make it (``controllers.speed_fade``): the faster rear
+    wheel's Ω·R_e, never falling faster than 15 m/s²."""
+    assert PARAMS.wheel is not None
+    wheels = np.maximum(run.column("rl_wheel_speed"), run.column("rr_wheel_speed"))
+    out = np.empty(len(wheels))
+    last = math.nan
+    for k, omega in enumerate(wheels * PARAMS.wheel.rolling_radius):
+        last = omega if math.isnan(last) else max(omega, last - 15.0 * PARAMS.simulation.dt)
+        out[k] = last
+    return out
+
+
+def test_the_bounded_reference_holds_any_controllers_desired_yaw_rate() -> None:
+    """The sine with dwell at 200° with P and H∞ on ``bounded_reference``: Ψ̇des never
+    exceeds 0.85·μ̂·g/v̂ (Rajamani) with the μ̂ the controller used, while the thesis's linear
+    reference of the same run exceeds it; without the option the run is the linear one."""
+    params = PARAMS.with_overrides(speed=standard_tests.SPEED, mu=0.9)
+    m = dataclasses.replace(
+        get("sine_with_dwell_coasting"),
+        amplitude=math.radians(200.0) / standard_tests.ratio_of(params))
+    g = PARAMS.environment.gravity
+    for name in ("p", "hinf"):
+        bounded = simulate(RunConfig(params, m, m.duration, controller=name,
+                                     bounded_reference=True))
+        linear = simulate(RunConfig(params, m, m.duration, controller=name))
+        control = bounded.control
+        bound = 0.85 * control[:, MU_HAT] * g / np.maximum(reference_speed(bounded), 5.0)
+        # Ψ̇des of step k is bounded with the μ̂ and v̂ of step k − 1
+        assert np.all(np.abs(control[1:, 3]) <= bound[:-1] * (1.0 + 1e-9)), name
+        assert np.max(np.abs(linear.control[:, 3])) > 1.3 * np.max(np.abs(control[:, 3]))
+        assert np.all(np.isnan(linear.control[:, MU_HAT]))
