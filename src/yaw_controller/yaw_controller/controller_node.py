@@ -83,6 +83,8 @@ class YawControllerNode(LifecycleNode):
         self.wheel_torques = bool(self.declare_parameter("wheel_torques", False).value)
         # The friction-bounded reference instead of the thesis's (the stability laws always).
         self.bounded_reference = bool(self.declare_parameter("bounded_reference", False).value)
+        # Either reads every corner's state (its friction estimate) and the driver's requests.
+        self.reads_corners = self.wheel_torques or self.bounded_reference
         self.params = runtime.declare_vehicle_params(self)
         # noop: middleware ceiling (acm-sim bench): the same messages, the law replaced by 0.
         self.noop = bool(self.declare_parameter("noop", False).value)
@@ -135,7 +137,7 @@ class YawControllerNode(LifecycleNode):
         self.front_io = codecs.CommandIO(contract.FRONT_STEER_JOINT, wheels=("fl", "fr"))
         self.rear_io = codecs.CommandIO(contract.REAR_STEER_JOINT)
         self.correction_io = codecs.CommandIO(contract.FRONT_CORRECTION_JOINT)
-        corners = ("fl", "fr", "rl", "rr") if self.wheel_torques else ("rl", "rr")
+        corners = ("fl", "fr", "rl", "rr") if self.reads_corners else ("rl", "rr")
         self.corner_io = {c: codecs.CornerStateIO(c, longitudinal=self.longitudinal)
                           for c in corners}
         self.driver_io = codecs.DriverCommandIO()
@@ -250,7 +252,7 @@ class YawControllerNode(LifecycleNode):
 
     def on_front(self, data: bytes) -> None:
         cmd = self.front_io.decode(data, self.dt_ns)
-        if self.wheel_torques:  # the driver's requests, stored before they complete a step
+        if self.reads_corners:  # the driver's requests, stored before they complete a step
             step, requests = self.driver_io.decode_torques(data, self.dt_ns)
             for i, torque in enumerate(requests):
                 self.store(step, f"{node_core.REQUESTS}_{i}", torque)
@@ -261,7 +263,7 @@ class YawControllerNode(LifecycleNode):
         report = self.corner_io[corner].decode(data, self.dt_ns)
         if self.rolling_radius is not None:  # first: the angle may complete the step
             self.store(report.step, f"{corner}_speed", report.wheel_speed * self.rolling_radius)
-        if self.wheel_torques:
+        if self.reads_corners:
             for key, value in node_core.corner_values(corner, report):
                 self.store(report.step, key, value)
         self.store(report.step, corner, report.steer_angle)
@@ -291,7 +293,8 @@ class YawControllerNode(LifecycleNode):
 
     def complete_steps(self) -> list[int]:
         return node_core.complete_steps(self.inputs, self.schedule, self.active,
-                                        self.front_correction, self.wheel_torques)
+                                        self.front_correction, self.wheel_torques,
+                                        self.reads_corners)
 
     def try_step(self) -> None:
         if self.guard.refused is not None or self.core is None:

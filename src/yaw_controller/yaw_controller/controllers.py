@@ -107,11 +107,12 @@ P_LAW, LQG_LAW, FF_LAW, FWS_LAW, HINF_LAW = 0, 1, 2, 3, 4
 # the reference speed (NaN until the wheels measure one); the stability laws' body-slip and
 # friction estimates, ESC's engagement, the four torque changes in force (S_TORQUE..+3) and
 # ICC's steering offsets on the front and the rear (S_STEER, +1) and its heading error, the
-# last yaw-rate error and its filtered rate (NaN: none yet).
+# last yaw-rate error and its filtered rate (NaN: none yet), and the offsets' share of the
+# last raw commands (S_STEER_APPLIED, +1: front, rear).
 S_DESIRED, S_OFFSET, S_RAW, S_FRONT_OFFSET, S_FRONT_RAW, S_SPEED = range(6)
 S_BETA, S_MU, S_ACTIVE, S_TORQUE, S_STEER, S_HEADING = 6, 7, 8, 9, 13, 15
-S_ERROR, S_ERROR_RATE = 16, 17
-N_MEMORY = 18
+S_ERROR, S_ERROR_RATE, S_STEER_APPLIED = 16, 17, 18
+N_MEMORY = 20
 
 # Towards standstill every law fades out (docs/control.md#towards-standstill): its commands
 # scale with (v − FADE_OFF)/(FADE_ON − FADE_OFF) clamped to [0, 1], v the reference speed:
@@ -266,6 +267,12 @@ def take_over(s: Array, previous_command: float, previous_correction: float) -> 
     """Becoming active at step k (node and engine alike): the first commands continue from
     ``previous_command`` and ``previous_correction`` — the active one's commands of step
     k-1, NaN if there is none — and the offsets to our own law fade out (``control_step``)."""
+    # ICC's own memory restarts: a standby's heading error and steering offsets were
+    # another law's and never applied (the offsets leave its raw commands)
+    s[S_RAW] -= s[S_STEER_APPLIED + 1]
+    s[S_FRONT_RAW] -= s[S_STEER_APPLIED]
+    s[S_STEER] = s[S_STEER + 1] = s[S_STEER_APPLIED] = s[S_STEER_APPLIED + 1] = 0.0
+    s[S_HEADING] = 0.0
     s[S_OFFSET] = previous_command - s[S_RAW] if math.isfinite(previous_command) else 0.0
     s[S_FRONT_OFFSET] = (previous_correction - s[S_FRONT_RAW]
                          if math.isfinite(previous_correction) else 0.0)
@@ -284,7 +291,8 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
     (``stability.C_*``, NaN where a plant has none); ``speed`` the reference speed v̂ (NaN:
     held, the run's). β̂ is the LQG's estimate, or the stability laws' kinematic one."""
     stability = law == ESC_LAW or law == TV_LAW or law == ICC_LAW
-    v = sv[V_SPEED] if math.isnan(speed) else speed
+    # the reference speed v̂ of ``speed_fade`` (a locked wheel does not fool it), else held
+    v = sv[V_SPEED] if math.isnan(speed) or math.isnan(s[S_SPEED]) else s[S_SPEED]
     mu = math.nan
     bound = math.inf
     if stability or sv[V_BOUNDED] != 0.0:
@@ -327,7 +335,9 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
         allocate_icc(sv, ci, target, lateral, last, steer, command, torques)
         for i in range(4):
             torques[i] *= fade
+        finite(torques, steer, s)
         last[:] = torques
+        s[S_STEER_APPLIED], s[S_STEER_APPLIED + 1] = fade * steer[0], fade * steer[1]
         s[S_RAW] += fade * steer[1]
         s[S_FRONT_RAW] += fade * steer[0]
         command = max(-max_angle, min(max_angle, command + fade * steer[1]))
@@ -340,8 +350,25 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
         allocate(law, sv, ci, moment * fade, last, torques, moment * yaw_rate < 0.0)
     else:
         release(sv, last, torques)
+    finite(torques, s[S_STEER:S_STEER + 2], s)
     last[:] = torques
     return command, correction, desired, error, s[S_BETA]
+
+
+@kernel
+def finite(torques: Array, steer: Array, s: Array) -> None:
+    """Non-finite outputs (a corner state or request that is not a number) become zero, and
+    the estimates restart: one bad input never poisons the controller's memory."""
+    bad = not math.isfinite(s[S_BETA])
+    for i in range(4):
+        bad = bad or not math.isfinite(torques[i])
+    for j in range(2):
+        bad = bad or not math.isfinite(steer[j])
+    if bad:
+        torques[:] = 0.0
+        steer[:] = 0.0
+        s[S_BETA] = 0.0
+        s[S_HEADING] = 0.0
 
 
 NO_CORNERS = np.full((4, N_CORNER_IN), math.nan)  # read only: a law that reads none
@@ -454,7 +481,9 @@ class YawController:
                 inp.step, 0.0 if last is None else last.rear_command,
                 float(self.s[S_DESIRED]), 0.0 if last is None else last.yaw_rate_error,
                 None if last is None else last.beta_estimate,
-                0.0 if last is None else last.front_correction)
+                0.0 if last is None else last.front_correction,
+                (0.0, 0.0, 0.0, 0.0) if last is None else last.torques,
+                math.nan if last is None else last.friction)
             return self.last
         fade = speed_fade(self.s, float(inp.wheel_speed), self.design.dt)
         kr = schedule(self.gains, self.table, self.speeds_kmh, self.kr_model,
@@ -484,7 +513,7 @@ class YawController:
         take_over(self.s, math.nan if previous_command is None else float(previous_command),
                   math.nan if previous_correction is None else float(previous_correction))
         self.s[S_TORQUE:S_TORQUE + 4] = (0.0, 0.0, 0.0, 0.0) if previous_torques is None \
-            else tuple(float(t) for t in previous_torques)
+            else tuple(float(t) if math.isfinite(t) else 0.0 for t in previous_torques)
 
 
 class PController(YawController):
@@ -538,8 +567,9 @@ class TorqueVectoringController(YawController):
 
 class IccController(YawController):
     """Integrated chassis control: four-wheel steering on the friction-bounded reference,
-    and the yaw moment allocated over the four wheel torques within each corner's friction
-    circle, a corner without drive and brake made up for by the others (``stability``)."""
+    and the yaw moment allocated over the four wheel torques and a steering offset per axle
+    within each corner's friction, a corner without drive and brake made up for by the
+    others (``stability``)."""
 
     name = "icc"
     law = ICC_LAW

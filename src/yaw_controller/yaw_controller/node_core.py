@@ -88,11 +88,13 @@ def takes_over(schedule: Schedule, step: int) -> bool:
 
 
 def complete(step: int, values: dict[str, float], schedule: Schedule, active: bool,
-             front_correction: bool, wheel_torques: bool = False) -> bool:
-    """Whether ``step`` can be answered: all of STEP_INPUTS there (and TORQUE_INPUTS in a
-    graph with wheel torques), and for a scheduled takeover by an inactive controller the
-    previous one's command (and correction, and torque changes)."""
-    if not values.keys() >= (_TORQUE_KEYS if wheel_torques else _STEP_KEYS):
+             front_correction: bool, wheel_torques: bool = False,
+             corners: bool = False) -> bool:
+    """Whether ``step`` can be answered: all of STEP_INPUTS there (and TORQUE_INPUTS where
+    the controller reads every corner: a graph with wheel torques, a bounded reference), and
+    for a scheduled takeover by an inactive controller the previous one's command (and
+    correction, and torque changes)."""
+    if not values.keys() >= (_TORQUE_KEYS if corners or wheel_torques else _STEP_KEYS):
         return False
     takes = not active and takes_over(schedule, step)
     return not takes or (PREVIOUS in values and (
@@ -101,10 +103,11 @@ def complete(step: int, values: dict[str, float], schedule: Schedule, active: bo
 
 
 def complete_steps(inputs: Inputs, schedule: Schedule, active: bool,
-                   front_correction: bool, wheel_torques: bool = False) -> list[int]:
+                   front_correction: bool, wheel_torques: bool = False,
+                   corners: bool = False) -> list[int]:
     """The steps of ``inputs`` that can be answered (``complete``)."""
     return [s for s, v in inputs.items()
-            if complete(s, v, schedule, active, front_correction, wheel_torques)]
+            if complete(s, v, schedule, active, front_correction, wheel_torques, corners)]
 
 
 def corner_values(corner: str, report: CornerReport) -> list[tuple[str, float]]:

@@ -13,7 +13,8 @@ VDC); the moment law and the activation thresholds follow TUMFTM's tam-stability
 (Apache-2.0, esc.cpp: M = I_z·(k_r·e_r + k_β·e_β), on/off thresholds on the yaw-rate error);
 the allocation is the constrained least squares of Jonasson, Andreasson and Jacobson's corner
 allocation for the ACM (KTH, 2006–2010), here over the wheel torques with each corner's
-friction circle, its actuators' limits and rates as bounds.
+friction (μ̂·F_N on its longitudinal force; the steering's stiffness falls with the friction
+used), its actuators' limits and rates as bounds.
 """
 
 from __future__ import annotations
@@ -68,7 +69,8 @@ MIN_SPEED = 5.0  # [m/s] below it ESC does not act (the fade takes the rest away
 W_MOMENT = 1.0  # [1/m²] weight of the yaw moment in the allocation (forces scaled by m·g/4)
 EPSILON = 1e-3  # the torques' own weight: the least change that gives the moment
 # The total longitudinal force's weight, per law: ESC trades deceleration for yaw moment
-# (a brake makes the moment), torque vectoring keeps it (its definition), ICC keeps it.
+# (a brake makes the moment), torque vectoring keeps it (its definition), ICC keeps the
+# driver's.
 W_FORCE_ESC, W_FORCE_TV, W_FORCE_ICC = 1e-2, 1e2, 1.0
 MAX_ITERATIONS = 16
 # ICC (``allocate_icc``): the front's steering authority beyond the driver's δf and the 4WS
@@ -214,16 +216,13 @@ def allocate(law: int, v: Array, ci: Array, moment: float, last: Array, out: Arr
 
         min  w_m (Σ a_i d_i − ΔM*)² + w_x (Σ cos δ_i d_i − ΔF_x*)² + ε Σ d_i²
 
-    a_i = x_i sin δ_i − y_i cos δ_i the arm of a force along wheel i. ICC also makes up the
-    force and the moment a corner that lost its drive and brake does not give (ΔF_x*, ΔM*
-    beyond ``moment``). Bounds per corner: the tire's friction |F_x| ≤ μ̂ F_N (a laterally
-    loaded tire gives way sideways as it brakes: the friction circle), the actuators (ESC:
-    brakes, drive cut at most to zero; torque vectoring: the motors' spare torque; ICC:
-    both), the torque's rate per step; a corner without drive and brake stays at 0. ESC
-    acts on one axle: the front where the moment opposes the yaw (``oversteer``), else the
-    rear — braking the other axle would take lateral force from the axle that already has
-    too little (van Zanten's ESP logic, Rajamani sec. 8.4). Returns the solver's
-    iterations."""
+    a_i = x_i sin δ_i − y_i cos δ_i the arm of a force along wheel i. Bounds per corner: the
+    tire's friction |F_x| ≤ μ̂ F_N (a laterally loaded tire gives way sideways as it brakes),
+    the actuators (ESC: brakes, drive cut at most to zero; torque vectoring: the motors'
+    spare torque), the torque's rate per step; a corner without drive and brake stays at 0.
+    In understeer (not ``oversteer``) ESC brakes the rear only — braking the front would take
+    lateral force from the axle that already has too little (van Zanten's ESP logic,
+    Rajamani sec. 8.4); in oversteer any wheel. Returns the solver's iterations."""
     rl = v[V_RL]
     f_ref = v[V_MASS] * v[V_G] / 4.0
     mu_car = vehicle_friction(v, ci)
@@ -231,8 +230,6 @@ def allocate(law: int, v: Array, ci: Array, moment: float, last: Array, out: Arr
     c = np.empty(4)
     lo = np.empty(4)
     hi = np.empty(4)
-    target_m = moment
-    target_x = 0.0
     for i in range(4):
         d = ci[i, C_STEER]
         a[i] = v[V_X + i] * math.sin(d) - v[V_Y + i] * math.cos(d)
@@ -245,35 +242,25 @@ def allocate(law: int, v: Array, ci: Array, moment: float, last: Array, out: Arr
         brake = v[V_BRAKE + i] if brake_ok else 0.0
         if law == ESC_LAW:
             upper, lower = max(request, 0.0), -brake / rl
-        elif law == TV_LAW:
+        else:  # torque vectoring
             spare = max(motor - abs(request) * rl, 0.0) / rl if drive_ok else 0.0
             upper, lower = request + spare, request - spare
-        else:
-            upper, lower = motor / rl, -(brake + motor) / rl
         mu = ci[i, C_MU] if math.isfinite(ci[i, C_MU]) else mu_car
         room = mu * max(ci[i, C_FN], 0.0) if math.isfinite(mu) else math.inf
         upper = min(upper, room)
         lower = max(lower, -room)
         if law == ESC_LAW and not oversteer and i < 2:
             upper = lower = request  # ESC brakes the front in oversteer, the rear else
-        if not drive_ok and not brake_ok:
-            upper = lower = request  # gone: it gives no force, whatever it is asked
-            if law == ICC_LAW:  # make up for it: its share of the force, its moment
-                target_x += c[i] * request
-                target_m += a[i] * request
         step = v[V_TORQUE_STEP]
         lo[i] = max(lower - request, (last[i] - step) / rl) / f_ref
         hi[i] = min(upper - request, (last[i] + step) / rl) / f_ref
         if not drive_ok and not brake_ok:
             lo[i] = hi[i] = 0.0
-    w_m, w_x, eps = v[V_W_MOMENT], W_FORCE_ICC, v[V_EPSILON]
-    if law == ESC_LAW:
-        w_x = W_FORCE_ESC
-    elif law == TV_LAW:
-        w_x = W_FORCE_TV
+    w_m, eps = v[V_W_MOMENT], v[V_EPSILON]
+    w_x = W_FORCE_ESC if law == ESC_LAW else W_FORCE_TV
     h_mat = np.empty((4, 4))
     f = np.empty(4)
-    tm, tx = target_m / f_ref, target_x / f_ref
+    tm, tx = moment / f_ref, 0.0
     for i in range(4):
         for j in range(4):
             h_mat[i, j] = w_m * a[i] * a[j] + w_x * c[i] * c[j]
@@ -328,7 +315,7 @@ def allocate_icc(v: Array, ci: Array, moment: float, lateral: float, last: Array
     hi = np.empty(n)
     pref = np.zeros(n)
     m0 = y0 = x0 = 0.0  # the parts that do not move with u
-    target_x = 0.0
+    target_x = 0.0  # the driver's force along the wheels, plus the lateral forces' drag
     driving = ci[0, C_REQUEST] + ci[1, C_REQUEST] + ci[2, C_REQUEST] + ci[3, C_REQUEST] > 0.0
     for i in range(4):
         d = ci[i, C_STEER]
@@ -363,6 +350,7 @@ def allocate_icc(v: Array, ci: Array, moment: float, lateral: float, last: Array
         m0 += b_arm * fy
         y0 += cd * fy
         x0 -= sd * fy
+        target_x -= sd * fy  # the drag of the lateral forces is not ICC's to make up
         if dead or not fn > 0.0:
             continue
         used = math.hypot(ci[i, C_FX], fy) / room if math.isfinite(room) and room > 0.0 \

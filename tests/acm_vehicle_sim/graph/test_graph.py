@@ -223,8 +223,10 @@ def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> Non
                           "p", "--swap-at", "1:lqg", "--kill-at", "2", "--kill-at", "2.5:p",
                           "--start-at", "3:lqg", "--rtf", "2", "--no-bag", out=tmp_path)
     ports: dict[int, set[str]] = {}
+    domains: set[int] = set()
 
     def monitor(graph: Graph) -> None:
+        domains.add(int(graph.env["ROS_DOMAIN_ID"]))
         for p in graph.processes:
             if p.spec.name.startswith("yaw_") and p.popen.poll() is None:
                 ports.setdefault(p.popen.pid, set()).update(port_locks(p.popen.pid))
@@ -235,5 +237,15 @@ def test_scripted_runs_leave_no_fast_dds_files_in_dev_shm(tmp_path: Path) -> Non
     assert not joiner & set().union(*killed), ports
     in_use = _shm_in_use(SHM_DIR)
     left = sorted(p.name for p in SHM_DIR.iterdir()
-                  if p.name not in before and str(p) not in in_use and "fastrtps" in p.name)
+                  if p.name not in before and str(p) not in in_use and "fastrtps" in p.name
+                  and port_domain(p.name) in (None, *domains))
     assert not left, left
+
+
+def port_domain(name: str) -> int | None:
+    """The DDS domain of a Fast DDS port file (``fastrtps_port<N>``, ``sem.fastrtps_port<N>
+    _mutex``: N = 7400 + 250·domain + offset, RTPS's port mapping), None for another file: a
+    run at once on another domain (a test of the other pytest worker that calls `acm-sim`)
+    leaves files that are not this run's."""
+    digits = name.split("port", 1)[1].split("_")[0] if "fastrtps_port" in name else ""
+    return (int(digits) - 7400) // 250 if digits.isdigit() else None

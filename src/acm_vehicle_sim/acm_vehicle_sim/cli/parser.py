@@ -112,7 +112,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="yaw controller active from the start; MODULE:CLASS: your own "
                         "(docs/user_controllers.md)")
     p.add_argument("--bounded-reference", action="store_true",
-                   help="every controller tracks the friction-bounded yaw-rate reference "
+                   help="every built-in controller tracks the friction-bounded yaw-rate reference "
                         "(|Ψ̇des| ≤ 0.85·μ̂·g/vx, docs/control.md#stability-control) instead of "
                         "the thesis's linear one; esc, tv and icc always do")
     p.add_argument("--swap-at", type=_event("--swap-at", need_name=True), action="append",

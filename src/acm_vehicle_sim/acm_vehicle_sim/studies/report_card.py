@@ -75,9 +75,10 @@ def report_card(out: Path, *, plants: Sequence[str], controllers: Sequence[str |
     designs: dict[Any, Design] = {}
 
     def counted(config: RunConfig) -> RunResult:
+        config = replace(config, controller_path=controller_path)
         if config.wheel_torques and not config.full_corner:
             config = with_wheels(config, designs)
-        result = run(replace(config, controller_path=controller_path))
+        result = run(config)
         progress.step(f"{manoeuvres.spec(config.manoeuvre)}, {config.plant}")
         return result
 
