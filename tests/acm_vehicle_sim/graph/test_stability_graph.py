@@ -26,6 +26,9 @@ pytestmark = pytest.mark.graph  # starts ROS nodes (tests/README.md)
      "--plant", "multibody"),
     ("mu_split_braking", "--speed-kmh", "100", "--duration", "2.5", "--controller",
      "tests.user_toys:EasesTheYawingSide", "--swap-at", "2.2:tv"),  # a user class's torques
+    # the bounded reference without a torque law: the controllers read every corner's μ̂
+    ("mu_split_braking", "--speed-kmh", "100", "--duration", "3", "--controller", "p",
+     "--bounded-reference", "--swap-at", "1.5:4ws"),
 ])
 def test_the_stability_laws_through_the_graph_are_the_in_process_run(
         tmp_path: Path, argv: tuple[str, ...]) -> None:
@@ -39,6 +42,8 @@ def test_the_stability_laws_through_the_graph_are_the_in_process_run(
     assert graph.bag is not None
     from bag_tools.bag_reader import read_messages
 
+    if not options.config.wheel_torques:
+        return  # no torque changes in this graph
     dt_ns = options.config.params.simulation.dt_ns
     changes = {(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) // dt_ns:
                list(msg.effort) for topic, _, msg in read_messages(graph.bag)
