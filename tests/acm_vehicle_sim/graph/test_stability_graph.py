@@ -21,6 +21,9 @@ pytestmark = pytest.mark.graph  # starts ROS nodes (tests/README.md)
 @pytest.mark.parametrize("argv", [
     ("mu_split_braking", "--speed-kmh", "100", "--duration", "3", "--controller", "p",
      "--swap-at", "1.2:icc", "--standby", "esc"),
+    # FMVSS 126 as the standard runs it, at 200° hand-wheel (rate-limited steer), ESC
+    ("sine_with_dwell_coasting:amplitude=0.2", "--controller", "esc", "--standby", "icc",
+     "--duration", "4.5"),
     ("straight_braking:pedal=0.35", "--speed-kmh", "100", "--duration", "2.5",
      "--controller", "icc", "--swap-at", "1.8:esc", "--fault", "0:rl:dead",
      "--plant", "multibody"),
