@@ -58,6 +58,7 @@ from .stability import (
     beta_update,
     error_rate,
     esc_engaged,
+    lateral_force,
     rate_bound,
     release,
     stability_vector,
@@ -327,12 +328,8 @@ def controller_step(law: int, g: Array, n: int, z: Array, s: Array, sv: Array, c
         heading = max(-sv[V_HEADING_MAX], min(sv[V_HEADING_MAX], s[S_HEADING] + error * dt))
         s[S_HEADING] = heading if fade > 0.0 else 0.0
         target = sv[V_IZ] * ((s[S_DESIRED] - desired) / dt - sv[V_K_HEADING] * heading) + moment
-        lateral = 0.0
-        for i in range(4):
-            lateral += ci[i, C_FX] * math.sin(ci[i, C_STEER]) + ci[i, C_FY] * math.cos(
-                ci[i, C_STEER])
         steer = s[S_STEER:S_STEER + 2]
-        allocate_icc(sv, ci, target, lateral, last, steer, command, torques)
+        allocate_icc(sv, ci, target, lateral_force(ci), last, steer, command, torques)
         for i in range(4):
             torques[i] *= fade
         finite(torques, steer, s)

@@ -133,14 +133,45 @@ def vehicle_friction(v: Array, ci: Array) -> float:
         return float(v[V_MU_GIVEN])
     num = den = 0.0
     for i in range(4):
-        h = int(ci[i, C_HEALTH])
-        if (h & H_DRIVE_LOST) and (h & H_BRAKE_LOST):
+        if gone(ci[i, C_HEALTH]):
             continue
         mu, fn = ci[i, C_MU], ci[i, C_FN]
         if math.isfinite(mu) and fn > 0.0:
             num += mu * fn
             den += fn
     return num / den if den > 0.0 else math.nan
+
+
+@kernel
+def gone(health: float) -> bool:
+    """Whether a corner's health bits say it lost both its drive and its brake."""
+    h = int(health)
+    return (h & H_DRIVE_LOST) != 0 and (h & H_BRAKE_LOST) != 0
+
+
+@kernel
+def corner_limits(v: Array, ci: Array, i: int, mu_car: float
+                  ) -> tuple[float, float, float]:
+    """(the friction μ̂·F_N [N], the motor's torque at the wheel's spin, the brake's
+    [N·m]) of corner ``i``: a lost drive or brake gives 0, a corner without its own μ̂
+    the car's (inf if neither)."""
+    h = int(ci[i, C_HEALTH])
+    motor = motor_limit(ci[i, C_OMEGA], v[V_MOTOR], v[V_POWER]) if (
+        h & H_DRIVE_LOST) == 0 else 0.0
+    brake = v[V_BRAKE + i] if (h & H_BRAKE_LOST) == 0 else 0.0
+    mu = ci[i, C_MU] if math.isfinite(ci[i, C_MU]) else mu_car
+    room = mu * max(ci[i, C_FN], 0.0) if math.isfinite(mu) else math.inf
+    return room, motor, brake
+
+
+@kernel
+def lateral_force(ci: Array) -> float:
+    """The corners' forces in the body's y [N] (each along and across its wheel)."""
+    total = 0.0
+    for i in range(4):
+        d = ci[i, C_STEER]
+        total += ci[i, C_FX] * math.sin(d) + ci[i, C_FY] * math.cos(d)
+    return total
 
 
 @kernel
@@ -165,11 +196,7 @@ def beta_update(v: Array, ci: Array, beta: float, yaw_rate: float, speed: float,
     """The kinematic body-slip estimate one step on: β̇ = a_y/v − Ψ̇ − β/τ, a_y the corners'
     forces in the body's y over the mass (what an accelerometer reads on a level road),
     washed out over τ (``BETA_LEAK``) against the integration's drift."""
-    ay = 0.0
-    for i in range(4):
-        d = ci[i, C_STEER]
-        ay += ci[i, C_FX] * math.sin(d) + ci[i, C_FY] * math.cos(d)
-    ay /= v[V_MASS]
+    ay = lateral_force(ci) / v[V_MASS]
     speed = max(speed, v[V_V_MIN])
     return float(beta + dt * (ay / speed - yaw_rate - beta / v[V_BETA_TAU]))
 
@@ -235,18 +262,12 @@ def allocate(law: int, v: Array, ci: Array, moment: float, last: Array, out: Arr
         a[i] = v[V_X + i] * math.sin(d) - v[V_Y + i] * math.cos(d)
         c[i] = math.cos(d)
         request = ci[i, C_REQUEST] / rl  # the driver's force at this corner [N]
-        h = int(ci[i, C_HEALTH])
-        drive_ok = (h & H_DRIVE_LOST) == 0
-        brake_ok = (h & H_BRAKE_LOST) == 0
-        motor = motor_limit(ci[i, C_OMEGA], v[V_MOTOR], v[V_POWER]) if drive_ok else 0.0
-        brake = v[V_BRAKE + i] if brake_ok else 0.0
+        room, motor, brake = corner_limits(v, ci, i, mu_car)
         if law == ESC_LAW:
             upper, lower = max(request, 0.0), -brake / rl
-        else:  # torque vectoring
-            spare = max(motor - abs(request) * rl, 0.0) / rl if drive_ok else 0.0
+        else:  # torque vectoring: the motor's spare torque (none if it is lost)
+            spare = max(motor - abs(request) * rl, 0.0) / rl
             upper, lower = request + spare, request - spare
-        mu = ci[i, C_MU] if math.isfinite(ci[i, C_MU]) else mu_car
-        room = mu * max(ci[i, C_FN], 0.0) if math.isfinite(mu) else math.inf
         upper = min(upper, room)
         lower = max(lower, -room)
         if law == ESC_LAW and not oversteer and i < 2:
@@ -254,18 +275,18 @@ def allocate(law: int, v: Array, ci: Array, moment: float, last: Array, out: Arr
         step = v[V_TORQUE_STEP]
         lo[i] = max(lower - request, (last[i] - step) / rl) / f_ref
         hi[i] = min(upper - request, (last[i] + step) / rl) / f_ref
-        if not drive_ok and not brake_ok:
+        if gone(ci[i, C_HEALTH]):
             lo[i] = hi[i] = 0.0
     w_m, eps = v[V_W_MOMENT], v[V_EPSILON]
     w_x = W_FORCE_ESC if law == ESC_LAW else W_FORCE_TV
     h_mat = np.empty((4, 4))
     f = np.empty(4)
-    tm, tx = moment / f_ref, 0.0
+    tm = moment / f_ref  # (the total force's target: no change)
     for i in range(4):
         for j in range(4):
             h_mat[i, j] = w_m * a[i] * a[j] + w_x * c[i] * c[j]
         h_mat[i, i] += eps
-        f[i] = -(w_m * tm * a[i] + w_x * tx * c[i])
+        f[i] = -(w_m * tm * a[i])
     u = np.empty(4)
     for i in range(4):
         u[i] = last[i] / (rl * f_ref)
@@ -321,14 +342,8 @@ def allocate_icc(v: Array, ci: Array, moment: float, lateral: float, last: Array
         d = ci[i, C_STEER]
         sd, cd = math.sin(d), math.cos(d)
         fy, fn = ci[i, C_FY], max(ci[i, C_FN], 0.0)
-        h = int(ci[i, C_HEALTH])
-        drive_ok = (h & H_DRIVE_LOST) == 0
-        brake_ok = (h & H_BRAKE_LOST) == 0
-        dead = not drive_ok and not brake_ok
-        mu = ci[i, C_MU] if math.isfinite(ci[i, C_MU]) else mu_car
-        room = mu * fn if math.isfinite(mu) else math.inf
-        motor = motor_limit(ci[i, C_OMEGA], v[V_MOTOR], v[V_POWER]) if drive_ok else 0.0
-        brake = v[V_BRAKE + i] if brake_ok else 0.0
+        dead = gone(ci[i, C_HEALTH])
+        room, motor, brake = corner_limits(v, ci, i, mu_car)
         request = ci[i, C_REQUEST] / rl
         wanted = max(-room, min(room, request))  # what the tire can give of the request
         target_x += cd * wanted
@@ -395,8 +410,6 @@ def allocate_icc(v: Array, ci: Array, moment: float, lateral: float, last: Array
     u[4], u[5] = steer[0] / STEER_SCALE, steer[1] / STEER_SCALE
     iterations = box_qp(h_mat, f, lo, hi, u, MAX_ITERATIONS)
     for i in range(4):
-        gone = (int(ci[i, C_HEALTH]) & (H_DRIVE_LOST | H_BRAKE_LOST)) == (
-            H_DRIVE_LOST | H_BRAKE_LOST)
-        out[i] = 0.0 if gone else u[i] * f_ref * rl - ci[i, C_REQUEST]
+        out[i] = 0.0 if gone(ci[i, C_HEALTH]) else u[i] * f_ref * rl - ci[i, C_REQUEST]
     steer[0], steer[1] = u[4] * STEER_SCALE, u[5] * STEER_SCALE
     return iterations
